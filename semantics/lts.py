@@ -1,0 +1,178 @@
+"""The labelled transition system of a spec (``shared/dca-language.md`` §3, §4.5).
+
+States are integers ``0 .. len(states)-1``; :attr:`Lts.states` annotates each with
+what the checks need (running instances, blocked controllers, the root's status).
+Transitions carry the §3 label and the term position (:attr:`semantics.model.Model.positions`)
+of the term node that caused them, so witnesses map back to source lines.
+
+The LTS is built from stable configurations: from each, every enabled controller
+event ``e`` starts a chain ``e, r1, …, rk`` (its reaction) that ends in the next stable
+configuration; states inside a chain are not stable and have exactly one successor.
+The root's ``done``/``fail`` leads to a final state (no successors).
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+
+
+class LabelKind(enum.Enum):
+    """The closed vocabulary of labels. ``TAU`` is the internal action."""
+
+    START = "start"
+    STOP = "stop"
+    DONE = "done"
+    FAIL = "fail"
+    TAU = "tau"
+
+
+@dataclass(frozen=True, order=True)
+class Label:
+    """``start(x)``, ``stop(x)``, ``done(x)``, ``fail(x)`` or ``tau`` (``instance == ""``)."""
+
+    kind: LabelKind
+    instance: str = ""
+
+    def __str__(self) -> str:
+        if self.kind is LabelKind.TAU:
+            return "tau"
+        return f"{self.kind.value}({self.instance})"
+
+    @staticmethod
+    def parse(text: str) -> Label:
+        """Inverse of ``str``; raises ``ValueError`` on anything else."""
+        text = text.strip()
+        if text == "tau":
+            return Label(LabelKind.TAU)
+        for kind in (LabelKind.START, LabelKind.STOP, LabelKind.DONE, LabelKind.FAIL):
+            prefix = kind.value + "("
+            if text.startswith(prefix) and text.endswith(")") and len(text) > len(prefix) + 1:
+                return Label(kind, text[len(prefix) : -1])
+        raise ValueError(f"not a DCA label: {text!r}")
+
+
+class RootStatus(enum.Enum):
+    IDLE = "idle"
+    RUNNING = "running"
+    DONE = "done"
+    FAILED = "failed"
+
+    @property
+    def ended(self) -> bool:
+        return self in (RootStatus.DONE, RootStatus.FAILED)
+
+
+@dataclass(frozen=True)
+class StateInfo:
+    """What a state is. ``running``: paths of running instances (controllers and groups).
+    ``enabled``: running controllers that can do ``done`` now. ``blocked``: running
+    controllers whose type could end but an input they ``need`` is not fed (§4.3/§4.4).
+    ``fed``: input ports (``"path.Port"``) fed in this state."""
+
+    stable: bool
+    root: RootStatus
+    running: frozenset[str] = frozenset()
+    enabled: frozenset[str] = frozenset()
+    blocked: frozenset[str] = frozenset()
+    fed: frozenset[str] = frozenset()
+
+
+@dataclass(frozen=True)
+class Transition:
+    src: int
+    label: Label
+    dst: int
+    pos: int | None = None  # term position that caused it (controller events: the leaf that started it)
+    world: bool = False  # True for a controller event (an event from the world that starts a chain)
+
+
+class Side(enum.Enum):
+    LEFT = "left"
+    RIGHT = "right"
+
+
+@dataclass(frozen=True)
+class Preemption:
+    """A ``P # Q`` at term position ``pos`` of group ``group`` was decided by transition
+    index ``transition``: ``winner`` ended first and the other side was aborted."""
+
+    transition: int
+    pos: int
+    group: str
+    winner: Side
+
+
+@dataclass(frozen=True)
+class ConcurrentStart:
+    """Transition index ``transition`` started ``instance`` while it was already running."""
+
+    transition: int
+    instance: str
+    pos: int | None
+
+
+@dataclass(frozen=True)
+class Lts:
+    """A spec's LTS, for one root."""
+
+    root: str
+    initial: int
+    states: tuple[StateInfo, ...]
+    transitions: tuple[Transition, ...]
+    preemptions: tuple[Preemption, ...] = ()
+    concurrent_starts: tuple[ConcurrentStart, ...] = ()
+    complete: bool = True  # False when exploration stopped at its state limit
+
+    @property
+    def n_states(self) -> int:
+        return len(self.states)
+
+    @cached_property
+    def out(self) -> tuple[tuple[int, ...], ...]:
+        """Outgoing transition indices per state."""
+        table: list[list[int]] = [[] for _ in self.states]
+        for i, t in enumerate(self.transitions):
+            table[t.src].append(i)
+        return tuple(tuple(row) for row in table)
+
+    @cached_property
+    def into(self) -> tuple[tuple[int, ...], ...]:
+        """Incoming transition indices per state."""
+        table: list[list[int]] = [[] for _ in self.states]
+        for i, t in enumerate(self.transitions):
+            table[t.dst].append(i)
+        return tuple(tuple(row) for row in table)
+
+    def shortest_path(self, targets: Sequence[int] | frozenset[int] | set[int]) -> list[int] | None:
+        """Transition indices of a shortest path from the initial state to any target state
+        (``[]`` if the initial state is one), or ``None`` if none is reachable."""
+        goal = set(targets)
+        if self.initial in goal:
+            return []
+        parent: dict[int, int] = {self.initial: -1}
+        frontier = [self.initial]
+        while frontier:
+            nxt: list[int] = []
+            for s in frontier:
+                for ti in self.out[s]:
+                    d = self.transitions[ti].dst
+                    if d in parent:
+                        continue
+                    parent[d] = ti
+                    if d in goal:
+                        path: list[int] = []
+                        cur = d
+                        while cur != self.initial:
+                            t = parent[cur]
+                            path.append(t)
+                            cur = self.transitions[t].src
+                        return path[::-1]
+                    nxt.append(d)
+            frontier = nxt
+        return None
+
+    def trace(self, path: Sequence[int]) -> list[str]:
+        return [str(self.transitions[t].label) for t in path]
