@@ -39,6 +39,7 @@ CODES: dict[str, str] = {
     "E0002": "file is not valid UTF-8 text",
     "E0003": "import cycle",
     "E0004": "imported file not found",
+    "E0005": "malformed LTS file (Aldebaran .aut)",
     # E01xx: syntax
     "E0101": "syntax error: unexpected token",
     "E0102": "syntax error: unexpected end of file",
@@ -56,6 +57,7 @@ CODES: dict[str, str] = {
     "E0208": "duplicate clause in a controller declaration",
     "E0209": "no root process",
     "E0210": "unknown instance path in a property",
+    "E0211": "a process section written twice (`host`, `internal_event_actions`)",
     # E03xx: ports and connections
     "E0301": "unknown port",
     "E0302": "output connected to output, or input to input",

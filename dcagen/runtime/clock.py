@@ -1,0 +1,177 @@
+"""Clocks: the event loop of an embedded run.
+
+A clock owns time and a queue of callbacks. :class:`SimClock` is deterministic
+simulated time: ``now()`` jumps to the next due callback, ties run in the order they
+were scheduled, nothing depends on the machine. :class:`WallClock` runs the same queue
+against ``time.monotonic()``, sleeping until the next deadline; :meth:`Clock.post` is
+safe to call from other threads (a controller's worker thread calling ``done()``).
+
+Callbacks never nest: each runs to completion before the next starts, which is what
+gives the embedded runtime the run-to-completion reactions of §4.
+"""
+
+from __future__ import annotations
+
+import heapq
+import threading
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+
+@dataclass(order=True)
+class TimerHandle:
+    """A scheduled callback; :meth:`cancel` it to stop it from running."""
+
+    when: float
+    seq: int
+    fn: Callable[[], None] = field(compare=False)
+    cancelled: bool = field(default=False, compare=False)
+
+    def cancel(self) -> None:
+        self.cancelled = True
+
+
+class Clock(ABC):
+    """Time plus a queue of callbacks. Subclasses say how time advances."""
+
+    def __init__(self) -> None:
+        self._heap: list[TimerHandle] = []
+        self._seq = 0
+        self._lock = threading.Lock()
+        self._halted = False
+
+    @abstractmethod
+    def now(self) -> float:
+        """Seconds since the clock started."""
+
+    def call_at(self, when: float, fn: Callable[[], None]) -> TimerHandle:
+        with self._lock:
+            self._seq += 1
+            h = TimerHandle(when, self._seq, fn)
+            heapq.heappush(self._heap, h)
+        self._wake()
+        return h
+
+    def call_later(self, delay: float, fn: Callable[[], None]) -> TimerHandle:
+        if delay < 0:
+            raise ValueError(f"delay must be >= 0, got {delay}")
+        return self.call_at(self.now() + delay, fn)
+
+    def post(self, fn: Callable[[], None]) -> TimerHandle:
+        """Run ``fn`` as soon as the current callback has finished (thread-safe)."""
+        return self.call_at(self.now(), fn)
+
+    def halt(self) -> None:
+        """Make :meth:`run` return after the current callback."""
+        self._halted = True
+        self._wake()
+
+    @property
+    def pending(self) -> int:
+        return sum(1 for h in self._heap if not h.cancelled)
+
+    def run(self, until: float | None = None, stop: Callable[[], bool] | None = None) -> None:
+        """Run callbacks in time order until ``stop()`` holds, the clock is halted, time
+        would pass ``until``, or nothing is left to run."""
+        self._halted = False
+        while not self._halted and not (stop is not None and stop()):
+            with self._lock:
+                while self._heap and self._heap[0].cancelled:
+                    heapq.heappop(self._heap)
+                head = self._heap[0] if self._heap else None
+            if head is None:
+                if not self._idle_wait(until):
+                    return
+                continue
+            if until is not None and head.when > until:
+                if self._advance(until):
+                    return
+                continue
+            if not self._wait_until(head.when):
+                continue  # woken early: something new may be due sooner
+            with self._lock:
+                if not self._heap or self._heap[0] is not head:
+                    continue
+                heapq.heappop(self._heap)
+            if not head.cancelled:
+                head.fn()
+
+    # -- how time passes (subclass hooks)
+    @abstractmethod
+    def _wait_until(self, when: float) -> bool:
+        """Let time reach ``when``; False if woken before it did."""
+
+    @abstractmethod
+    def _advance(self, when: float) -> bool:
+        """Let time reach ``when`` with nothing due before it; False if woken before it did."""
+
+    def _idle_wait(self, until: float | None) -> bool:
+        """Nothing is queued: wait for something (True) or give up (False)."""
+        return False
+
+    def _wake(self) -> None:
+        return
+
+
+class SimClock(Clock):
+    """Deterministic simulated time, starting at ``start``."""
+
+    def __init__(self, start: float = 0.0) -> None:
+        super().__init__()
+        self._now = start
+
+    def now(self) -> float:
+        return self._now
+
+    def _wait_until(self, when: float) -> bool:
+        self._now = max(self._now, when)
+        return True
+
+    def _advance(self, when: float) -> bool:
+        self._now = max(self._now, when)
+        return True
+
+
+class WallClock(Clock):
+    """Real time (``time.monotonic`` from the moment it was made).
+
+    ``keep_alive=True`` makes :meth:`run` wait for callbacks posted from other threads
+    when the queue is empty (until ``until``); otherwise an empty queue ends the run.
+    """
+
+    def __init__(self, keep_alive: bool = False) -> None:
+        super().__init__()
+        self._t0 = time.monotonic()
+        self._event = threading.Event()
+        self._keep_alive = keep_alive
+
+    def now(self) -> float:
+        return time.monotonic() - self._t0
+
+    def _wake(self) -> None:
+        self._event.set()
+
+    def _sleep(self, delay: float) -> None:
+        # A wake-up set before the wait makes it return at once; the caller re-reads the queue.
+        if delay > 0:
+            self._event.wait(timeout=delay)
+        self._event.clear()
+
+    def _wait_until(self, when: float) -> bool:
+        self._sleep(when - self.now())
+        return self.now() >= when
+
+    def _advance(self, when: float) -> bool:
+        if not self._halted:
+            self._sleep(when - self.now())
+        return self.now() >= when
+
+    def _idle_wait(self, until: float | None) -> bool:
+        if not self._keep_alive:
+            return False
+        if until is not None and self.now() >= until:
+            return False
+        self._sleep(0.05 if until is None else max(0.0, min(0.05, until - self.now())))
+        return True

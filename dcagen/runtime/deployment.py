@@ -1,0 +1,371 @@
+"""What a run is made of (:class:`Deployment`, frozen) and the embedded run itself (:class:`Runtime`).
+
+A :class:`Deployment` lists every instance with its host, every group type with its
+term, every controller type with its ports, and every connection set with its
+endpoints resolved to controller ports. Generated packages build one as a literal;
+``dca run`` builds one from the elaborated model (:func:`dcagen.build.deployment_of`).
+
+:class:`Runtime` makes the tree of the paper from it, in two phases:
+
+1. *create and init*: every supervisor and every controller is created, every
+   connection set is declared (inactive); the runtime sends ``Init`` to the root's
+   supervisor, which passes it down; each controller runs its ``init()`` hook and
+   confirms; each supervisor confirms when all its children have.
+2. *run*: only when the whole tree has confirmed does the runtime record
+   ``start(root)`` and send the root's supervisor ``Start``.
+
+The runtime is the root's parent: the root's end is reported to it.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+
+from dcagen.runtime.clock import Clock, SimClock
+from dcagen.runtime.controller import CalcRecord, Controller, ControllerProcess
+from dcagen.runtime.messages import Ended, Init, Ready, Reply, Report, Request, Start, Stop
+from dcagen.runtime.supervisor import Child, ChildKind, Supervisor
+from dcagen.runtime.term import CompiledTerm, Term, compile_term
+from dcagen.runtime.trace import EventKind, TraceEvent, TraceRecorder, TraceSink
+from dcagen.runtime.transport import EmbeddedTransport, Transport
+
+#: The transport address of the runtime itself (the root's parent).
+RUNTIME_ADDRESS = ""
+
+
+class DeploymentError(ValueError):
+    """The deployment cannot be built: a missing controller class, a missing port, a bad name."""
+
+
+# ---------------------------------------------------------------- description
+@dataclass(frozen=True)
+class ControllerTypeDecl:
+    """A controller type of the spec: its parameters and ports."""
+
+    name: str
+    params: tuple[str, ...] = ()
+    inputs: tuple[str, ...] = ()
+    outputs: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class GroupTypeDecl:
+    """A process type: its children (local name, type name) and its term (``None``: empty)."""
+
+    name: str
+    params: tuple[str, ...]
+    children: tuple[tuple[str, str], ...]
+    term: Term | None
+
+
+@dataclass(frozen=True)
+class InstanceDecl:
+    """One instance: its path, type, kind (``"controller"`` or ``"group"``), logical host, arguments."""
+
+    path: str
+    type_name: str
+    kind: str
+    host: str
+    args: tuple[str, ...] = ()
+    parent: str | None = None
+
+
+@dataclass(frozen=True)
+class ConnectionSetDecl:
+    """Connection set ``label`` of instance ``owner`` (declared in group ``group``), resolved
+    through ``external_io`` to ``(source output, destination input)`` controller ports."""
+
+    group: str
+    owner: str
+    label: str
+    routes: tuple[tuple[str, str], ...]
+
+    @property
+    def set_id(self) -> str:
+        return f"{self.owner}[{self.label}]"
+
+
+@dataclass(frozen=True)
+class Deployment:
+    """Everything a run needs to know about the spec, for one root."""
+
+    root: str
+    instances: tuple[InstanceDecl, ...]
+    group_types: tuple[GroupTypeDecl, ...]
+    controller_types: tuple[ControllerTypeDecl, ...]
+    connection_sets: tuple[ConnectionSetDecl, ...] = ()
+    spec: str = ""  #: the spec file it was generated from (informative)
+    spec_sha256: str = ""
+
+    @cached_property
+    def by_path(self) -> Mapping[str, InstanceDecl]:
+        return {i.path: i for i in self.instances}
+
+    @cached_property
+    def group_type(self) -> Mapping[str, GroupTypeDecl]:
+        return {g.name: g for g in self.group_types}
+
+    @cached_property
+    def controller_type(self) -> Mapping[str, ControllerTypeDecl]:
+        return {c.name: c for c in self.controller_types}
+
+    def controllers(self) -> list[InstanceDecl]:
+        return [i for i in self.instances if i.kind == "controller"]
+
+    def groups(self) -> list[InstanceDecl]:
+        return [i for i in self.instances if i.kind == "group"]
+
+
+# ---------------------------------------------------------------- the run
+class RunStatus(enum.Enum):
+    """How a run ended."""
+
+    DONE = "done"  #: the root ended ✓
+    FAILED = "fail"  #: the root ended ✗
+    INIT_FAILED = "init-failed"  #: some ``init()`` raised: the run signal was never given
+    HALTED = "halted"  #: :meth:`Runtime.halt` (e.g. the monitor saw an event the LTS does not allow)
+    TIMEOUT = "timeout"  #: the clock reached ``until`` first
+    STALLED = "stalled"  #: nothing left to happen, but the root has not ended
+
+
+@dataclass(frozen=True)
+class RunResult:
+    status: RunStatus
+    value: str = "null"
+    reason: str = ""
+    trace: tuple[TraceEvent, ...] = field(default=(), repr=False)
+
+    @property
+    def exit_code(self) -> int:
+        """0 done, 1 fail (or init failed), 3 did not end, 4 halted."""
+        return {
+            RunStatus.DONE: 0,
+            RunStatus.FAILED: 1,
+            RunStatus.INIT_FAILED: 1,
+            RunStatus.TIMEOUT: 3,
+            RunStatus.STALLED: 3,
+            RunStatus.HALTED: 4,
+        }[self.status]
+
+
+ControllerFactory = Callable[[InstanceDecl], Controller]
+
+
+class Runtime:
+    """An embedded run of a :class:`Deployment` (see the module docs).
+
+    ``controllers`` maps a controller type name to its class (called with no
+    arguments) or to a factory ``f(instance) -> Controller``. ``sinks`` receive every
+    trace event in order. ``on_calc`` observes every ``calc()`` call.
+    """
+
+    def __init__(
+        self,
+        deployment: Deployment,
+        controllers: Mapping[str, type[Controller] | ControllerFactory],
+        *,
+        clock: Clock | None = None,
+        transport: Transport | None = None,
+        sinks: Sequence[TraceSink] = (),
+        on_calc: Callable[[CalcRecord], None] | None = None,
+    ) -> None:
+        self.deployment = deployment
+        self.clock = (
+            clock if clock is not None else (transport.clock if transport is not None else SimClock())
+        )
+        self.recorder = TraceRecorder()
+        self._sinks: list[TraceSink] = [self.recorder, *sinks]
+        if transport is None:
+            transport = EmbeddedTransport(self.clock, self._emit)
+        elif isinstance(transport, EmbeddedTransport):
+            transport.set_sink(self._emit)
+        self.transport = transport
+        self.supervisors: dict[str, Supervisor] = {}
+        self.controllers: dict[str, ControllerProcess] = {}
+        self._result: RunResult | None = None
+        self._halt_reason = ""
+        self._initialised = False
+        self._started = False
+        self._build(controllers, on_calc)
+        self.transport.bind(RUNTIME_ADDRESS, self)
+
+    # ------------------------------------------------------------ build (phase one, creation)
+    def _build(
+        self,
+        controllers: Mapping[str, type[Controller] | ControllerFactory],
+        on_calc: Callable[[CalcRecord], None] | None,
+    ) -> None:
+        dep = self.deployment
+        if dep.root not in dep.by_path:
+            raise DeploymentError(f"the root {dep.root!r} is not among the deployment's instances")
+        missing = sorted({i.type_name for i in dep.controllers() if i.type_name not in controllers})
+        if missing:
+            raise DeploymentError(
+                "no implementation for controller type(s) "
+                + ", ".join(missing)
+                + ": give a class for each (a module attribute of that name, or an entry in CONTROLLERS)"
+            )
+        for cs in dep.connection_sets:
+            self.transport.declare_connection_set(cs.set_id, cs.routes)
+        sets_by_group: dict[str, dict[tuple[str, str], str]] = {}
+        for cs in dep.connection_sets:
+            local = cs.owner.rsplit(".", 1)[-1]
+            sets_by_group.setdefault(cs.group, {})[(local, cs.label)] = cs.set_id
+        compiled: dict[str, CompiledTerm | None] = {}
+        problems: list[str] = []
+        for inst in dep.instances:
+            parent = inst.parent if inst.parent is not None else RUNTIME_ADDRESS
+            if inst.kind == "group":
+                gt = dep.group_type[inst.type_name]
+                if gt.name not in compiled:
+                    compiled[gt.name] = compile_term(gt.term) if gt.term is not None else None
+                kids = {
+                    local: Child(
+                        f"{inst.path}.{local}",
+                        ChildKind.GROUP
+                        if dep.by_path[f"{inst.path}.{local}"].kind == "group"
+                        else ChildKind.CONTROLLER,
+                    )
+                    for local, _ in gt.children
+                }
+                sup = Supervisor(
+                    inst.path,
+                    parent,
+                    compiled[gt.name],
+                    kids,
+                    sets_by_group.get(inst.path, {}),
+                    self.transport,
+                )
+                self.supervisors[inst.path] = sup
+                self.transport.bind(inst.path, sup)
+            elif inst.kind == "controller":
+                factory = controllers[inst.type_name]
+                impl = factory() if isinstance(factory, type) else factory(inst)
+                if not isinstance(impl, Controller):
+                    raise DeploymentError(
+                        f"the implementation of {inst.type_name} made a {type(impl).__name__}, no Controller"
+                    )
+                ct = dep.controller_type.get(inst.type_name)
+                if ct is not None:
+                    have_in = type(impl).declared_inputs()
+                    have_out = type(impl).declared_outputs()
+                    for p in ct.inputs:
+                        if p not in have_in:
+                            problems.append(
+                                f"{type(impl).__name__} ({inst.type_name}) lacks input port {p!r}"
+                            )
+                    for p in ct.outputs:
+                        if p not in have_out:
+                            problems.append(
+                                f"{type(impl).__name__} ({inst.type_name}) lacks output port {p!r}"
+                            )
+                params = ct.params if ct is not None else ()
+                proc = ControllerProcess(
+                    inst.path, parent, impl, self.transport, args=inst.args, params=params, on_calc=on_calc
+                )
+                self.controllers[inst.path] = proc
+                self.transport.bind(inst.path, proc)
+            else:
+                raise DeploymentError(f"instance {inst.path!r} has unknown kind {inst.kind!r}")
+        if problems:
+            raise DeploymentError("; ".join(sorted(set(problems))) + " (declare them with Input()/Output())")
+
+    # ------------------------------------------------------------ the root's parent
+    def handle(self, msg: Request) -> Reply:
+        raise TypeError(f"the runtime takes no requests: {msg!r}")
+
+    def on_report(self, msg: Report) -> None:
+        if msg.source == self.deployment.root and self._result is None:
+            self._result = RunResult(
+                RunStatus.DONE if msg.ok else RunStatus.FAILED,
+                msg.value,
+                msg.reason,
+                tuple(self.recorder.events),
+            )
+
+    def _emit(self, ev: TraceEvent) -> None:
+        for sink in self._sinks:
+            sink(ev)
+
+    def add_sink(self, sink: TraceSink) -> None:
+        self._sinks.append(sink)
+
+    # ------------------------------------------------------------ life cycle
+    def init(self) -> Ready:
+        """Phase one: every controller's ``init()``, confirmed up the tree."""
+        reply = self.transport.request(self.deployment.root, Init(self.deployment.root))
+        assert isinstance(reply, Ready)
+        self._initialised = bool(reply.ok)
+        if not reply.ok:
+            self._result = RunResult(RunStatus.INIT_FAILED, reason=reply.reason)
+        return reply
+
+    def start(self) -> None:
+        """Phase two: the run signal (after :meth:`init` confirmed the whole tree)."""
+        if not self._initialised:
+            raise RuntimeError("start() before the whole tree confirmed init()")
+        if self._started:
+            raise RuntimeError("the run has started already")
+        self._started = True
+        root = self.deployment.root
+        if isinstance(self.transport, EmbeddedTransport):
+            self.transport.adopt_thread()
+        self.transport.trace(EventKind.START, root)
+        reply = self.transport.request(root, Start(root, 1))
+        if isinstance(reply, Ended):
+            self._result = RunResult(
+                RunStatus.DONE if reply.ok else RunStatus.FAILED,
+                reply.value,
+                reply.reason,
+                tuple(self.recorder.events),
+            )
+
+    def halt(self, reason: str) -> None:
+        """End the run after the current reaction (e.g. from a sink); :meth:`run` then stops the tree."""
+        if not self._halt_reason:
+            self._halt_reason = reason or "halted"
+        self.clock.halt()
+
+    @property
+    def ended(self) -> bool:
+        return self._result is not None or bool(self._halt_reason)
+
+    def run(self, until: float | None = None) -> RunResult:
+        """Init, start, and run the clock until the root ends, ``until``, a halt, or a stall."""
+        if not self._initialised and self._result is None:
+            self.init()
+        if self._result is not None and not self._started:
+            return self._result
+        if not self._started:
+            self.start()
+        self.clock.run(until=until, stop=lambda: self.ended)
+        if self._result is not None:
+            return self._result
+        status = RunStatus.HALTED if self._halt_reason else RunStatus.STALLED
+        if not self._halt_reason and until is not None and self.clock.pending > 0:
+            status = RunStatus.TIMEOUT
+        reason = self._halt_reason or (
+            "time limit reached" if status is RunStatus.TIMEOUT else "nothing left to happen"
+        )
+        self.shutdown()
+        return RunResult(status, reason=reason, trace=tuple(self.recorder.events))
+
+    def shutdown(self) -> None:
+        """Stop everything still running (post-order), as an abort of the root would."""
+        root = self.deployment.root
+        sup = self.supervisors.get(root)
+        if sup is not None and sup.state.value == "running":
+            self.transport.request(root, Stop(root))
+            self.transport.trace(EventKind.STOP, root)
+
+    def running(self) -> frozenset[str]:
+        """Paths of every running instance (controllers and groups, the root included)."""
+        out: set[str] = set()
+        for path, sup in self.supervisors.items():
+            if sup.state.value == "running":
+                out.add(path)
+                out.update(sup.running_children())
+        return frozenset(out)

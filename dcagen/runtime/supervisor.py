@@ -1,0 +1,191 @@
+"""The supervisor of one process group (a DCAS of the paper).
+
+A supervisor knows only its own group: its children (by path and kind), the
+connection sets its term activates, and its compiled term. It handles exactly the
+events of its children, and reports exactly its group's events (its end) to its
+parent. It starts and stops children by request through the transport, and switches
+connection sets; it never touches data.
+
+Which labels it records (``shared/dca-language.md`` §3): ``start(c)`` before
+starting a child, ``stop(c)`` after a child confirmed its stop (so a group's ``stop``
+comes after its children's: post-order), ``done(c)``/``fail(c)`` of a controller
+child when it handles the event, and ``done``/``fail`` of its own group when its term
+ends.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from dcagen.runtime.interp import Interpreter, Outcome, TermState
+from dcagen.runtime.messages import Ended, Init, Ready, Reply, Report, Request, Start, Started, Stop, Stopped
+from dcagen.runtime.term import CompiledTerm
+from dcagen.runtime.trace import EventKind
+from dcagen.runtime.transport import Transport
+
+
+class ChildKind(enum.Enum):
+    CONTROLLER = "controller"
+    GROUP = "group"
+
+
+@dataclass(frozen=True)
+class Child:
+    """A child instance of the group: its path and whether it is a controller or a group."""
+
+    path: str
+    kind: ChildKind
+
+
+class SupervisorState(enum.Enum):
+    CREATED = "created"
+    READY = "ready"
+    RUNNING = "running"
+    ENDED = "ended"
+    STOPPED = "stopped"
+
+
+class ConcurrentUse(RuntimeError):
+    """The term started a child that is already running (the ``concurrent-use`` check's finding)."""
+
+
+class Supervisor:
+    """Supervises one group instance at ``path``; its parent's supervisor is at ``parent``."""
+
+    def __init__(
+        self,
+        path: str,
+        parent: str,
+        term: CompiledTerm | None,
+        children: Mapping[str, Child],
+        sets: Mapping[tuple[str, str], str],
+        transport: Transport,
+    ) -> None:
+        self.path = path
+        self.parent = parent
+        self.term = term
+        self.children = dict(children)
+        self.sets = dict(sets)
+        self.transport = transport
+        self.state = SupervisorState.CREATED
+        self.activation = 0
+        self._interp = Interpreter(term, self._start_leaf, self._stop_leaf) if term is not None else None
+        self._st: TermState | None = None
+        # child path -> (leaf node, activation) for every running child
+        self._running: dict[str, tuple[int, int]] = {}
+        self._activations: dict[str, int] = {}
+        self.events_handled = 0
+
+    # ------------------------------------------------------------ transport endpoint
+    def handle(self, msg: Request) -> Reply:
+        if isinstance(msg, Init):
+            return self._init()
+        if isinstance(msg, Start):
+            return self._start(msg)
+        if isinstance(msg, Stop):
+            return self._stop()
+        raise TypeError(f"supervisor {self.path} cannot handle {msg!r}")
+
+    def on_report(self, msg: Report) -> None:
+        entry = self._running.get(msg.source)
+        if self.state is not SupervisorState.RUNNING or entry is None or entry[1] != msg.activation:
+            return  # stale: the child was stopped (or restarted) before its event arrived
+        node, _ = entry
+        del self._running[msg.source]
+        self.events_handled += 1
+        child = self.children[self._local(node)]
+        if child.kind is ChildKind.CONTROLLER:
+            kind = EventKind.DONE if msg.ok else EventKind.FAIL
+            self.transport.trace(kind, msg.source, reason=msg.reason, value=msg.value if msg.ok else "")
+        self._deactivate(node)
+        assert self._interp is not None and self._st is not None
+        out = self._interp.leaf_ended(self._st, node, Outcome(bool(msg.ok), msg.value, msg.reason))
+        if out is not None:
+            self._end(out)
+            self.transport.report(
+                self.parent, Report(self.path, self.activation, int(out.ok), out.value, out.reason)
+            )
+
+    # ------------------------------------------------------------ requests
+    def _init(self) -> Ready:
+        for child in self.children.values():
+            reply = self.transport.request(child.path, Init(child.path))
+            if not isinstance(reply, Ready) or not reply.ok:
+                reason = reply.reason if isinstance(reply, Ready) else f"unexpected reply {reply!r}"
+                return Ready(self.path, 0, reason)
+        self.state = SupervisorState.READY
+        return Ready(self.path)
+
+    def _start(self, msg: Start) -> Started | Ended:
+        if self.state is SupervisorState.RUNNING:
+            raise ConcurrentUse(f"{self.path} was started while it is running")
+        self.activation = msg.activation
+        self.state = SupervisorState.RUNNING
+        self._running.clear()
+        if self._interp is None:
+            out: Outcome | None = Outcome(True)
+        else:
+            self._st = self._interp.new_state()  # a fresh term each time the group starts
+            out = self._interp.start(self._st, 0, msg.value)
+        if out is None:
+            return Started(self.path)
+        self._end(out)
+        return Ended(self.path, int(out.ok), out.value, out.reason)
+
+    def _stop(self) -> Stopped:
+        if self.state is SupervisorState.RUNNING:
+            if self._interp is not None and self._st is not None:
+                self._interp.abort(self._st, 0)
+            self.state = SupervisorState.STOPPED
+        return Stopped(self.path)
+
+    # ------------------------------------------------------------ term callbacks
+    def _local(self, node: int) -> str:
+        assert self.term is not None
+        return self.term.leaf_child[node]
+
+    def _start_leaf(self, node: int, value: str) -> Outcome | None:
+        child = self.children[self._local(node)]
+        if child.path in self._running:
+            raise ConcurrentUse(
+                f"{self.path}: the term starts {child.path} while it is already running "
+                "(the concurrent-use check reports this; a spec that has it cannot run)"
+            )
+        self._activate(node, True)
+        self.transport.trace(EventKind.START, child.path)
+        act = self._activations.get(child.path, 0) + 1
+        self._activations[child.path] = act
+        reply = self.transport.request(child.path, Start(child.path, act, value))
+        if isinstance(reply, Ended):
+            self._activate(node, False)
+            return Outcome(bool(reply.ok), reply.value, reply.reason)
+        self._running[child.path] = (node, act)
+        return None
+
+    def _stop_leaf(self, node: int) -> None:
+        child = self.children[self._local(node)]
+        self._running.pop(child.path, None)
+        reply = self.transport.request(child.path, Stop(child.path))
+        note = reply.note if isinstance(reply, Stopped) else ""
+        self.transport.trace(EventKind.STOP, child.path, note=note)
+        self._activate(node, False)
+
+    def _deactivate(self, node: int) -> None:
+        self._activate(node, False)
+
+    def _activate(self, node: int, active: bool) -> None:
+        assert self.term is not None
+        local = self.term.leaf_child[node]
+        for label in self.term.leaf_labels[node]:
+            self.transport.set_active(self.sets[(local, label)], active)
+
+    def _end(self, out: Outcome) -> None:
+        self.state = SupervisorState.ENDED
+        kind = EventKind.DONE if out.ok else EventKind.FAIL
+        self.transport.trace(kind, self.path, reason=out.reason, value=out.value if out.ok else "")
+
+    # ------------------------------------------------------------ introspection
+    def running_children(self) -> frozenset[str]:
+        return frozenset(self._running)

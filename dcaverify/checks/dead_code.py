@@ -1,0 +1,47 @@
+"""Dead code (``shared/dca-language.md`` §4.6): an instantiated process that is never
+started on any run (no ``start(x)`` in the LTS). Reported as ``warn``: the spec is
+still correct, but part of it never runs.
+
+Only the topmost never-started instance of a subtree is reported (its descendants cannot
+start either; the message counts them). On a partial LTS an instance may start beyond
+the state limit, so the warning says so.
+"""
+
+from __future__ import annotations
+
+from dcaverify.checks._support import PARTIAL, partial_pass, result
+from dcaverify.verdict import CheckName, CheckResult, Status
+from semantics.lts import LabelKind, Lts
+from semantics.model import Model
+
+__all__ = ["check_dead_code"]
+
+
+def check_dead_code(model: Model, lts: Lts) -> list[CheckResult]:
+    """Instances below the root that no transition starts; see the module docstring."""
+    started = {t.label.instance for t in lts.transitions if t.label.kind is LabelKind.START}
+    results: list[CheckResult] = []
+
+    def visit(path: str) -> None:
+        if path not in started:
+            below = len(model.descendants(path)) - 1
+            inst = model.instances[path]
+            parent = inst.parent
+            msg = f"`{path}` ({inst.type_name}) is never started on any run"
+            if below:
+                msg += f", nor the {below} instance{'s' if below > 1 else ''} below it"
+            if parent is not None:
+                msg += f"; the event actions of `{parent}` never reach it"
+            if not lts.complete:
+                msg += f" ({PARTIAL})"
+            results.append(result(model, lts, CheckName.DEAD_CODE, Status.WARN, path, msg, None, [inst.span]))
+            return
+        for child in model.instances[path].children:
+            visit(child)
+
+    visit(lts.root)
+    if not results:
+        return [
+            partial_pass(model, lts, CheckName.DEAD_CODE, lts.root, "every instance is started on some run")
+        ]
+    return results

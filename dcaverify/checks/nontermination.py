@@ -1,0 +1,304 @@
+"""Non-termination (``shared/dca-language.md`` §4.6), both forms.
+
+**(a) the root can never end.** ``D`` is the set of reachable states from which no
+final state is reachable (backward reachability from the final states). ``D`` is
+closed under successors, so every run that enters it ends in a *bottom*: a dead end
+(a stuck configuration: a deadlock, or only ``runs forever`` controllers left) or a
+cycle (a non-trivial SCC of ``D``). The witness is the shortest trace to a bottom —
+for a cycle, a lasso — and the message says at which step the root's fate was sealed
+(the first state of ``D`` on the trace), which controllers are still running and why
+none of them can end.
+
+**(b) a weakly fair run never ends the root** although it could still end. Fair runs
+are defined in :mod:`dcaverify.checks._support`: the infinite runs that take every
+``done(x)`` of a ``terminates`` controller that stays enabled, and the runs that stay
+for ever in a *quiescent* stable configuration — one where no such ``done(x)`` is
+enabled (only ``may terminate`` / ``may fail`` / ``runs forever`` controllers can act,
+and none has to). Seeds are the fair SCCs and quiescent states outside ``D``; the
+witness is a lasso through a fair cycle, or the trace to the quiescent state.
+
+**Intended non-termination.** ``properties { runs forever; }`` in a group declares
+that the group running for ever is intended (``Model.runs_forever``). A bottom or seed
+is *explained* when a declared group is running throughout it (in the dead end or
+quiescent state; in every state of the cycle). Since a group runs only while its
+parent does, this covers a declaration on the group whose term never ends, on any of
+its ancestors up to the root, and on a descendant that is the cause (the motion
+controller that runs throughout). A finding is ``warn`` with ``intended=True`` when
+every bottom (resp. seed) it stands for is explained, and ``fail`` otherwise; when
+both kinds exist, both are reported, so the report separates what is intended from
+what is a defect. Deadlocks are bottoms too (the root cannot end); the deadlock check
+reports them in addition, with the blocked port.
+
+On a partial LTS, form (a) cannot be decided (unexplored states look stuck), and only
+the fair cycles found are reported, with a ``warn`` saying the result is partial.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+from dcaverify.checks._support import (
+    PARTIAL,
+    Analysis,
+    Witness,
+    analysis,
+    bfs_path,
+    fair_cycle,
+    fair_events,
+    pos_span,
+    recurrences,
+    result,
+    sccs,
+    unfair_obligations,
+    why_running,
+)
+from dcaverify.verdict import CheckName, CheckResult, Status
+from semantics.lts import Label, Lts
+from semantics.model import Kind, Model
+from semantics.span import Span
+from semantics.syntax import RunsForever
+
+__all__ = ["check_nontermination"]
+
+_ALL = lambda _ti: True  # noqa: E731
+
+
+def _declared(model: Model, root: str) -> frozenset[str]:
+    below = set(model.descendants(root))
+    return frozenset(g for g in model.runs_forever if g in below)
+
+
+def _explained_by(lts: Lts, states: Iterable[int], declared: frozenset[str]) -> list[str]:
+    """Declared groups running in every one of ``states``."""
+    common = set(declared)
+    for s in states:
+        common &= lts.states[s].running
+        if not common:
+            break
+    return sorted(common, key=lambda g: (g.count("."), g))
+
+
+def _describe_running(model: Model, lts: Lts, states: Iterable[int]) -> str:
+    """The controllers running throughout ``states`` and why they do not end."""
+    common: set[str] | None = None
+    for s in states:
+        running = {p for p in lts.states[s].running if model.instances[p].kind is Kind.CONTROLLER}
+        common = running if common is None else common & running
+    if not common:
+        return ""
+    stable = next((s for s in states if lts.states[s].stable), None)
+    ref = stable if stable is not None else next(iter(states))
+    parts = [f"`{c}` ({why_running(model, lts, ref, c)})" for c in sorted(common)]
+    return "still running: " + ", ".join(parts)
+
+
+def _recurrence_note(model: Model, lts: Lts, comp: Iterable[int]) -> tuple[str, list[Span | None]]:
+    groups = set.intersection(*(set(lts.states[s].running) for s in comp))
+    notes: list[str] = []
+    spans: list[Span | None] = []
+    for g in sorted(groups):
+        if model.instances[g].kind is not Kind.GROUP:
+            continue
+        for rec in recurrences(model.term_of(g)):
+            pos = model.positions[rec.pos] if rec.pos < len(model.positions) else None
+            text = pos.text if pos is not None else ":;"
+            notes.append(f"`{text}` in `{g}` starts again each time its right side ends")
+            spans.append(pos_span(model, rec.pos))
+    return ("; ".join(notes), spans)
+
+
+def _sealed_at(an: Analysis, path: list[int], doomed: frozenset[int]) -> int:
+    """How many steps of ``path`` happen before the first state of ``doomed``."""
+    trans = an.lts.transitions
+    if an.lts.initial in doomed:
+        return 0
+    for k, ti in enumerate(path):
+        if trans[ti].dst in doomed:
+            return k + 1
+    return len(path)
+
+
+def _any_cycle(lts: Lts, comp: frozenset[int], entry: int) -> list[int]:
+    inside = lambda ti: lts.transitions[ti].dst in comp  # noqa: E731
+    return bfs_path(lts, entry, lambda s: s == entry, inside, within=comp, nonempty=True) or []
+
+
+def check_nontermination(model: Model, lts: Lts) -> list[CheckResult]:
+    """Both forms of non-termination for ``lts``; see the module docstring."""
+    an = analysis(lts)
+    root = lts.root
+    declared = _declared(model, root)
+    fair = fair_events(model, root)
+    results: list[CheckResult] = []
+    doomed: frozenset[int] = frozenset()
+
+    if lts.complete:
+        doomed = frozenset(range(lts.n_states)) - an.can_end
+    if doomed:
+        results.extend(_form_a(model, lts, an, doomed, declared))
+
+    results.extend(_form_b(model, lts, an, doomed, declared, fair))
+
+    if not results:
+        if lts.complete:
+            results.append(
+                result(
+                    model,
+                    lts,
+                    CheckName.NON_TERMINATION,
+                    Status.PASS,
+                    root,
+                    f"`{root}` can end from every reachable configuration, and every weakly fair run ends it",
+                )
+            )
+        else:
+            results.append(
+                result(
+                    model,
+                    lts,
+                    CheckName.NON_TERMINATION,
+                    Status.WARN,
+                    root,
+                    f"{PARTIAL}: no weakly fair cycle that never ends `{root}` in the explored part",
+                )
+            )
+    elif not lts.complete:
+        results.append(
+            result(model, lts, CheckName.NON_TERMINATION, Status.WARN, root, f"{PARTIAL}: more may exist")
+        )
+    return results
+
+
+def _form_a(
+    model: Model, lts: Lts, an: Analysis, doomed: frozenset[int], declared: frozenset[str]
+) -> list[CheckResult]:
+    root = lts.root
+    dist, _ = an.bfs
+    # Bottoms: dead ends and cycles of the doomed region.
+    bottoms: list[tuple[int, frozenset[int], bool]] = []  # (entry, states, is_cycle)
+    for s in sorted(doomed & an.dead_ends):
+        bottoms.append((s, frozenset([s]), False))
+    for comp in sccs(lts, _ALL, doomed):
+        entry = an.nearest(comp)
+        if entry is not None:
+            bottoms.append((entry, comp, True))
+    out: list[CheckResult] = []
+    for want_intended in (False, True):
+        chosen = [b for b in bottoms if bool(_explained_by(lts, b[1], declared)) == want_intended]
+        if not chosen:
+            continue
+        entry, comp, is_cycle = min(chosen, key=lambda b: (dist[b[0]], b[0]))
+        path = an.path_to(entry)
+        cycle = _any_cycle(lts, comp, entry) if is_cycle else []
+        sealed = _sealed_at(an, path, doomed)
+        when = "on any run" if sealed == 0 else f"after step {sealed} of the witness"
+        msg = f"`{root}` can never end {when}"
+        spans: list[Span | None] = []
+        if is_cycle:
+            note, spans = _recurrence_note(model, lts, comp)
+            msg += ": the run cycles for ever" + (f" ({note})" if note else "")
+        else:
+            info = lts.states[entry]
+            msg += ": it gets stuck" if info.blocked else ": nothing more can happen"
+        running = _describe_running(model, lts, comp)
+        if running:
+            msg += f"; {running}"
+        status = Status.FAIL
+        if want_intended:
+            groups = _explained_by(lts, comp, declared)
+            msg += f"; declared intended: {', '.join(f'`{g}`' for g in groups)} `runs forever`"
+            status = Status.WARN
+            spans.extend(_declaration_spans(model, groups))
+        out.append(
+            result(
+                model,
+                lts,
+                CheckName.NON_TERMINATION,
+                status,
+                root,
+                msg,
+                Witness(tuple(path), tuple(cycle)),
+                spans,
+                intended=want_intended,
+            )
+        )
+    return out
+
+
+def _form_b(
+    model: Model,
+    lts: Lts,
+    an: Analysis,
+    doomed: frozenset[int],
+    declared: frozenset[str],
+    fair: frozenset[Label],
+) -> list[CheckResult]:
+    root = lts.root
+    dist, _ = an.bfs
+    seeds: list[tuple[int, frozenset[int], bool]] = []
+    for s, info in enumerate(lts.states):
+        if s in doomed or not info.stable or info.root.ended or s in an.dead_ends:
+            continue
+        if not (an.enabled_done[s] & fair):
+            seeds.append((s, frozenset([s]), False))
+    scope = None if not doomed else frozenset(range(lts.n_states)) - doomed
+    for comp in sccs(lts, _ALL, scope):
+        if unfair_obligations(lts, comp, _ALL, fair):
+            continue
+        entry = an.nearest(comp)
+        if entry is not None:
+            seeds.append((entry, comp, True))
+    out: list[CheckResult] = []
+    for want_intended in (False, True):
+        chosen = [b for b in seeds if bool(_explained_by(lts, b[1], declared)) == want_intended]
+        if not chosen:
+            continue
+        entry, comp, is_cycle = min(chosen, key=lambda b: (dist[b[0]], b[0]))
+        path = an.path_to(entry)
+        spans: list[Span | None] = []
+        if is_cycle:
+            cycle = fair_cycle(lts, comp, entry, _ALL, fair)
+            note, spans = _recurrence_note(model, lts, comp)
+            msg = (
+                f"`{root}` may never end: the cycle of this witness repeats for ever on a weakly fair run"
+                + (f" ({note})" if note else "")
+            )
+        else:
+            cycle = []
+            msg = (
+                f"`{root}` may never end: in the last configuration of this witness no controller that "
+                f"`terminates` can end, so nothing has to happen"
+            )
+            running = _describe_running(model, lts, comp)
+            if running:
+                msg += f"; {running}"
+        msg += f" (though `{root}` could still end from there)"
+        status = Status.FAIL
+        if want_intended:
+            groups = _explained_by(lts, comp, declared)
+            msg += f"; declared intended: {', '.join(f'`{g}`' for g in groups)} `runs forever`"
+            status = Status.WARN
+            spans.extend(_declaration_spans(model, groups))
+        out.append(
+            result(
+                model,
+                lts,
+                CheckName.NON_TERMINATION,
+                status,
+                root,
+                msg,
+                Witness(tuple(path), tuple(cycle)),
+                spans,
+                intended=want_intended,
+            )
+        )
+    return out
+
+
+def _declaration_spans(model: Model, groups: list[str]) -> list[Span | None]:
+    """Where the `runs forever` declarations of ``groups`` are written."""
+    spans: list[Span | None] = []
+    for p in model.properties:
+        if p.group in groups and isinstance(p.decl.prop, RunsForever):
+            spans.append(p.decl.span)
+    return spans

@@ -1,0 +1,307 @@
+"""Preemption (``shared/dca-language.md`` §4.6): for each ``P # Q``, which side can win.
+
+One result per ``#`` composite of every group instance below the root (the term of a
+group *type* is shared by its instances, so the subject is ``instance: text``):
+
+* ``pass`` — both sides win on some run (a race, as ``hit # motion`` with a motion that
+  can also finish);
+* ``warn`` — a side never wins because it **cannot end by itself**: every way it could
+  end is ruled out by the declarations (it ``runs forever``, or is built of such parts,
+  or repeats with ``:;`` and cannot fail). This is the paper's idiom — an activity that
+  runs until a detector preempts it — and is reported so that the author sees it, not
+  as a defect. Also ``warn``: a composite that is never reached, or a side that never
+  even starts (the other ends at once); those are dead code;
+* ``fail`` — a side never wins although its declarations let it end: on every run the
+  other side ends first, or it is blocked (an unfed input it ``needs``). That is usually
+  a bug. The witness is the shortest run on which the other side wins.
+
+*Can end by itself* is decided on the term, from the declarations alone: a controller
+can end ✓ if its type can terminate and ✗ if it ``may fail``; ``P , Q`` ends when both
+do, ``P ; Q`` when P ends and then Q does, ``P : Q`` when P fails or P succeeds and Q
+ends, ``P # Q`` when either side ends, ``P :; Q`` only when P fails.
+
+**The winner/loser rule**, checked on every decision (:attr:`semantics.lts.Lts.preemptions`):
+after the winner's last instance ends in the reaction chain, each instance of the losing
+side that is running is stopped before the chain returns to a stable configuration and
+before the group or one of its ancestors ends; between the decision and its ``stop``, the
+loser does nothing else (no ``start``, ``done`` or ``fail``), and stops come in post-order
+(a group after its running children). A violation is a ``fail`` with the shortest trace
+through the offending chain. The explorer satisfies it by construction; the check is the
+specification a distributed runtime is tested against.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from dcaverify.checks._support import (
+    PARTIAL,
+    Analysis,
+    Witness,
+    analysis,
+    leaves,
+    nodes,
+    pos_span,
+    position,
+    result,
+)
+from dcaverify.verdict import CheckName, CheckResult, Status
+from semantics.lts import LabelKind, Lts, Preemption, Side
+from semantics.model import Bin, Kind, Leaf, Model, TermNode
+from semantics.syntax import Op
+
+__all__ = ["can_end", "check_preemption", "rule_violations"]
+
+
+@dataclass(frozen=True)
+class _Ends:
+    ok: bool
+    fail: bool
+
+    @property
+    def any(self) -> bool:
+        return self.ok or self.fail
+
+
+def can_end(model: Model, group: str, node: TermNode | None) -> tuple[bool, bool]:
+    """``(can end ✓, can end ✗)`` of ``node`` in the term of group instance ``group``, by the
+    declarations alone (see the module docstring)."""
+    e = _can_end(model, group, node)
+    return e.ok, e.fail
+
+
+def _can_end(model: Model, group: str, node: TermNode | None) -> _Ends:
+    if node is None:
+        return _Ends(True, False)
+    if isinstance(node, Leaf):
+        path = f"{group}.{node.child}"
+        inst = model.instances[path]
+        if inst.kind is Kind.CONTROLLER:
+            ct = model.controller_type_of(path)
+            return _Ends(ct.can_terminate, ct.may_fail)
+        return _can_end(model, path, model.term_of(path))
+    p, q = _can_end(model, group, node.left), _can_end(model, group, node.right)
+    if node.op is Op.PAR:
+        return _Ends(p.ok and q.ok, (p.fail and q.any) or (q.fail and p.any))
+    if node.op is Op.SEQ:
+        return _Ends(p.any and q.ok, p.any and q.fail)
+    if node.op is Op.COND:
+        return _Ends(p.ok and q.ok, p.fail or (p.ok and q.fail))
+    if node.op is Op.DIS:
+        return _Ends(p.ok or q.ok, p.fail or q.fail)
+    return _Ends(False, p.fail)  # Op.REC: never ends ✓; ends ✗ when P fails
+
+
+def _text(model: Model, node: TermNode) -> str:
+    p = position(model, node.pos)
+    return p.text if p is not None else "?"
+
+
+def _side_instances(model: Model, group: str, node: TermNode) -> set[str]:
+    out: set[str] = set()
+    for leaf in leaves(node):
+        out.update(model.descendants(f"{group}.{leaf.child}"))
+    return out
+
+
+def _chain(lts: Lts, first: int) -> list[int]:
+    """The transitions of the reaction chain that begins with transition ``first``."""
+    chain = [first]
+    cur = lts.transitions[first].dst
+    seen = {cur}
+    while not lts.states[cur].stable and lts.out[cur]:
+        ti = lts.out[cur][0]
+        chain.append(ti)
+        cur = lts.transitions[ti].dst
+        if cur in seen:
+            break
+        seen.add(cur)
+    return chain
+
+
+def rule_violations(model: Model, lts: Lts, pre: Preemption, bin_node: Bin) -> list[str]:
+    """What breaks the winner/loser rule in the chain of decision ``pre`` (empty: it holds)."""
+    win_node = bin_node.left if pre.winner is Side.LEFT else bin_node.right
+    lose_node = bin_node.right if pre.winner is Side.LEFT else bin_node.left
+    winners = _side_instances(model, pre.group, win_node)
+    losers = _side_instances(model, pre.group, lose_node) - winners
+    win_children = {f"{pre.group}.{leaf.child}" for leaf in leaves(win_node)}
+    chain = _chain(lts, pre.transition)
+    labels = [lts.transitions[ti].label for ti in chain]
+    first_stop = next(
+        (k for k, lab in enumerate(labels) if lab.kind is LabelKind.STOP and lab.instance in losers),
+        len(labels),
+    )
+    decision = 0
+    for k in range(first_stop):
+        lab = labels[k]
+        if lab.kind in (LabelKind.DONE, LabelKind.FAIL) and lab.instance in win_children:
+            decision = k
+    running = set(lts.states[lts.transitions[chain[decision]].src].running)
+    lab0 = labels[decision]
+    if lab0.kind is not LabelKind.START:
+        running.discard(lab0.instance)
+    must_stop = {x for x in losers & running}
+    ancestors = set()
+    g: str | None = pre.group
+    while g is not None:
+        ancestors.add(g)
+        g = model.instances[g].parent
+    problems: list[str] = []
+    stopped: set[str] = set()
+    for k in range(decision + 1, len(labels)):
+        lab = labels[k]
+        x = lab.instance
+        if not (must_stop - stopped):
+            break
+        if lab.kind is LabelKind.STOP and x in must_stop:
+            below = {d for d in model.descendants(x) if d != x} & must_stop
+            if below - stopped:
+                problems.append(
+                    f"`{x}` is stopped before {', '.join(f'`{d}`' for d in sorted(below - stopped))}"
+                )
+            stopped.add(x)
+        elif x in losers:
+            problems.append(f"`{lab}` of the losing side happens after the decision, before it is stopped")
+        elif lab.kind in (LabelKind.DONE, LabelKind.FAIL) and x in ancestors:
+            problems.append(f"`{lab}` ends the composite's group before the losing side is stopped")
+    left = must_stop - stopped
+    if left:
+        problems.append(
+            f"{', '.join(f'`{x}`' for x in sorted(left))} of the losing side "
+            f"{'is' if len(left) == 1 else 'are'} never stopped"
+        )
+    return problems
+
+
+def check_preemption(model: Model, lts: Lts) -> list[CheckResult]:
+    """One verdict per ``#`` composite; see the module docstring."""
+    an = analysis(lts)
+    trans = lts.transitions
+    started_at: dict[tuple[str, int], list[int]] = {}  # (parent group, leaf pos) -> start transitions
+    for ti, t in enumerate(trans):
+        if t.label.kind is LabelKind.START and t.pos is not None and t.label.instance in model.instances:
+            parent = model.instances[t.label.instance].parent
+            if parent is not None:
+                started_at.setdefault((parent, t.pos), []).append(ti)
+    decisions: dict[tuple[str, int], list[Preemption]] = {}
+    for pre in lts.preemptions:
+        decisions.setdefault((pre.group, pre.pos), []).append(pre)
+
+    results: list[CheckResult] = []
+    for g in model.descendants(lts.root):
+        if model.instances[g].kind is not Kind.GROUP:
+            continue
+        term = model.term_of(g)
+        if term is None:
+            continue
+        for node in nodes(term):
+            if isinstance(node, Bin) and node.op is Op.DIS:
+                results.extend(_one(model, lts, an, g, node, started_at, decisions.get((g, node.pos), [])))
+    if not results:
+        return [
+            result(model, lts, CheckName.PREEMPTION, Status.PASS, lts.root, "no `#` composite in the spec")
+        ]
+    return results
+
+
+def _one(
+    model: Model,
+    lts: Lts,
+    an: Analysis,
+    g: str,
+    node: Bin,
+    started_at: dict[tuple[str, int], list[int]],
+    decided: list[Preemption],
+) -> list[CheckResult]:
+    subject = f"{g}: {_text(model, node)}"
+    span = pos_span(model, node.pos)
+    sides = {Side.LEFT: node.left, Side.RIGHT: node.right}
+
+    def starts(n: TermNode) -> list[int]:
+        return [ti for leaf in leaves(n) for ti in started_at.get((g, leaf.pos), [])]
+
+    if not starts(node):
+        msg = f"`{_text(model, node)}` in `{g}` is never reached on any run"
+        if not lts.complete:
+            msg += f" ({PARTIAL})"
+        return [result(model, lts, CheckName.PREEMPTION, Status.WARN, subject, msg, None, [span])]
+
+    out: list[CheckResult] = []
+    # The winner/loser rule on every decision.
+    for pre in sorted(decided, key=lambda p: (an.bfs[0][lts.transitions[p.transition].src], p.transition)):
+        problems = rule_violations(model, lts, pre, node)
+        if problems:
+            chain = _chain(lts, pre.transition)
+            path = [*an.path_to(lts.transitions[pre.transition].src), *chain]
+            out.append(
+                result(
+                    model,
+                    lts,
+                    CheckName.PREEMPTION,
+                    Status.FAIL,
+                    subject,
+                    f"the winner/loser rule is broken when the {pre.winner.value} side wins: "
+                    + "; ".join(problems),
+                    Witness(tuple(path)),
+                    [span],
+                )
+            )
+            break
+
+    won = {p.winner for p in decided}
+    if won == {Side.LEFT, Side.RIGHT}:
+        if not out:
+            out.append(
+                result(
+                    model,
+                    lts,
+                    CheckName.PREEMPTION,
+                    Status.PASS,
+                    subject,
+                    f"either side can win (left `{_text(model, node.left)}`, "
+                    f"right `{_text(model, node.right)}`); "
+                    f"the loser is stopped at once in all {len(decided)} decisions",
+                    None,
+                    [span],
+                )
+            )
+        return out
+
+    for side in (Side.LEFT, Side.RIGHT):
+        if side in won:
+            continue
+        n = sides[side]
+        other = Side.RIGHT if side is Side.LEFT else Side.LEFT
+        text, other_text = _text(model, n), _text(model, sides[other])
+        side_span = pos_span(model, n.pos)
+        wins_other = [p for p in decided if p.winner is other]
+        witness = None
+        if wins_other:
+            first = min(
+                wins_other, key=lambda p: (an.bfs[0][lts.transitions[p.transition].src], p.transition)
+            )
+            witness = Witness(
+                tuple([*an.path_to(lts.transitions[first.transition].src), *_chain(lts, first.transition)])
+            )
+        if not starts(n):
+            status = Status.WARN
+            msg = f"the {side.value} side `{text}` never starts: `{other_text}` always ends at once"
+        elif not _can_end(model, g, n).any:
+            status = Status.WARN
+            msg = (
+                f"the {side.value} side `{text}` never wins: it cannot end by itself, so it only ever ends "
+                f"when `{other_text}` preempts it"
+            )
+        else:
+            status = Status.FAIL if lts.complete else Status.WARN
+            msg = (
+                f"the {side.value} side `{text}` never wins, although it can end by itself: "
+                f"on every run `{other_text}` ends first or it never can"
+            )
+            if not lts.complete:
+                msg += f" ({PARTIAL})"
+        if not wins_other:
+            msg += f"; neither side ever wins, so `{_text(model, node)}` never ends"
+        out.append(result(model, lts, CheckName.PREEMPTION, status, subject, msg, witness, [side_span, span]))
+    return out

@@ -1,0 +1,169 @@
+"""User properties: the ``properties`` sections of a spec, checked on the LTS.
+
+Each property of a group below the root gives one result (``subject``: its name, or
+its text when unnamed):
+
+* ``never F`` / ``always F`` — ``fail`` with the shortest trace to a reachable stable
+  configuration where F holds (resp. fails);
+* ``E2 only after E1`` — ``fail`` with the shortest trace that does E2 before any E1;
+* ``after E1 eventually E2`` — under weak fairness; ``fail`` with the shortest trace that
+  does E1 and then, without E2, reaches a dead end, a quiescent configuration (nothing has
+  to happen), or a fair cycle (a lasso);
+* ``formula "…"`` — a formula of :mod:`dcaverify.logic`, relative paths resolved as
+  :mod:`dcaverify.logic.patterns` says; ``fail`` with the counterexample of
+  :func:`dcaverify.logic.checker.counterexample` (possibly empty: then the message says
+  that no single finite trace shows it). A formula that does not parse, or names no
+  instance, is a ``fail`` located at the offending text (:func:`formula_diagnostics` gives
+  the same as diagnostics, for the front end's report).
+
+The pattern checks are the direct algorithms of :mod:`dcaverify.logic.patterns`; their
+translations into the logic agree with them (tested). On a partial LTS a violation found
+is real (``fail``); "holds" becomes ``warn`` (partial), and formulas always ``warn``.
+"""
+
+from __future__ import annotations
+
+from dcaverify.checks._support import PARTIAL, Witness, fair_events, result
+from dcaverify.logic import patterns as pat
+from dcaverify.logic.checker import ModelChecker, counterexample, glob_regex
+from dcaverify.logic.parser import FormulaError, Origin, parse_formula
+from dcaverify.logic.syntax import Formula
+from dcaverify.verdict import CheckName, CheckResult, Status
+from semantics import syntax as ast
+from semantics.diagnostics import Diagnostic, error
+from semantics.lts import Lts
+from semantics.model import Model, PropertyDecl
+
+__all__ = ["check_properties", "compile_formula", "formula_diagnostics"]
+
+
+def _subject(p: PropertyDecl) -> str:
+    name = p.decl.name.name if p.decl.name is not None else pat.show_property(p.decl.prop)
+    return f"{p.group}: {name}"
+
+
+def compile_formula(model: Model, p: PropertyDecl, root: str) -> Formula:
+    """The absolute formula of a ``formula "…"`` property; raises :class:`FormulaError` (located)
+    when it does not parse or a pattern names no instance of the model."""
+    prop = p.decl.prop
+    assert isinstance(prop, ast.Formula)
+    sp = prop.text.span
+    origin = Origin(sp.file, sp.line, sp.column + 1)  # after the opening quote
+    f = pat.resolve(parse_formula(prop.text.value, origin), p.group, root)
+    names = list(model.instances)
+    for pattern, node in pat.patterns_of(f):
+        rx = glob_regex(pattern)
+        if not any(rx.fullmatch(n) for n in names):
+            raise FormulaError(
+                f"`{pattern}` names no instance of the spec",
+                node.span,
+                f"paths are relative to `{p.group}`; write e.g. `{p.group}.…` in full, or use `*`",
+            )
+    return f
+
+
+def formula_diagnostics(model: Model) -> list[Diagnostic]:
+    """E0211 / E0210 diagnostics for the ``formula "…"`` properties that cannot be checked."""
+    out: list[Diagnostic] = []
+    for p in model.properties:
+        if not isinstance(p.decl.prop, ast.Formula):
+            continue
+        root = p.group.split(".")[0]
+        try:
+            compile_formula(model, p, root)
+        except FormulaError as e:
+            code = "E0210" if "names no instance" in e.message else "E0211"
+            out.append(error(code, e.message, e.span, e.hint))
+    return out
+
+
+def check_properties(model: Model, lts: Lts) -> list[CheckResult]:
+    """Every property of a group below ``lts.root``; none declared: no result."""
+    below = set(model.descendants(lts.root))
+    results: list[CheckResult] = []
+    for p in model.properties:
+        if p.group in below and not isinstance(p.decl.prop, ast.RunsForever):
+            results.append(_check_one(model, lts, p))
+    return results
+
+
+def _check_one(model: Model, lts: Lts, p: PropertyDecl) -> CheckResult:
+    prop = p.decl.prop
+    subject = _subject(p)
+    where = [p.decl.span]
+    text = pat.show_property(prop)
+
+    def verdict(witness: Witness | None, broken: str, holds: str) -> CheckResult:
+        if witness is not None:
+            return result(model, lts, CheckName.PROPERTY, Status.FAIL, subject, broken, witness, where)
+        if not lts.complete:
+            return result(
+                model,
+                lts,
+                CheckName.PROPERTY,
+                Status.WARN,
+                subject,
+                f"{PARTIAL}: {holds} in the explored part",
+                None,
+                where,
+            )
+        return result(model, lts, CheckName.PROPERTY, Status.PASS, subject, holds, None, where)
+
+    if isinstance(prop, ast.Never):
+        bad = pat.state_predicate(prop.formula, p.group)
+        w = pat.check_state_invariant(lts, bad)
+        return verdict(
+            w, f"`{text}` is violated: the witness reaches a configuration where it holds", f"`{text}` holds"
+        )
+    if isinstance(prop, ast.Always):
+        good = pat.state_predicate(prop.formula, p.group)
+        w = pat.check_state_invariant(lts, lambda st: not good(st))
+        return verdict(
+            w, f"`{text}` is violated: the witness reaches a configuration where it fails", f"`{text}` holds"
+        )
+    if isinstance(prop, ast.Precedence):
+        ev, after = pat.event_label(prop.event, p.group), pat.event_label(prop.after, p.group)
+        w = pat.check_precedence(lts, ev, after)
+        return verdict(w, f"`{text}` is violated: `{ev}` happens before any `{after}`", f"`{text}` holds")
+    if isinstance(prop, ast.Response):
+        trig, resp = pat.event_label(prop.trigger, p.group), pat.event_label(prop.response, p.group)
+        w = pat.check_response(lts, trig, resp, fair_events(model, lts.root))
+        how = ""
+        if w is not None:
+            how = (
+                "it then runs for ever (the cycle repeats) without it"
+                if w.cycle
+                else "the run then stops without it, or may wait for ever"
+            )
+        return verdict(
+            w,
+            f"`{text}` is violated: after `{trig}`, `{resp}` need not come: {how}",
+            f"`{text}` holds (under weak fairness)",
+        )
+    assert isinstance(prop, ast.Formula)
+    try:
+        f = compile_formula(model, p, lts.root)
+    except FormulaError as e:
+        msg = f"cannot check `{text}`: {e.message}" + (f" (hint: {e.hint})" if e.hint else "")
+        return result(model, lts, CheckName.PROPERTY, Status.FAIL, subject, msg, None, [e.span, *where])
+    mc = ModelChecker(lts)
+    if mc.holds(f):
+        if not lts.complete:
+            return result(
+                model,
+                lts,
+                CheckName.PROPERTY,
+                Status.WARN,
+                subject,
+                f"{PARTIAL}: the formula holds on the explored part",
+                None,
+                where,
+            )
+        return result(model, lts, CheckName.PROPERTY, Status.PASS, subject, "the formula holds", None, where)
+    path = counterexample(mc, f)
+    msg = "the formula fails in the initial state"
+    msg += ": the witness leads to where it breaks" if path else " (no single finite trace shows it)"
+    status = Status.FAIL if lts.complete else Status.WARN
+    if not lts.complete:
+        msg = f"{PARTIAL}: {msg}"
+    return result(model, lts, CheckName.PROPERTY, status, subject, msg, Witness(tuple(path)), where)

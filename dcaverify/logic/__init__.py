@@ -1,0 +1,13 @@
+"""The verifier's temporal logic: syntax, parser (``formula.lark``), model checker, patterns.
+
+* :mod:`dcaverify.logic.syntax`   — action, regular and state formulas (frozen);
+* :mod:`dcaverify.logic.parser`   — ``parse_formula(text, origin) -> Formula``, located errors;
+* :mod:`dcaverify.logic.checker`  — ``ModelChecker(lts).sat(f)``, ``counterexample``;
+* :mod:`dcaverify.logic.patterns` — the spec's property patterns: translations and direct checks.
+"""
+
+from dcaverify.logic.checker import ModelChecker, counterexample
+from dcaverify.logic.parser import FormulaError, Origin, parse_formula
+from dcaverify.logic.syntax import show
+
+__all__ = ["FormulaError", "ModelChecker", "Origin", "counterexample", "parse_formula", "show"]

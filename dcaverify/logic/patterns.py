@@ -1,0 +1,385 @@
+"""The property patterns of a spec, in the logic and checked directly.
+
+A spec states properties in a group's ``properties`` section (``semantics.syntax``); their
+instance paths are relative to that group. Each pattern has a translation into the
+logic of :mod:`dcaverify.logic.syntax` and a direct, linear-time check that also builds
+the shortest witness; the tests check that both agree on random specs.
+
+Translations (``G`` is the declaring group; ``F`` a state formula over ``running``):
+
+========================  ==============================================================
+``never F``               ``[true*] (stable => !F)``
+``always F``              ``[true*] (stable => F)``
+``E2 only after E1``      ``[(!E1)* . E2] false``
+``after E1 eventually E2`` ``[true* . E1] !V`` — V: "some fair maximal run avoids E2"
+========================  ==============================================================
+
+``never``/``always`` speak of the reachable **stable** configurations (inside a
+reaction chain a supervisor is between two commands). For response, a maximal run
+after E1 avoids E2 when it reaches a dead end (the root ended, or nothing can happen),
+stays for ever in a *quiescent* stable configuration (no controller that ``terminates``
+can do ``done``: nothing has to happen), or is infinite and weakly fair
+(:mod:`dcaverify.checks._support`)::
+
+    V = (mu W. [true]false || Q || <!E2>W) || Fair
+    Q = stable && [e1]false && … && [en]false          (e1 … en: the fair done events)
+    Fair = nu Z. (<!E2>Z) && ⋀_i mu Y. (<!E2 && ei>Z || (stable && [ei]false && <!E2>Z) || <!E2>Y)
+
+``Fair`` is the standard fixpoint for a generalised Büchi condition (Emerson & Lei,
+*Efficient model checking in fragments of the propositional mu-calculus*, LICS 1986),
+one acceptance set per fair event (taken, or seen disabled in a stable state); it has
+alternation depth 2, which the checker evaluates by nested iteration. Without fairness
+(``fair=None``) the translation is the familiar alternation-free
+``[true* . E1] mu X. (<true>true && [!E2]X)``, where every infinite run counts.
+
+**Paths in formulas.** An instance pattern in a ``formula "…"`` is relative to the
+declaring group, like the paths of the other patterns, except that one starting with
+the root's name (``main`` or ``main.…``) is absolute; ``*`` matches any characters,
+dots included (``done(*)`` is any ``done`` below the group).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable
+
+from dcaverify.checks._support import (
+    Witness,
+    analysis,
+    backward_closure,
+    bfs_path,
+    fair_cycle,
+    sccs,
+    unfair_obligations,
+)
+from dcaverify.logic import syntax as s
+from semantics import syntax as ast
+from semantics.lts import Label, LabelKind, Lts, StateInfo
+
+__all__ = [
+    "check_precedence",
+    "check_response",
+    "check_state_invariant",
+    "event_label",
+    "invariant_formula",
+    "precedence_formula",
+    "resolve",
+    "resolve_pattern",
+    "response_formula",
+    "show_property",
+    "state_formula",
+    "state_predicate",
+]
+
+_TRUE = s.RAct(s.ATrue())
+
+
+# ------------------------------------------------------------ paths
+def resolve_pattern(pattern: str, group: str, root: str) -> str:
+    """The absolute pattern of ``pattern`` written in group ``group`` (see the module docstring)."""
+    if pattern == root or pattern.startswith(root + "."):
+        return pattern
+    return f"{group}.{pattern}"
+
+
+def _resolve_action(a: s.Action, group: str, root: str) -> s.Action:
+    if isinstance(a, s.ALabel):
+        return s.ALabel(a.kind, resolve_pattern(a.pattern, group, root), a.span)
+    if isinstance(a, s.ANot):
+        return s.ANot(_resolve_action(a.operand, group, root), a.span)
+    if isinstance(a, s.AAnd):
+        return s.AAnd(_resolve_action(a.left, group, root), _resolve_action(a.right, group, root), a.span)
+    if isinstance(a, s.AOr):
+        return s.AOr(_resolve_action(a.left, group, root), _resolve_action(a.right, group, root), a.span)
+    return a
+
+
+def _resolve_regex(r: s.Regex, group: str, root: str) -> s.Regex:
+    if isinstance(r, s.RAct):
+        return s.RAct(_resolve_action(r.action, group, root), r.span)
+    if isinstance(r, s.RSeq):
+        return s.RSeq(_resolve_regex(r.left, group, root), _resolve_regex(r.right, group, root), r.span)
+    if isinstance(r, s.RAlt):
+        return s.RAlt(_resolve_regex(r.left, group, root), _resolve_regex(r.right, group, root), r.span)
+    if isinstance(r, s.RStar):
+        return s.RStar(_resolve_regex(r.operand, group, root), r.span)
+    return s.RPlus(_resolve_regex(r.operand, group, root), r.span)
+
+
+def resolve(f: s.Formula, group: str, root: str) -> s.Formula:
+    """``f`` with every instance pattern made absolute."""
+    if isinstance(f, s.FRunning):
+        return s.FRunning(resolve_pattern(f.pattern, group, root), f.span)
+    if isinstance(f, s.FNot):
+        return s.FNot(resolve(f.operand, group, root), f.span)
+    if isinstance(f, (s.FAnd, s.FOr, s.FImplies)):
+        return type(f)(resolve(f.left, group, root), resolve(f.right, group, root), f.span)
+    if isinstance(f, (s.FBox, s.FDiamond)):
+        return type(f)(_resolve_regex(f.regex, group, root), resolve(f.operand, group, root), f.span)
+    if isinstance(f, (s.FMu, s.FNu)):
+        return type(f)(f.var, resolve(f.body, group, root), f.span)
+    return f
+
+
+def patterns_of(f: s.Formula) -> list[tuple[str, s.FRunning | s.ALabel]]:
+    """Every instance pattern in ``f`` with the node that holds it."""
+    out: list[tuple[str, s.FRunning | s.ALabel]] = []
+
+    def act(a: s.Action) -> None:
+        if isinstance(a, s.ALabel):
+            out.append((a.pattern, a))
+        elif isinstance(a, s.ANot):
+            act(a.operand)
+        elif isinstance(a, (s.AAnd, s.AOr)):
+            act(a.left)
+            act(a.right)
+
+    def rx(r: s.Regex) -> None:
+        if isinstance(r, s.RAct):
+            act(r.action)
+        elif isinstance(r, (s.RSeq, s.RAlt)):
+            rx(r.left)
+            rx(r.right)
+        else:
+            rx(r.operand)
+
+    def walk(g: s.Formula) -> None:
+        if isinstance(g, s.FRunning):
+            out.append((g.pattern, g))
+        elif isinstance(g, s.FNot):
+            walk(g.operand)
+        elif isinstance(g, (s.FAnd, s.FOr, s.FImplies)):
+            walk(g.left)
+            walk(g.right)
+        elif isinstance(g, (s.FBox, s.FDiamond)):
+            rx(g.regex)
+            walk(g.operand)
+        elif isinstance(g, (s.FMu, s.FNu)):
+            walk(g.body)
+
+    walk(f)
+    return out
+
+
+# ------------------------------------------------------------ printing the spec's properties
+def _show_path(p: ast.PathRef) -> str:
+    return ".".join(i.name for i in p.parts)
+
+
+def _show_state(f: ast.StateFormula, top: bool = True) -> str:
+    if isinstance(f, ast.Running):
+        return f"running({_show_path(f.path)})"
+    if isinstance(f, ast.Not):
+        return f"!{_show_state(f.operand, False)}"
+    text = f"{_show_state(f.left, False)} {f.op.value} {_show_state(f.right, False)}"
+    return text if top else f"({text})"
+
+
+def _show_event(e: ast.EventPat) -> str:
+    return f"{e.kind.value}({_show_path(e.path)})"
+
+
+def show_property(p: ast.Property) -> str:
+    """The text of a property as a spec writes it (without its name and ``;``)."""
+    if isinstance(p, ast.RunsForever):
+        return "runs forever"
+    if isinstance(p, ast.Never):
+        return f"never {_show_state(p.formula)}"
+    if isinstance(p, ast.Always):
+        return f"always {_show_state(p.formula)}"
+    if isinstance(p, ast.Response):
+        return f"after {_show_event(p.trigger)} eventually {_show_event(p.response)}"
+    if isinstance(p, ast.Precedence):
+        return f"{_show_event(p.event)} only after {_show_event(p.after)}"
+    return f'formula "{p.text.value}"'
+
+
+# ------------------------------------------------------------ translations
+def event_label(e: ast.EventPat, group: str) -> Label:
+    """The one §3 label an event pattern of group ``group`` stands for."""
+    path = ".".join((group, *(i.name for i in e.path.parts)))
+    return Label(LabelKind(e.kind.value), path)
+
+
+def _label_action(lab: Label) -> s.Action:
+    return s.ALabel(lab.kind.value, lab.instance)
+
+
+def state_formula(f: ast.StateFormula, group: str) -> s.Formula:
+    """A state formula of a spec, in the logic (absolute paths)."""
+    if isinstance(f, ast.Running):
+        return s.FRunning(".".join((group, *(i.name for i in f.path.parts))))
+    if isinstance(f, ast.Not):
+        return s.FNot(state_formula(f.operand, group))
+    left, right = state_formula(f.left, group), state_formula(f.right, group)
+    if f.op is ast.BoolOp.AND:
+        return s.FAnd(left, right)
+    if f.op is ast.BoolOp.OR:
+        return s.FOr(left, right)
+    return s.FImplies(left, right)
+
+
+def state_predicate(f: ast.StateFormula, group: str) -> Callable[[StateInfo], bool]:
+    """The same state formula, as a predicate on a state's description (for direct checks)."""
+    if isinstance(f, ast.Running):
+        path = ".".join((group, *(i.name for i in f.path.parts)))
+        return lambda st: path in st.running
+    if isinstance(f, ast.Not):
+        inner = state_predicate(f.operand, group)
+        return lambda st: not inner(st)
+    a, b = state_predicate(f.left, group), state_predicate(f.right, group)
+    if f.op is ast.BoolOp.AND:
+        return lambda st: a(st) and b(st)
+    if f.op is ast.BoolOp.OR:
+        return lambda st: a(st) or b(st)
+    return lambda st: (not a(st)) or b(st)
+
+
+def invariant_formula(good: s.Formula) -> s.Formula:
+    """``[true*] (stable => good)``: ``always good``; ``never F`` is ``invariant_formula(!F)``."""
+    return s.FBox(s.RStar(_TRUE), s.FImplies(s.FStable(), good))
+
+
+def precedence_formula(event: Label, after: Label) -> s.Formula:
+    """``event only after after``: ``[(!after)* . event] false``."""
+    return s.FBox(
+        s.RSeq(s.RStar(s.RAct(s.ANot(_label_action(after)))), s.RAct(_label_action(event))), s.FFalse()
+    )
+
+
+def response_formula(trigger: Label, response: Label, fair: frozenset[Label] | None) -> s.Formula:
+    """``after trigger eventually response``, with weak fairness over the ``done`` events in
+    ``fair`` (``None``: every infinite run counts). See the module docstring."""
+    trig = s.RSeq(s.RStar(_TRUE), s.RAct(_label_action(trigger)))
+    not_resp = s.ANot(_label_action(response))
+    step = s.RAct(not_resp)
+    if fair is None:
+        body = s.FAnd(s.FDiamond(_TRUE, s.FTrue()), s.FBox(step, s.FVar("X")))
+        return s.FBox(trig, s.FMu("X", body))
+    events = sorted(fair, key=str)
+    dead = s.FBox(_TRUE, s.FFalse())
+    quiet: s.Formula = s.FStable()
+    for e in events:
+        quiet = s.FAnd(quiet, s.FBox(s.RAct(_label_action(e)), s.FFalse()))
+    reach = s.FMu("W", s.FOr(s.FOr(dead, quiet), s.FDiamond(step, s.FVar("W"))))
+    z = s.FVar("Z")
+    conj: s.Formula = s.FDiamond(step, z)
+    for e in events:
+        ea = _label_action(e)
+        taken = s.FDiamond(s.RAct(s.AAnd(not_resp, ea)), z)
+        off = s.FAnd(s.FAnd(s.FStable(), s.FBox(s.RAct(ea), s.FFalse())), s.FDiamond(step, z))
+        conj = s.FAnd(conj, s.FMu("Y", s.FOr(s.FOr(taken, off), s.FDiamond(step, s.FVar("Y")))))
+    fair_path = s.FNu("Z", conj)
+    return s.FBox(trig, s.FNot(s.FOr(reach, fair_path)))
+
+
+# ------------------------------------------------------------ direct checks
+def check_state_invariant(lts: Lts, bad: Callable[[StateInfo], bool]) -> Witness | None:
+    """The shortest trace to a reachable stable state where ``bad`` holds, or ``None``."""
+    an = analysis(lts)
+    target = an.nearest(i for i, st in enumerate(lts.states) if st.stable and bad(st))
+    return None if target is None else Witness(tuple(an.path_to(target)))
+
+
+def check_precedence(lts: Lts, event: Label, after: Label) -> Witness | None:
+    """The shortest trace that does ``event`` before any ``after``, or ``None``."""
+    trans = lts.transitions
+    parent: dict[int, int] = {}
+    seen = {lts.initial}
+    frontier = deque([lts.initial])
+    while frontier:
+        st = frontier.popleft()
+        for ti in lts.out[st]:
+            t = trans[ti]
+            if t.label == event:
+                path = [ti]
+                cur = st
+                while cur != lts.initial:
+                    p = parent[cur]
+                    path.append(p)
+                    cur = trans[p].src
+                return Witness(tuple(path[::-1]))
+            if t.label == after or t.dst in seen:
+                continue
+            seen.add(t.dst)
+            parent[t.dst] = ti
+            frontier.append(t.dst)
+    return None
+
+
+def check_response(
+    lts: Lts, trigger: Label, response: Label, fair: frozenset[Label] | None
+) -> Witness | None:
+    """A shortest run that does ``trigger`` and then never ``response`` (a trace to a dead end or
+    quiescent state, or a lasso through a fair cycle), or ``None`` if every such run does
+    ``response``. ``fair=None``: every infinite run counts, and no state is quiescent."""
+    an = analysis(lts)
+    trans = lts.transitions
+    frontier_states = an.frontier
+
+    def allowed(ti: int) -> bool:
+        return trans[ti].label != response
+
+    seeds: dict[int, frozenset[int] | None] = {}  # state -> its cycle component (None: ends there)
+    for st in an.dead_ends:
+        if st not in frontier_states:
+            seeds[st] = None
+    if fair is not None:
+        for i, info in enumerate(lts.states):
+            if info.stable and i not in frontier_states and not (an.enabled_done[i] & fair):
+                seeds.setdefault(i, None)
+    for comp in sccs(lts, allowed):
+        if fair is not None and unfair_obligations(lts, comp, allowed, fair):
+            continue
+        for st in comp:
+            if st not in seeds:
+                seeds[st] = comp
+    if not seeds:
+        return None
+    bad = backward_closure(lts, seeds, allowed)
+    # Breadth-first over (state, phase): phase 1 = after a trigger, no response since.
+    start = (lts.initial, 0)
+    parent: dict[tuple[int, int], tuple[tuple[int, int], int] | None] = {start: None}
+    queue = deque([start])
+    goal: tuple[int, int] | None = None
+    while queue and goal is None:
+        node = queue.popleft()
+        st, phase = node
+        for ti in lts.out[st]:
+            t = trans[ti]
+            nexts: list[tuple[int, int]] = []
+            if phase == 0:
+                nexts.append((t.dst, 0))
+                if t.label == trigger and t.dst in bad:
+                    nexts.append((t.dst, 1))
+            elif allowed(ti) and t.dst in bad:
+                nexts.append((t.dst, 1))
+            for nx in nexts:
+                if nx in parent:
+                    continue
+                parent[nx] = (node, ti)
+                if nx[1] == 1 and nx[0] in seeds:
+                    goal = nx
+                    break
+                queue.append(nx)
+            if goal is not None:
+                break
+    if goal is None:
+        return None
+    path: list[int] = []
+    cur = goal
+    while parent[cur] is not None:
+        prev, ti = parent[cur]  # type: ignore[misc]
+        path.append(ti)
+        cur = prev
+    path.reverse()
+    loop = seeds[goal[0]]
+    if loop is None:
+        return Witness(tuple(path))
+    entry = goal[0]
+    if fair is not None:
+        cycle = fair_cycle(lts, loop, entry, allowed, fair)
+    else:
+        inside = lambda ti: allowed(ti) and trans[ti].dst in loop  # noqa: E731
+        cycle = bfs_path(lts, entry, lambda x: x == entry, inside, within=loop, nonempty=True) or []
+    return Witness(tuple(path), tuple(cycle))

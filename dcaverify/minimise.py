@@ -1,0 +1,173 @@
+"""Minimisation and equivalence of LTSs modulo bisimulation (mCRL2's ``lts_equivalence``).
+
+* :class:`Equivalence` — the equivalences offered, with parse/print/description;
+* :func:`minimise` — the quotient of an LTS modulo one of them;
+* :func:`equivalent` — whether two LTSs are equivalent, with a checked counterexample.
+
+Everything works on :class:`~dcaverify.bisim.generic.GenericLts` (labels are strings,
+``tau`` internal), so it applies to any LTS: one explored from a spec
+(:func:`~dcaverify.bisim.generic.from_lts`) or one read from an ``.aut`` file.
+The algorithms and the papers they come from are in :mod:`dcaverify.bisim`.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+from dcaverify.bisim.branching import BranchingRefiner
+from dcaverify.bisim.explain import FormulaBuilder, has_trace, trace_difference
+from dcaverify.bisim.formula import Checker, Formula, distinguishes, leading_trace, show, simplify
+from dcaverify.bisim.generic import TAU, GenericLts, disjoint_union, from_lts
+from dcaverify.bisim.refine import refine
+from dcaverify.bisim.strong import StrongRefiner
+
+__all__ = [
+    "TAU",
+    "EquivResult",
+    "Equivalence",
+    "GenericLts",
+    "equivalent",
+    "from_lts",
+    "minimise",
+]
+
+
+class Equivalence(enum.Enum):
+    """The equivalences of :func:`minimise` and :func:`equivalent`."""
+
+    #: Strong bisimulation (Park 1981, Milner 1989): τ is an ordinary label.
+    STRONG = "strong"
+    #: Branching bisimulation (van Glabbeek and Weijland, JACM 43(3), 1996): abstracts
+    #: from τ-steps, keeps branching structure; does not see divergence.
+    BRANCHING = "branching"
+    #: Divergence-preserving branching bisimulation (van Glabbeek, Luttik and Trčka,
+    #: Fundamenta Informaticae 93, 2009): branching, and keeps infinite τ-runs, so
+    #: non-termination is preserved.
+    DIVBRANCHING = "divbranching"
+
+    @staticmethod
+    def parse(text: str) -> Equivalence:
+        """From the short name (also mCRL2's: ``bisim``, ``branching-bisim``,
+        ``dpbranching-bisim``); ``ValueError`` naming the choices otherwise."""
+        key = text.strip().lower()
+        aliases = {
+            "strong": Equivalence.STRONG,
+            "bisim": Equivalence.STRONG,
+            "branching": Equivalence.BRANCHING,
+            "branching-bisim": Equivalence.BRANCHING,
+            "divbranching": Equivalence.DIVBRANCHING,
+            "dpbranching": Equivalence.DIVBRANCHING,
+            "dpbranching-bisim": Equivalence.DIVBRANCHING,
+            "divergence-preserving": Equivalence.DIVBRANCHING,
+        }
+        if key not in aliases:
+            choices = ", ".join(e.value for e in Equivalence)
+            raise ValueError(f"unknown equivalence {text!r}; choose one of: {choices}")
+        return aliases[key]
+
+    def __str__(self) -> str:
+        return self.value
+
+    @property
+    def description(self) -> str:
+        return {
+            Equivalence.STRONG: "strong bisimulation",
+            Equivalence.BRANCHING: "branching bisimulation",
+            Equivalence.DIVBRANCHING: "divergence-preserving branching bisimulation",
+        }[self]
+
+    @property
+    def weak(self) -> bool:
+        """Whether τ-steps are abstracted from."""
+        return self is not Equivalence.STRONG
+
+
+def _refiner(lts: GenericLts, equivalence: Equivalence) -> StrongRefiner | BranchingRefiner:
+    if equivalence is Equivalence.STRONG:
+        return StrongRefiner(lts)
+    return BranchingRefiner(lts, divergence=equivalence is Equivalence.DIVBRANCHING)
+
+
+def minimise(lts: GenericLts, equivalence: Equivalence = Equivalence.BRANCHING) -> GenericLts:
+    """The quotient of the reachable part of ``lts`` modulo ``equivalence``: one state per
+    class, numbered breadth-first from the initial state (0). Deterministic: equal inputs
+    give equal outputs. Inert τ-steps disappear under the branching variants; under
+    divergence-preserving branching bisimulation a divergent class keeps a τ-self-loop."""
+    lts.validate()
+    lts = lts.reachable()
+    refiner = _refiner(lts, equivalence)
+    block = refine(refiner)[-1]
+    trans = refiner.quotient_transitions(block)
+    n_blocks = max(block) + 1 if block else 1
+    initial = block[refiner.state_map[lts.initial]]
+    quotient = GenericLts(initial, n_blocks, tuple(sorted(trans))).reachable()
+    return GenericLts(quotient.initial, quotient.n_states, tuple(sorted(quotient.transitions)))
+
+
+@dataclass(frozen=True)
+class EquivResult:
+    """The answer of :func:`equivalent`.
+
+    When not equivalent: ``trace`` is the run the counterexample is about and
+    ``explanation`` says what differs at its end, in words; ``formula`` is set when no
+    single trace shows the difference (the branching structure or divergence differs) and
+    is a modal formula that the first LTS satisfies and the second does not (or the
+    reverse: ``holder`` says which, 0 or 1). Every counterexample has been checked on
+    both LTSs.
+    """
+
+    equivalent: bool
+    equivalence: Equivalence
+    trace: list[str] | None = None
+    explanation: str | None = None
+    formula: Formula | None = None
+    holder: int = 0
+
+
+def equivalent(
+    a: GenericLts,
+    b: GenericLts,
+    equivalence: Equivalence = Equivalence.BRANCHING,
+    names: tuple[str, str] = ("the first", "the second"),
+) -> EquivResult:
+    """Whether the initial states of ``a`` and ``b`` are equivalent; if not, a checked
+    counterexample (see :class:`EquivResult`)."""
+    a.validate()
+    b.validate()
+    a, b = a.reachable(), b.reachable()
+    union, shift = disjoint_union(a, b)
+    refiner = _refiner(union, equivalence)
+    history = refine(refiner, keep_history=True)
+    final = history[-1]
+    sa, sb = refiner.state_map[a.initial], refiner.state_map[b.initial + shift]
+    if final[sa] == final[sb]:
+        return EquivResult(True, equivalence)
+
+    weak = equivalence.weak
+    tw = trace_difference(a, b, weak)
+    if tw is not None:
+        lts_yes, lts_no = (a, b) if tw.side == 0 else (b, a)
+        # Re-check the claim on both sides: the can-side has the trace, the other not.
+        assert has_trace(lts_yes, tw.trace, weak) and not has_trace(lts_no, tw.trace, weak)
+        yes, no = names[tw.side], names[1 - tw.side]
+        prefix = ", ".join(tw.trace[:-1])
+        where = f"after {prefix}" if prefix else "initially"
+        steps = " (τ-steps aside)" if weak else ""
+        explanation = f"{where}{steps}, {yes} can do {tw.trace[-1]} and {no} cannot"
+        return EquivResult(False, equivalence, list(tw.trace), explanation, None, tw.side)
+
+    builder = FormulaBuilder(refiner, history, branching=weak)
+    f = builder.between(sa, sb)
+    ca, cb = Checker(a), Checker(b)
+    if not distinguishes(f, ca, cb):  # pragma: no cover - would be a bug in the construction
+        raise AssertionError("internal error: the distinguishing formula does not distinguish")
+    f = simplify(f, lambda g: distinguishes(g, ca, cb))
+    explanation = (
+        f"both have the same traces, but {names[0]} satisfies {show(f)} and {names[1]} does not "
+        f"(<<x>>φ: can do x, after internal steps, and reach φ; <<diverge>>: can run internally for ever)"
+        if weak
+        else f"both have the same traces, but {names[0]} satisfies {show(f)} and {names[1]} does not "
+        f"(<x>φ: can do x and reach φ)"
+    )
+    return EquivResult(False, equivalence, leading_trace(f), explanation, f, 0)

@@ -1,0 +1,115 @@
+"""Verdicts for people and for programs.
+
+:func:`render_report` prints what a model checker prints: per root the size of its
+LTS, then each result on one line with its status (``✓`` pass, ``✗`` fail, ``!`` warn),
+the check, the subject and the message; under a result with a witness, the witness,
+numbered across the report, one numbered step per line with the place of the term
+position that caused it (``file:line:column``) and the text of that source line::
+
+    main: 6 states, 5 transitions
+      ✗ deadlock         main.b: deadlock: `main.b` waits for input `In`, which nothing feeds, …
+          witness 1 (5 steps):
+             1. start(main)          door.dca:5:1    process main() {
+             2. start(main.a)        door.dca:7:28   internal_event_actions { a ; (f # b) }
+          …
+    1 failed, 4 passed, 2 warnings
+
+A lasso is printed with ``↻`` before the steps that repeat for ever.
+
+:func:`report_json` is the ``--json`` object: ``{"checks": [...], "lts": {"states": N,
+"transitions": M}}`` (several roots: the sums, and ``"roots"`` with one entry per root);
+each check is :meth:`~dcaverify.verdict.CheckResult.to_json` plus its ``"root"``.
+"""
+
+from __future__ import annotations
+
+from dcaverify.verdict import CheckResult, Status, WitnessStep
+from dcaverify.verify import VerifyReport
+from semantics.model import Model
+
+__all__ = ["render_report", "render_result", "report_json"]
+
+_TINT = {Status.PASS: "\x1b[32m", Status.FAIL: "\x1b[1;31m", Status.WARN: "\x1b[33m"}
+_RESET = "\x1b[0m"
+_DIM = "\x1b[2m"
+
+
+def _source_line(model: Model, step: WitnessStep) -> tuple[str, str]:
+    if step.span is None:
+        return "", ""
+    sp = step.span
+    where = f"{sp.file}:{sp.line}:{sp.column}"
+    text = model.sources.get(sp.file)
+    if text is None:
+        return where, ""
+    lines = text.splitlines()
+    line = lines[sp.line - 1].strip() if 1 <= sp.line <= len(lines) else ""
+    if len(line) > 80:
+        line = line[:77] + "..."
+    return where, line
+
+
+def render_result(r: CheckResult, model: Model, number: int | None = None, color: bool = False) -> str:
+    """One result: its status line and, if it has one, its witness (numbered ``number``)."""
+    sym = r.status.symbol
+    head = f"{sym} {r.check.value:<18} {r.subject}: {r.message}"
+    if color:
+        head = f"{_TINT[r.status]}{sym}{_RESET} {r.check.value:<18} \x1b[1m{r.subject}\x1b[0m: {r.message}"
+    lines = [head]
+    if r.steps and number is not None:
+        kind = "lasso" if r.cycle_start is not None else "trace"
+        lines.append(f"    witness {number} ({kind}, {len(r.steps)} steps):")
+        width = max(len(s.label) for s in r.steps)
+        places = [_source_line(model, s) for s in r.steps]
+        wwidth = max((len(p[0]) for p in places), default=0)
+        for k, (step, (where, text)) in enumerate(zip(r.steps, places, strict=True)):
+            if r.cycle_start is not None and k == r.cycle_start:
+                lines.append("       ↻ from here the run repeats for ever:")
+            row = f"      {k + 1:>3}. {step.label:<{width}}  {where:<{wwidth}}  {text}".rstrip()
+            if color and text:
+                row = f"      {k + 1:>3}. {step.label:<{width}}  {_DIM}{where:<{wwidth}}{_RESET}  {text}"
+            lines.append(row)
+    return "\n".join(lines)
+
+
+def render_report(report: VerifyReport, model: Model, color: bool = False) -> str:
+    """The human report of ``report`` (see the module docstring)."""
+    out: list[str] = []
+    number = 0
+    for root, results in report.results.items():
+        size = report.lts_sizes.get(root, {})
+        line = f"{root}: {size.get('states', 0):,} states, {size.get('transitions', 0):,} transitions"
+        lts = report.ltss.get(root)
+        if lts is not None and not lts.complete:
+            line += " (state limit reached: the LTS is partial)"
+        out.append(line)
+        for r in results:
+            n = None
+            if r.steps:
+                number += 1
+                n = number
+            block = render_result(r, model, n, color)
+            out.append("\n".join("  " + row for row in block.splitlines()))
+    c = report.counts()
+    parts = [f"{c[Status.FAIL]} failed", f"{c[Status.PASS]} passed"]
+    if c[Status.WARN]:
+        parts.append(f"{c[Status.WARN]} warning{'s' if c[Status.WARN] != 1 else ''}")
+    summary = ", ".join(parts)
+    if color:
+        summary = f"{_TINT[Status.FAIL] if c[Status.FAIL] else _TINT[Status.PASS]}{summary}{_RESET}"
+    out.append(summary)
+    return "\n".join(out)
+
+
+def report_json(report: VerifyReport) -> dict[str, object]:
+    """The ``--json`` object (see the module docstring)."""
+    checks: list[dict[str, object]] = []
+    for root, results in report.results.items():
+        for r in results:
+            checks.append({**r.to_json(), "root": root})
+    states = sum(s.get("states", 0) for s in report.lts_sizes.values())
+    transitions = sum(s.get("transitions", 0) for s in report.lts_sizes.values())
+    lts: dict[str, object] = {"states": states, "transitions": transitions}
+    if len(report.lts_sizes) > 1:
+        lts["roots"] = {root: dict(size) for root, size in report.lts_sizes.items()}
+    return {"checks": checks, "lts": lts}

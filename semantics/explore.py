@@ -1,0 +1,300 @@
+"""Reachable configurations → :class:`~semantics.lts.Lts` (``shared/dca-language.md`` §4.3–§4.5).
+
+``explore(model)`` builds the LTS breadth-first:
+
+* state ``0`` is the idle root (not stable: the first reaction is pending); its only
+  chain is the first reaction, ``start(main), …``, to the first stable configuration;
+* from every stable configuration, each enabled controller event (§4.3), in a fixed
+  order — controllers in pre-order of the instance tree, ``done`` before ``fail`` —
+  gives a chain ``e, r1, …, rk``: the event (``world=True``) and its reaction (§4.2), to
+  the next stable configuration. The states inside a chain are fresh, not stable, and
+  have exactly one successor; stable configurations are shared (keyed by their
+  canonical status vector, :mod:`semantics.terms`);
+* the end of the root leads to one of two final states (root ``done`` / ``failed``),
+  which have no successors;
+* a reaction that never ends (:class:`semantics.rules.Divergence`) becomes a cycle of
+  non-stable states, each with one successor.
+
+Numbering is deterministic: states are numbered as they are first met (chain states in
+chain order), stable states are expanded in that order.
+
+Per state, :class:`~semantics.lts.StateInfo` gives ``running`` for every state (chain
+states too: it follows the labels), and ``enabled`` / ``blocked`` / ``fed`` for stable
+states only (they describe which controller events can happen, and none happens inside
+a chain); they are empty in chain states.
+
+Term positions (``Transition.pos``): ``start(x)`` — the leaf that started x; ``stop(x)`` —
+the leaf of the stopped instance; a group's ``done``/``fail`` — its leaf in its parent's
+term; a controller event — the (first running) leaf that started the controller; the
+root's labels — ``None``.
+
+Preemptions: one record per ``#`` decided, with the index of the transition that began
+the chain (the controller event; ``start(root)`` for the first reaction). Concurrent
+starts: one record per ``start(x)`` emitted while x was already running, with that
+transition's index (see :mod:`semantics.rules` for what the semantics does then).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections import deque
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from semantics.lts import (
+    ConcurrentStart,
+    Label,
+    LabelKind,
+    Lts,
+    Preemption,
+    RootStatus,
+    StateInfo,
+    Transition,
+)
+from semantics.model import Model
+from semantics.rules import Divergence, Emitted, Reactor
+from semantics.terms import FAILED, IDLE, OK, RUNNING, Layout, build_layout
+
+_ROOT_STATUS = {
+    IDLE: RootStatus.IDLE,
+    RUNNING: RootStatus.RUNNING,
+    OK: RootStatus.DONE,
+    FAILED: RootStatus.FAILED,
+}
+
+
+class _Builder:
+    """Mutable accumulator of one exploration (kept apart from the frozen result)."""
+
+    def __init__(self, layout: Layout) -> None:
+        self.lay = layout
+        self.states: list[StateInfo] = []
+        self.transitions: list[Transition] = []
+        self.preemptions: list[Preemption] = []
+        self.concurrent: list[ConcurrentStart] = []
+        self.index: dict[bytes, int] = {}
+        self.queue: deque[tuple[int, bytes, list[tuple[int, bool]]]] = deque()
+        self._labels: dict[tuple[LabelKind, int], Label] = {}
+        self._paths: dict[frozenset[int], frozenset[str]] = {}
+
+    # ------------------------------------------------------------ interning
+    def label(self, kind: LabelKind, inst: int) -> Label:
+        key = (kind, inst)
+        lab = self._labels.get(key)
+        if lab is None:
+            lab = self._labels[key] = Label(kind, self.lay.instances[inst])
+        return lab
+
+    def paths(self, idx: frozenset[int]) -> frozenset[str]:
+        out = self._paths.get(idx)
+        if out is None:
+            names = self.lay.instances
+            out = self._paths[idx] = frozenset(names[i] for i in idx)
+        return out
+
+    # ------------------------------------------------------------ states
+    def stable(self, config: bytes) -> int:
+        """The state of stable ``config``, created (and queued) on first sight."""
+        sid = self.index.get(config)
+        if sid is not None:
+            return sid
+        lay = self.lay
+        sid = len(self.states)
+        self.index[config] = sid
+        running = frozenset(lay.inst[m] for m in lay.leaves if config[m] == RUNNING)
+        fed = lay.fed(config) if lay.feeds else frozenset()
+        events: list[tuple[int, bool]] = []
+        enabled: list[int] = []
+        blocked: list[int] = []
+        for x in lay.controllers:
+            if x not in running:
+                continue
+            if lay.can_done[x]:
+                if all(p in fed for p in lay.needs[x]):
+                    enabled.append(x)
+                    events.append((x, True))
+                else:
+                    blocked.append(x)
+            if lay.may_fail[x]:
+                events.append((x, False))
+        self.states.append(
+            StateInfo(
+                stable=True,
+                root=_ROOT_STATUS[config[0]],
+                running=self.paths(running),
+                enabled=self.paths(frozenset(enabled)),
+                blocked=self.paths(frozenset(blocked)),
+                fed=fed,
+            )
+        )
+        if config[0] == RUNNING:
+            self.queue.append((sid, config, events))
+        return sid
+
+    def chain(
+        self,
+        src: int,
+        first: tuple[Label, int, int | None] | None,
+        labels: list[Emitted],
+        dst_config: bytes | None,
+        cycle_start: int | None,
+        reactor: Reactor,
+    ) -> None:
+        """Add the chain ``first?, labels…`` from ``src`` to the stable ``dst_config`` (or, for a
+        divergent reaction, back to the chain state after ``cycle_start`` reaction labels)."""
+        lay = self.lay
+        names = lay.instances
+        run = self.states[src].running  # frozenset of paths, updated label by label
+        root = self.states[src].root
+        states, transitions = self.states, self.transitions
+        offset = 1 if first is not None else 0
+        chain_start = len(transitions)
+        n_steps = len(labels) + offset
+        after: list[int] = []  # the state reached after each step
+        cur = src
+        start_kind = LabelKind.START
+        for j in range(n_steps):
+            if j < offset:
+                assert first is not None
+                lab, i, pos = first
+                k, world = lab.kind, True
+            else:
+                k, i, pos = labels[j - offset]
+                lab, world = self.label(k, i), False
+            if k is start_kind:
+                run = run | {names[i]}
+                if i == 0:
+                    root = RootStatus.RUNNING
+            else:
+                run = run - {names[i]}
+                if i == 0:
+                    root = RootStatus.DONE if k is LabelKind.DONE else RootStatus.FAILED
+            if j == n_steps - 1 and dst_config is not None:
+                nxt = self.stable(dst_config)
+            elif j == n_steps - 1 and cycle_start is not None:
+                back = cycle_start + offset - 1
+                nxt = after[back] if back >= 0 else src
+            else:
+                nxt = len(states)
+                states.append(StateInfo(False, root, run))
+            transitions.append(Transition(cur, lab, nxt, pos, world))
+            after.append(nxt)
+            cur = nxt
+        for pe in reactor.preemptions:
+            self.preemptions.append(
+                Preemption(
+                    transition=chain_start,
+                    pos=_bin_pos(lay, pe.node),
+                    group=lay.instances[lay.group_of[pe.node]],
+                    winner=pe.winner,
+                )
+            )
+        for ce in reactor.concurrent:
+            where = chain_start + offset + ce.at
+            self.concurrent.append(ConcurrentStart(where, lay.instances[ce.inst], ce.pos))
+
+
+def _bin_pos(lay: Layout, node: int) -> int:
+    p = lay.pos[node]
+    assert p is not None, "an operator node always has a term position"
+    return p
+
+
+@contextmanager
+def _progress(enabled: bool) -> Iterator[object]:
+    """A rich progress display on stderr (states, states/s), or nothing."""
+    if not enabled:
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    with Progress(
+        SpinnerColumn(),
+        TextColumn("exploring: {task.fields[states]:,} states, {task.fields[rate]:,.0f} states/s"),
+        TimeElapsedColumn(),
+        console=Console(file=sys.stderr),
+        transient=True,
+    ) as bar:
+        yield bar
+
+
+def explore(
+    model: Model,
+    root: str | None = None,
+    *,
+    max_states: int = 1_000_000,
+    progress: bool = False,
+) -> Lts:
+    """The LTS of ``model`` from ``root`` (default: ``model.roots[0]``), breadth-first.
+
+    Exploration stops expanding once ``max_states`` states exist (the chain in progress
+    is finished); the result then has ``complete=False``. Raises ``ValueError`` when the
+    root is not a group instance of the model.
+    """
+    if root is None:
+        if not model.roots:
+            raise ValueError("the model has no root process to explore (define `process main`)")
+        root = model.roots[0]
+    if max_states < 1:
+        raise ValueError(f"max_states must be at least 1, not {max_states}")
+    lay = build_layout(model, root)
+    # The reaction recurses along the term tree; a flat 1,000-way `a1, ..., a1000` is a
+    # term 1,000 deep. Python 3.11 calls between Python functions use no C stack, so a
+    # higher limit is safe; it is restored afterwards.
+    old_limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old_limit, 4 * lay.depth + 1000))
+    try:
+        return _explore(lay, root, max_states, progress)
+    finally:
+        sys.setrecursionlimit(old_limit)
+
+
+def _explore(lay: Layout, root: str, max_states: int, progress: bool) -> Lts:
+    reactor = Reactor(lay)
+    b = _Builder(lay)
+
+    # State 0: the idle root; its chain is the first reaction.
+    b.states.append(StateInfo(stable=False, root=RootStatus.IDLE))
+    try:
+        first = reactor.initial()
+        b.chain(0, None, reactor.labels, first, None, reactor)
+    except Divergence as dv:
+        b.chain(0, None, reactor.labels, None, dv.cycle_start, reactor)
+
+    complete = True
+    t0 = time.perf_counter()
+    with _progress(progress) as bar:
+        task = bar.add_task("explore", states=0, rate=0.0) if bar is not None else None  # type: ignore[attr-defined]
+        popped = 0
+        while b.queue:
+            if len(b.states) >= max_states:
+                complete = False
+                break
+            sid, config, events = b.queue.popleft()
+            for x, ok in events:
+                ev = b.label(LabelKind.DONE if ok else LabelKind.FAIL, x)
+                pos = next((lay.pos[m] for m in lay.inst_leaves[x] if config[m] == RUNNING), None)
+                try:
+                    dst = reactor.event(config, x, ok)
+                    b.chain(sid, (ev, x, pos), reactor.labels, dst, None, reactor)
+                except Divergence as dv:
+                    b.chain(sid, (ev, x, pos), reactor.labels, None, dv.cycle_start, reactor)
+            popped += 1
+            if bar is not None and popped % 512 == 0:
+                dt = max(time.perf_counter() - t0, 1e-9)
+                bar.update(task, states=len(b.states), rate=len(b.states) / dt)  # type: ignore[attr-defined]
+
+    return Lts(
+        root=root,
+        initial=0,
+        states=tuple(b.states),
+        transitions=tuple(b.transitions),
+        preemptions=tuple(b.preemptions),
+        concurrent_starts=tuple(b.concurrent),
+        complete=complete,
+    )
+
+
+__all__ = ["explore"]
