@@ -53,7 +53,6 @@ def generate_spec(n_instances: int) -> str:
         remaining -= k
         name = f"Leaf{g}"
         g += 1
-        insts = [f"c{i}" for i in range(k)]
         body = [f"process {name}(h) {{", "    host(h)", "    instantiated_processes {"]
         body += [f"        c{i} instof C{(g + i) % N_CONTROLLER_TYPES}(h);" for i in range(k)]
         body.append("    }")

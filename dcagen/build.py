@@ -19,6 +19,7 @@ from dcagen.runtime import (
     Node,
     Op,
     Term,
+    flatten,
 )
 from semantics.model import Bin, Kind, Model, TermNode
 from semantics.model import Leaf as ModelLeaf
@@ -27,7 +28,9 @@ _OPS = {op.value: op for op in Op}
 
 
 def runtime_term(node: TermNode) -> Term:
-    """The model's binary term as the runtime's static term (operators mapped by their symbol)."""
+    """The model's binary term as the runtime's static term (operators mapped by their symbol).
+
+    The deployment holds terms :func:`~dcagen.runtime.flatten` ed, as generated code writes them."""
     # Iterative post-order: terms from the front end may nest thousands deep.
     out: dict[int, Term] = {}
     stack: list[tuple[TermNode, bool]] = [(node, False)]
@@ -77,7 +80,7 @@ def deployment_of(model: Model, root: str | None = None, *, spec: str = "", sha2
     groups = []
     for name in group_names:
         gt = model.group_types[name]
-        term = runtime_term(gt.term) if gt.term is not None else None
+        term = flatten(runtime_term(gt.term)) if gt.term is not None else None
         groups.append(GroupTypeDecl(name, tuple(gt.params), tuple(gt.instances), term))
     ctrls = []
     for name in ctrl_names:

@@ -21,11 +21,12 @@ names only after :func:`dcagen.pyemit.py_name` (see :mod:`dcagen.pyemit`).
 from __future__ import annotations
 
 import hashlib
-import textwrap
 import json
+import textwrap
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 from dcagen import pyemit
 from dcagen.build import deployment_of
@@ -35,6 +36,32 @@ from dcagen.runtime.term import flatten
 from semantics.model import Model
 
 GENERATOR = "dca-gen 1"
+
+
+class _Valued(Protocol):
+    @property
+    def value(self) -> str: ...
+
+
+class ResultLike(Protocol):
+    """What :func:`generate` reads of a verifier result (:class:`dcaverify.verdict.CheckResult`)."""
+
+    @property
+    def check(self) -> _Valued: ...
+    @property
+    def status(self) -> _Valued: ...
+    @property
+    def subject(self) -> str: ...
+    @property
+    def failed(self) -> bool: ...
+
+
+class VerifyReportLike(Protocol):
+    """What :func:`generate` reads of a :class:`dcaverify.verify.VerifyReport`."""
+
+    @property
+    def results(self) -> Mapping[str, Sequence[ResultLike]]: ...
+
 
 #: Files a generated package always has (supervisor modules come on top).
 FIXED_FILES = ("__init__.py", "deployment.py", "skeletons.py", "manifest.json", "supervisors/__init__.py")
@@ -423,3 +450,42 @@ def check_package(files: Sequence[GeneratedFile], out_dir: str | Path) -> list[s
             ):
                 problems.append(f"{p}: a supervisor module the spec no longer generates")
     return problems
+
+
+class GenerationRefused(GenerationError):
+    """The verifier found failing checks that were not accepted; ``findings`` names them."""
+
+    def __init__(self, findings: Sequence[tuple[str, str]]) -> None:
+        self.findings = tuple(findings)
+        names = ", ".join(f"{c}:{s}" for c, s in self.findings)
+        super().__init__(f"failing checks not accepted: {names}")
+
+
+def generate(
+    model: Model,
+    report: VerifyReportLike | None,
+    out_dir: str | Path,
+    *,
+    spec: SpecInfo,
+    accepted: Iterable[tuple[str, str]] = (),
+) -> list[Path]:
+    """Write the package for ``model`` into ``out_dir``; the library form of ``dca-gen``.
+
+    ``report`` is the verifier's :class:`~dcaverify.verify.VerifyReport` (anything with
+    ``results: {root: [result with .check.value, .status.value, .subject, .failed]}``);
+    every failing result must be in ``accepted`` as ``(check, subject)``, or
+    :class:`GenerationRefused` is raised and nothing is written. ``None`` skips the
+    verdicts (the manifest then records none)."""
+    acc = set(accepted)
+    verdicts: list[Verdict] = []
+    refused: list[tuple[str, str]] = []
+    if report is not None:
+        for root, results in report.results.items():
+            for r in results:
+                key = (r.check.value, r.subject)
+                verdicts.append(Verdict(root, key[0], r.status.value, r.subject, r.failed and key in acc))
+                if r.failed and key not in acc:
+                    refused.append(key)
+    if refused:
+        raise GenerationRefused(refused)
+    return write_package(render_package(model, spec, verdicts), out_dir)

@@ -155,9 +155,7 @@ def _inline(text: str, tag: str, behaviours: Behaviours, max_states: int) -> Gen
                 moved.append(dataclasses.replace(d, span=span))
             else:
                 moved.append(d)
-        raise InputError(
-            "\n".join(render(d, lambda f: text if f == file else spec) for d in moved)
-        )
+        raise InputError("\n".join(render(d, lambda f: text if f == file else spec) for d in moved))
     return _explored(result, file, max_states).relabel(_strip_root)
 
 
@@ -182,7 +180,7 @@ def _parser() -> argparse.ArgumentParser:
         description="Compare two behaviours (.aut files, .dca specs, or inline terms) modulo bisimulation.",
         epilog='example: dca equiv "a, b" "b, a" --may-fail a',
     )
-    p.add_argument("a", metavar="A", help="an .aut file, a .dca spec, or a term such as \"a ; b\"")
+    p.add_argument("a", metavar="A", help='an .aut file, a .dca spec, or a term such as "a ; b"')
     p.add_argument("b", metavar="B", help="the same, for the other side")
     p.add_argument(
         "--equivalence",

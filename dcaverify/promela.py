@@ -367,7 +367,7 @@ class _Gen:
         i2 = ind + "   "
         if n.kind == "ctrl":
             return [
-                f"{ind}if :: {n.s} == RUN -> printf(\"LBL stop({n.instance})\\n\");",
+                f'{ind}if :: {n.s} == RUN -> printf("LBL stop({n.instance})\\n");',
                 *self.end_instance(n.instance, KO, n, i2),
                 f"{i2}{n.s} = KO",
                 f"{ind}:: else fi;",
@@ -378,7 +378,7 @@ class _Gen:
             return [
                 f"{ind}if :: {n.s} == RUN ->",
                 *inner,
-                f"{i2}if :: {n.s} == RUN -> printf(\"LBL stop({n.instance})\\n\");",
+                f'{i2}if :: {n.s} == RUN -> printf("LBL stop({n.instance})\\n");',
                 *self.end_instance(n.instance, KO, n, i2 + "   "),
                 f"{i2}   {n.s} = KO",
                 f"{i2}:: else fi",
@@ -430,8 +430,11 @@ def export(model: Model, root: str | None = None, *, may_terminate_blocks: bool 
         raise PromelaError(f"unknown root {root!r}; the roots of this model are: {', '.join(model.roots)}")
     lay = _Layout(model, root)
     gen = _Gen(lay, model)
-    controllers = [x for x in lay.inst_leaves if x in model.instances and x != root
-                   and model.instances[x].kind is Kind.CONTROLLER]
+    controllers = [
+        x
+        for x in lay.inst_leaves
+        if x in model.instances and x != root and model.instances[x].kind is Kind.CONTROLLER
+    ]
     controllers.sort(key=lambda x: min(n.id for n in lay.inst_leaves[x]))
 
     out: list[str] = [

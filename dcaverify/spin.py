@@ -117,8 +117,8 @@ def run_spin(
 
     ``workdir`` is reused if given (its ``model.pml``, ``pan*`` and trail files are
     overwritten); otherwise a temporary directory is used and removed. ``max_errors``
-    is pan's ``-c`` (0: count every error, the search goes on past them; the trail is
-    then the first error's).
+    is pan's ``-c`` (0: count every error, the search goes on past them; a trail is
+    written per error, and the first one is replayed).
     ``memory_mb`` bounds pan (``-DMEMLIM``); ``hash_bits`` is pan's ``-w`` (by default
     sized from the model). ``optimize`` compiles with ``-O2`` (slower to compile, faster
     to verify large models). ``no_reduce`` turns off partial-order reduction
@@ -131,12 +131,38 @@ def run_spin(
     gcc = _which("gcc", "gcc")
     if workdir is None:
         with tempfile.TemporaryDirectory(prefix="dca-spin-") as tmp:
-            return _run_in(Path(tmp), promela_text, spin, gcc, max_depth, timeout_s, max_errors,
-                           memory_mb, hash_bits, optimize, no_reduce, shortest_trail, want_trail)
+            return _run_in(
+                Path(tmp),
+                promela_text,
+                spin,
+                gcc,
+                max_depth,
+                timeout_s,
+                max_errors,
+                memory_mb,
+                hash_bits,
+                optimize,
+                no_reduce,
+                shortest_trail,
+                want_trail,
+            )
     wd = Path(workdir)
     wd.mkdir(parents=True, exist_ok=True)
-    return _run_in(wd, promela_text, spin, gcc, max_depth, timeout_s, max_errors, memory_mb,
-                   hash_bits, optimize, no_reduce, shortest_trail, want_trail)
+    return _run_in(
+        wd,
+        promela_text,
+        spin,
+        gcc,
+        max_depth,
+        timeout_s,
+        max_errors,
+        memory_mb,
+        hash_bits,
+        optimize,
+        no_reduce,
+        shortest_trail,
+        want_trail,
+    )
 
 
 def _run_in(
@@ -181,6 +207,8 @@ def _run_in(
         n_vars = text.count("unsigned s")
         hash_bits = min(24, max(14, n_vars // 2 + 12))
     args = ["./pan", f"-m{max_depth}", f"-c{max_errors}", f"-w{hash_bits}"]
+    if max_errors != 1:
+        args.append("-e")  # pan -cN writes no trail without -e; the first one is replayed
     if shortest_trail:
         args.append("-i")
     t1 = time.perf_counter()
@@ -205,7 +233,7 @@ def _run_in(
         elif "max search depth too small" in raw:
             stopped = "depth"
     errors = _int(r"errors: (\d+)", raw)
-    invalid_end = "invalid end state" in raw
+    invalid_end = re.search(r"^pan:\d+: invalid end state", raw, re.M) is not None
     trail: list[str] | None = None
     if errors and want_trail:
         trail = _replay(wd, spin, min(left(), 60.0))
@@ -224,7 +252,7 @@ def _run_in(
         trail=trail,
         raw_output=raw,
         states_matched=_int(r"(\d+) states, matched", raw),
-        assertion_violated="assertion violated" in raw,
+        assertion_violated=re.search(r"^pan:\d+: assertion violated", raw, re.M) is not None,
         state_vector_bytes=_int(r"State-vector (\d+) byte", raw),
         depth_reached=_int(r"depth reached (\d+)", raw),
         complete=stopped is None,

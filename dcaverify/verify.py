@@ -12,6 +12,7 @@ Exit-code policy (``dca-check``): 0 when no result is ``fail``, 1 otherwise
 
 from __future__ import annotations
 
+import gc
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
@@ -76,9 +77,17 @@ class VerifyReport:
 def check_lts(model: Model, lts: Lts, only: set[CheckName] | None = None) -> tuple[CheckResult, ...]:
     """Run the checks (all, or ``only``) on one root's LTS."""
     out: list[CheckResult] = []
-    for name, check in CHECKS.items():
-        if only is None or name in only:
-            out.extend(check(model, lts))
+    # The checks allocate many small objects and no reference cycles worth collecting; the
+    # cyclic collector would rescan the LTS's millions of objects again and again.
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for name, check in CHECKS.items():
+            if only is None or name in only:
+                out.extend(check(model, lts))
+    finally:
+        if was_enabled:
+            gc.enable()
     return tuple(out)
 
 

@@ -150,6 +150,10 @@ def build_model(gripper_opening: float = HOME_GRIPPER_OPENING) -> pin.Model:
         y = side * (gripper_opening + fy)
         finger = _box_inertia(GRIPPER.finger_mass, (fx, fy, fz), (0.0, y, finger_z))
         model.appendBodyToJoint(j6, finger, gripper)
+        lip_y = side * (gripper_opening - GRIPPER.lip_depth / 2.0)
+        lip_z = finger_z + fz - GRIPPER.lip_length / 2.0
+        lip_half = (fx, GRIPPER.lip_depth / 2.0, GRIPPER.lip_length / 2.0)
+        model.appendBodyToJoint(j6, _box_inertia(GRIPPER.lip_mass, lip_half, (0.0, lip_y, lip_z)), gripper)
 
     op = pin.FrameType.OP_FRAME
     j6_frame = model.getFrameId("j6")

@@ -222,16 +222,22 @@ class GripperParams:
     Gripper frame = F/T measurement frame: z the approach direction, the fingers
     slide along ±y. Each finger joint reads the distance of its inner face from the
     gripper's y = 0 plane (0 = closed, ``max_opening`` = open). The tool centre
-    point (site ``tcp``) is midway along the fingers.
+    point (site ``tcp``) is midway along the fingers. Each fingertip has a small
+    inward lip (a hook, as door-handling fingers have) so a grasped lever cannot slide
+    out of the fingers when the gripper pulls.
     """
 
     palm_half_size: tuple[float, float, float] = (0.035, 0.05, 0.015)
     palm_mass: float = 0.6
     finger_half_size: tuple[float, float, float] = (0.009, 0.006, 0.028)
     finger_mass: float = 0.08
+    lip_depth: float = 0.006    # how far the tip lip reaches inwards
+    lip_length: float = 0.008   # its extent along the finger
+    lip_mass: float = 0.005
     max_opening: float = 0.045  # per finger, m (aperture 90 mm)
-    kp: float = 2000.0          # N/m position servo
-    kv: float = 20.0            # N s/m
+    kp: float = 4000.0          # N/m position servo: full force 10 mm short of the target
+    kv: float = 0.0             # N s/m in the servo; the damping is in the finger joints
+    finger_damping: float = 150.0  # N s/m per finger: closes at about 0.1 m/s, like a real gripper
     force_limit: float = 40.0   # N per finger
     friction: float = 1.2
 

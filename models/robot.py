@@ -24,6 +24,7 @@ Conventions (see also ``models/README.md``):
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -44,11 +45,13 @@ __all__ = [
     "ModelMismatchError",
     "SceneIndex",
     "base_velocity_in_world",
+    "camera_intrinsics",
     "command_gripper",
     "command_velocities",
     "external_wrench",
     "home_qpos",
     "laser_ranges",
+    "project_to_pixels",
     "reset_home",
     "wrist_wrench",
 ]
@@ -65,6 +68,13 @@ FINGER_JOINTS: tuple[str, ...] = ("finger_left", "finger_right")
 
 class ModelMismatchError(ValueError):
     """The model lacks an element these accessors need, or has it in an unexpected layout."""
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """3-vector cross product (numpy.cross costs ~50 us per call; this is on the hot path)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def _id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
@@ -120,6 +130,7 @@ class SceneIndex:
     handle_spindle_site: int
     base_body: int
     gripper_body: int
+    door_frame_body: int
     door_leaf_body: int
     handle_body: int
     base_cam: int
@@ -193,6 +204,7 @@ class SceneIndex:
             handle_spindle_site=_id(model, mujoco.mjtObj.mjOBJ_SITE, DOOR_PREFIX + "handle_spindle"),
             base_body=_id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_PREFIX + "base"),
             gripper_body=_id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_PREFIX + "gripper"),
+            door_frame_body=_id(model, mujoco.mjtObj.mjOBJ_BODY, DOOR_PREFIX + "frame"),
             door_leaf_body=_id(model, mujoco.mjtObj.mjOBJ_BODY, DOOR_PREFIX + "leaf"),
             handle_body=handle_body,
             base_cam=_id(model, mujoco.mjtObj.mjOBJ_CAMERA, ROBOT_PREFIX + "base_cam"),
@@ -308,13 +320,41 @@ def external_wrench(
     origin = data.site_xpos[ix.wrist_ft_site]
     weight = mass * gravity
     ext_f = -raw[:3] - weight
-    ext_t = -raw[3:] - np.cross(com - origin, weight)
+    ext_t = -raw[3:] - _cross(com - origin, weight)
     if frame == "world":
         return np.concatenate([ext_f, ext_t])
     if frame == "sensor":
         r = data.site_xmat[ix.wrist_ft_site].reshape(3, 3)
         return np.concatenate([r.T @ ext_f, r.T @ ext_t])
     raise ValueError(f"external_wrench: frame must be 'sensor' or 'world', got {frame!r}")
+
+
+def camera_intrinsics(model: mujoco.MjModel, camera: int, width: int, height: int) -> FloatArray:
+    """3 x 3 pinhole matrix K of a MuJoCo camera rendered at ``width`` x ``height``.
+
+    Pixel (u right, v down) of a point at ``p_c`` in the camera frame (MuJoCo axes:
+    x right, y up, looking along -z): ``u = K[0,0] x/(-z) + K[0,2]``,
+    ``v = -K[1,1] y/(-z) + K[1,2]``; see :func:`project_to_pixels`.
+    """
+    fovy = math.radians(float(model.cam_fovy[camera]))
+    f = 0.5 * height / math.tan(0.5 * fovy)
+    return np.array([[f, 0.0, 0.5 * width], [0.0, f, 0.5 * height], [0.0, 0.0, 1.0]])
+
+
+def project_to_pixels(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    camera: int,
+    point_world: Sequence[float] | FloatArray,
+    width: int,
+    height: int,
+) -> tuple[float, float, float]:
+    """(u, v, depth) of a world point in the image of ``camera`` (depth > 0: in front)."""
+    r = data.cam_xmat[camera].reshape(3, 3)
+    p = r.T @ (np.asarray(point_world, dtype=float) - data.cam_xpos[camera])
+    k = camera_intrinsics(model, camera, width, height)
+    depth = -float(p[2])
+    return (k[0, 0] * p[0] / depth + k[0, 2], -k[1, 1] * p[1] / depth + k[1, 2], depth)
 
 
 def _ensure_headless_gl() -> None:
@@ -340,6 +380,9 @@ def _ensure_headless_gl() -> None:
 class CameraRenderer:
     """Offscreen RGB images from the robot's cameras (EGL by default, CPU-side).
 
+    Renders what a real camera would see: laser rays and site markers are hidden.
+    About 20-35 ms for 320 x 240 on this machine's software (llvmpipe) OpenGL.
+
     One OpenGL context per instance: create it once and reuse it; call
     :meth:`close` (or use it as a context manager) when done.
     """
@@ -354,10 +397,14 @@ class CameraRenderer:
         self._model = model
         _ensure_headless_gl()
         self._renderer = mujoco.Renderer(model, height=height, width=width)
+        # What a real camera sees: no laser rays, no site markers.
+        self._option = mujoco.MjvOption()
+        self._option.flags[mujoco.mjtVisFlag.mjVIS_RANGEFINDER] = 0
+        self._option.sitegroup[:] = 0
 
     def render(self, data: mujoco.MjData, camera: int | str) -> npt.NDArray[np.uint8]:
         """An (height, width, 3) uint8 image from ``camera`` (id or full name, e.g. 'robot/wrist_cam')."""
-        self._renderer.update_scene(data, camera=camera)
+        self._renderer.update_scene(data, camera=camera, scene_option=self._option)
         return np.asarray(self._renderer.render(), dtype=np.uint8).copy()
 
     def segmentation(self, data: mujoco.MjData, camera: int | str) -> npt.NDArray[np.int32]:
@@ -365,7 +412,7 @@ class CameraRenderer:
         checking a perception pipeline, never for feeding a controller."""
         self._renderer.enable_segmentation_rendering()
         try:
-            self._renderer.update_scene(data, camera=camera)
+            self._renderer.update_scene(data, camera=camera, scene_option=self._option)
             seg = np.asarray(self._renderer.render())
         finally:
             self._renderer.disable_segmentation_rendering()

@@ -146,8 +146,12 @@ def build_scene_spec(params: SceneParams | None = None) -> mujoco.MjSpec:
 
     hinge = door.joint("hinge")
     hinge.frictionloss = p.hinge_friction
-    # MuJoCo 4 stores stiffness as polynomial coefficients (linear, quadratic, cubic).
-    hinge.stiffness = [p.closer_stiffness, 0.0, 0.0]
+    # MuJoCo 4 stores stiffness as polynomial coefficients (linear, quadratic, cubic);
+    # MuJoCo 3 as one number.
+    if np.ndim(hinge.stiffness) == 0:
+        hinge.stiffness = p.closer_stiffness
+    else:
+        hinge.stiffness = [p.closer_stiffness, 0.0, 0.0]
     # The lockset (handle, latch) and the strike move together with the handle height.
     for body_name in ("lockset", "strike"):
         body = door.body(body_name)

@@ -11,14 +11,48 @@ reported in that file.
 from __future__ import annotations
 
 import os
+import stat
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from semantics.diagnostics import Diagnostic, error
+from semantics.span import Span
 from semantics.syntax import Import, Spec
 
 #: ``load(path) -> (spec or None, diagnostics, text or None)``: ``semantics.parse.parse_file``.
 Loader = Callable[[str], "tuple[Spec | None, list[Diagnostic], str | None]"]
+
+
+#: The largest spec file read (a guard against reading a device or a huge file into
+#: memory; real specs are kilobytes).
+MAX_FILE_BYTES = 64 * 1024 * 1024
+
+
+def unreadable_file(path: str) -> Diagnostic | None:
+    """E0001 for a path that must not be read: a device, FIFO or socket, or a huge file.
+
+    ``None`` when reading may be tried (missing files and directories included: the
+    reader reports those).
+    """
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return None
+    here = Span(path, 1, 1, 1, 1)
+    if stat.S_ISDIR(st.st_mode):
+        return None
+    if not stat.S_ISREG(st.st_mode):
+        return error("E0001", f"`{path}` is not a regular file", here, "give the path of a `.dca` file")
+    if st.st_size > MAX_FILE_BYTES:
+        mib = 1024 * 1024
+        return error(
+            "E0001",
+            f"`{path}` is {st.st_size // mib} MiB, "
+            f"more than the {MAX_FILE_BYTES // mib} MiB a spec file may have",
+            here,
+            "is this the right file?",
+        )
+    return None
 
 
 def default_loader(sources: dict[str, str] | None) -> Loader:
@@ -31,6 +65,9 @@ def default_loader(sources: dict[str, str] | None) -> Loader:
             text = sources[path]
             spec, diags = _parse.parse(text, path)
             return spec, diags, text
+        bad = unreadable_file(path)
+        if bad is not None:
+            return None, [bad], None
         return _parse.parse_file(path)
 
     return load

@@ -18,9 +18,12 @@ The work is split in two halves:
 Decisions where the reference is silent (documented here and tested):
 
 * An instance type that is neither declared nor a ``process`` is an undeclared
-  controller (W0001, once per type) *unless* it is within a small edit distance of a
-  defined type (:data:`semantics.elab_hints.TYPE_CUTOFF`): then it is a misspelling
-  (E0202), as ``DistDetector`` for ``DistanceDetector`` in the paper's listing.
+  controller (W0001, once per type) *unless* it is close to the name of a ``process``
+  with as many parameters as the instance has arguments
+  (:data:`semantics.elab_hints.TYPE_CUTOFF`): then it is a misspelling (E0202), as
+  ``DistDetector`` for ``DistanceDetector`` in the paper's listing. (Controllers are
+  written in code and need not be declared, so a name close to a declared controller
+  stays a warning, whose hint names the declared one.)
 * An undeclared controller's inputs and outputs are the ports that connections use as
   destinations and sources; its arguments are not counted.
 * ``host`` and ``internal_event_actions`` may appear once per process (E0211); several
@@ -255,7 +258,6 @@ class _Elaborator:
         self.undeclared: dict[str, _Undeclared] = {}
         self.decl_spans: dict[str, Span] = {}
         self.port_memo: dict[tuple[str, str], _PortInfo | _Broken | None] = {}
-        self.port_visiting: set[tuple[str, str]] = set()
         self.cyclic: set[str] = set()
         self.positions: list[Position] = []
         # (process, instance) pairs that a hint suggested: a misspelt use is still a use,
@@ -510,7 +512,6 @@ class _Elaborator:
 
     # ------------------------------------------------------------------ instances
     def check_instances(self, proc: _Proc) -> None:
-        known_types = [*self.procs, *self.ctrls]
         for inst in proc.instances.values():
             tname = inst.type_name.name
             for arg in inst.args:
@@ -518,26 +519,37 @@ class _Elaborator:
                     self.unknown_param(proc, arg, f"in the arguments of `{inst.name.name}`")
             kind = self.type_kind(tname)
             if kind is None:
-                near = hints.closest(tname, known_types, hints.TYPE_CUTOFF)
+                # A misspelt *process* (defined here, with as many parameters as the
+                # instance has arguments) is an error; anything else is a controller
+                # written in code, which the spec need not declare (W0001).
+                nargs = len(inst.args)
+                near = hints.closest(
+                    tname, [n for n, p in self.procs.items() if len(p.params) == nargs], hints.TYPE_CUTOFF
+                )
                 if near is not None:
                     self.suggested_types.add(near)
-                    what = "process" if near in self.procs else "controller"
                     self.err(
                         "E0202",
                         f"unknown type `{tname}` of instance `{inst.name.name}`",
                         inst.type_name.span,
-                        hint=f"did you mean `{near}` (the {what} declared at "
+                        hint=f"did you mean `{near}` (the process declared at "
                         f"{_location(self.decl_spans[near])})?",
                     )
                     continue
                 self.undeclared[tname] = _Undeclared(tname, inst.type_name.span, len(inst.args))
+                similar = hints.closest(tname, list(self.ctrls), hints.TYPE_CUTOFF)
                 self.warn(
                     "W0001",
-                    f"controller type `{tname}` is not declared; its default behaviour is assumed "
-                    "(it terminates, never fails, and has the ports its connections use)",
+                    f"controller type `{tname}` is not declared: it is assumed to terminate, never fail, "
+                    "and have the ports its connections use",
                     inst.type_name.span,
-                    hint=f"declare it to check its ports and behaviour: `controller {tname}(host) "
-                    "{ inputs ...; outputs ...; terminates; }`",
+                    hint=(
+                        f"did you mean the declared controller `{similar}`? If not, declare `{tname}` too"
+                        if similar is not None
+                        else f"declare it to check its ports and behaviour: `controller {tname}("
+                        + ", ".join(["host", *(f"arg{i + 2}" for i in range(nargs - 1))][:nargs])
+                        + ") { inputs ...; outputs ...; terminates; }`"
+                    ),
                 )
                 continue
             if kind == "undeclared":
@@ -668,21 +680,41 @@ class _Elaborator:
 
     # ------------------------------------------------------------------ ports
     def port_of(self, type_name: str, port: str) -> _PortInfo | _Broken | None:
-        """Resolve ``port`` of a type down to a controller port; ``None`` if it has no such port."""
-        key = (type_name, port)
-        if key in self.port_memo:
-            return self.port_memo[key]
-        if key in self.port_visiting or type_name in self.cyclic:
-            return _BROKEN
-        self.port_visiting.add(key)
-        try:
-            result = self._port_of(type_name, port)
-        finally:
-            self.port_visiting.discard(key)
-        self.port_memo[key] = result
+        """Resolve ``port`` of a type down to a controller port; ``None`` if it has no such port.
+
+        Follows ``external_io`` aliases down the type tree iteratively (a chain may be as
+        long as the nesting of types), memoising every step.
+        """
+        chain: list[tuple[tuple[str, str], str]] = []  # (key, alias's instance) walked through
+        seen: set[tuple[str, str]] = set()
+        t, p = type_name, port
+        result: _PortInfo | _Broken | None
+        while True:
+            key = (t, p)
+            if key in self.port_memo:
+                result = self.port_memo[key]
+                break
+            if key in seen or t in self.cyclic:
+                result = _BROKEN
+                break
+            seen.add(key)
+            step = self._port_step(t, p)
+            if not isinstance(step, tuple):
+                result = step
+                self.port_memo[key] = result
+                break
+            inst_name, t, p = step
+            chain.append((key, inst_name))
+        for key, inst_name in reversed(chain):
+            if isinstance(result, _PortInfo):
+                result = _PortInfo((inst_name, *result.rel), result.ctrl_type, result.port, result.direction)
+            else:
+                result = _BROKEN  # the inner alias is wrong: reported where it is written
+            self.port_memo[key] = result
         return result
 
-    def _port_of(self, type_name: str, port: str) -> _PortInfo | _Broken | None:
+    def _port_step(self, type_name: str, port: str) -> _PortInfo | _Broken | tuple[str, str, str] | None:
+        """One step: the controller port itself, or ``(instance, its type, its port)`` to follow."""
         kind = self.type_kind(type_name)
         if kind == "controller":
             ct = self.ctrls[type_name]
@@ -701,10 +733,7 @@ class _Elaborator:
             inst = proc.instances.get(al.instance.name)
             if inst is None:
                 return _BROKEN
-            inner = self.port_of(inst.type_name.name, al.port.name)
-            if not isinstance(inner, _PortInfo):
-                return _BROKEN
-            return _PortInfo((al.instance.name, *inner.rel), inner.ctrl_type, inner.port, inner.direction)
+            return (al.instance.name, inst.type_name.name, al.port.name)
         return _BROKEN  # unknown type: already reported
 
     def ports_hint(self, type_name: str, port: str) -> str:
@@ -932,6 +961,15 @@ class _Elaborator:
                 )
                 return
             inst = cur.instances.get(part.name)
+            if inst is None and not walked and part.name == proc.name:
+                self.err(
+                    "E0210",
+                    f"`{part.name}` in a property path: paths are relative to `{proc.name}`",
+                    part.span,
+                    hint=f"name the instances of `{proc.name}` ({hints.quoted_list(list(proc.instances))}); "
+                    "the group itself is not a path",
+                )
+                return
             if inst is None:
                 near = hints.closest(part.name, list(cur.instances))
                 prefix = f"`{'.'.join(walked)}` ({cur.name})" if walked else f"`{cur.name}`"

@@ -64,6 +64,9 @@ _ROOT_STATUS = {
 }
 
 
+_EMPTY: frozenset[str] = frozenset()
+
+
 class _Builder:
     """Mutable accumulator of one exploration (kept apart from the frozen result)."""
 
@@ -76,7 +79,8 @@ class _Builder:
         self.index: dict[bytes, int] = {}
         self.queue: deque[tuple[int, bytes, list[tuple[int, bool]]]] = deque()
         self._labels: dict[tuple[LabelKind, int], Label] = {}
-        self._paths: dict[frozenset[int], frozenset[str]] = {}
+        self.inst_index = {p: i for i, p in enumerate(layout.instances)}
+        self._sets: dict[frozenset[str], frozenset[str]] = {}
 
     # ------------------------------------------------------------ interning
     def label(self, kind: LabelKind, inst: int) -> Label:
@@ -86,45 +90,41 @@ class _Builder:
             lab = self._labels[key] = Label(kind, self.lay.instances[inst])
         return lab
 
-    def paths(self, idx: frozenset[int]) -> frozenset[str]:
-        out = self._paths.get(idx)
-        if out is None:
-            names = self.lay.instances
-            out = self._paths[idx] = frozenset(names[i] for i in idx)
-        return out
-
     # ------------------------------------------------------------ states
-    def stable(self, config: bytes) -> int:
-        """The state of stable ``config``, created (and queued) on first sight."""
+    def stable(self, config: bytes, running: frozenset[str]) -> int:
+        """The state of stable ``config``, created (and queued) on first sight. ``running``
+        is its set of running paths, which the chain leading here has tracked."""
         sid = self.index.get(config)
         if sid is not None:
             return sid
         lay = self.lay
         sid = len(self.states)
         self.index[config] = sid
-        running = frozenset(lay.inst[m] for m in lay.leaves if config[m] == RUNNING)
-        fed = lay.fed(config) if lay.feeds else frozenset()
+        fed = lay.fed(config) if lay.feeds else _EMPTY
         events: list[tuple[int, bool]] = []
-        enabled: list[int] = []
-        blocked: list[int] = []
-        for x in lay.controllers:
-            if x not in running:
+        enabled: list[str] = []
+        blocked: list[str] = []
+        names = lay.instances
+        index = self.inst_index
+        is_group, can_done, may_fail, needs = lay.inst_is_group, lay.can_done, lay.may_fail, lay.needs
+        for x in sorted(index[p] for p in running):
+            if is_group[x]:
                 continue
-            if lay.can_done[x]:
-                if all(p in fed for p in lay.needs[x]):
-                    enabled.append(x)
+            if can_done[x]:
+                if all(p in fed for p in needs[x]):
+                    enabled.append(names[x])
                     events.append((x, True))
                 else:
-                    blocked.append(x)
-            if lay.may_fail[x]:
+                    blocked.append(names[x])
+            if may_fail[x]:
                 events.append((x, False))
         self.states.append(
             StateInfo(
                 stable=True,
                 root=_ROOT_STATUS[config[0]],
-                running=self.paths(running),
-                enabled=self.paths(frozenset(enabled)),
-                blocked=self.paths(frozenset(blocked)),
+                running=self._sets.setdefault(running, running),
+                enabled=frozenset(enabled) if enabled else _EMPTY,
+                blocked=frozenset(blocked) if blocked else _EMPTY,
                 fed=fed,
             )
         )
@@ -154,6 +154,7 @@ class _Builder:
         after: list[int] = []  # the state reached after each step
         cur = src
         start_kind = LabelKind.START
+        intern = self._sets
         for j in range(n_steps):
             if j < offset:
                 assert first is not None
@@ -171,12 +172,13 @@ class _Builder:
                 if i == 0:
                     root = RootStatus.DONE if k is LabelKind.DONE else RootStatus.FAILED
             if j == n_steps - 1 and dst_config is not None:
-                nxt = self.stable(dst_config)
+                nxt = self.stable(dst_config, run)
             elif j == n_steps - 1 and cycle_start is not None:
                 back = cycle_start + offset - 1
                 nxt = after[back] if back >= 0 else src
             else:
                 nxt = len(states)
+                run = intern.setdefault(run, run)  # many chain states share a running set
                 states.append(StateInfo(False, root, run))
             transitions.append(Transition(cur, lab, nxt, pos, world))
             after.append(nxt)

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 from semantics import parse as _parse
 from semantics.diagnostics import Diagnostic, has_errors, sort_key
+from semantics.elab_imports import unreadable_file
 from semantics.elaborate import elaborate
 from semantics.model import Model
 from semantics.syntax import Spec
@@ -53,7 +54,7 @@ def _finish(spec: Spec | None, diags: list[Diagnostic], file: str, text: str | N
     if spec is None or has_errors(diags):
         return FrontendResult(None, tuple(sorted(diags, key=sort_key)), sources)
     # `elaborate` adds every imported file's text to `sources`, errors or not.
-    model, more = elaborate(spec, load=_parse.parse_file, sources=sources)
+    model, more = elaborate(spec, sources=sources)  # the default loader guards like load_file
     return FrontendResult(model, tuple(sorted([*diags, *more], key=sort_key)), sources)
 
 
@@ -72,6 +73,9 @@ def _gc_paused() -> Iterator[None]:
 
 def load_file(path: str) -> FrontendResult:
     """Read and elaborate the spec in ``path`` (imports relative to it)."""
+    bad = unreadable_file(path)
+    if bad is not None:
+        return FrontendResult(None, (bad,), {})
     with _gc_paused():
         spec, diags, text = _parse.parse_file(path)
         return _finish(spec, list(diags), path, text)

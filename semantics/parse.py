@@ -12,11 +12,21 @@ None of them raises on bad input: every problem becomes a :class:`~semantics.dia
 the parser does not try to recover and report more. The result is ``None`` exactly when
 there is an error.
 
-The grammar is ``semantics/grammar.lark`` (LALR(1), lark's contextual lexer). Rule callbacks
-run while the parser reduces, so no parse tree is built and nothing here recurses on the
-depth of the input: operator chains of any length (``a, a, a, ...`` 100,000 long) parse
-into a left-deep tree. Parentheses may nest :data:`MAX_NESTING` (10,000) deep; deeper is
-``E0105`` (the limit bounds memory on hostile input such as a file of ten million ``(``).
+How it works. The grammar is ``semantics/grammar.lark``: lark builds its LALR(1) table
+once per process. A contextual lexer of our own (:class:`_Lexer`, one regular expression
+made from the grammar's terminals) feeds a small LALR driver (:class:`_Driver`) that runs
+the rule callbacks of :class:`_Build` while it reduces, so no parse tree is built, and
+nothing recurses on the depth of the input: operator chains of any length (``a, a, a,
+...`` 100,000 long) parse into a left-deep tree. When the input has an error, lark's own
+parser loop re-parses it to describe the error from its state. (The driver exists for
+speed: lark's loop is about 1.5x slower on large specs; a test checks both build the same
+trees.) The cyclic garbage collector is paused while a parse runs.
+
+Parentheses may nest :data:`MAX_NESTING` (10,000) deep; deeper is ``E0105`` (the limit
+bounds the parser's stacks on hostile input such as a file of ten million ``(``). The
+trees themselves may be arbitrarily deep (a long chain is), so later phases should walk
+terms with an explicit stack; note that the dataclasses' own ``==``, ``hash`` and
+``repr`` recurse, and so fail on trees deeper than Python's recursion limit.
 
 Keywords. These words are keywords *only where the grammar can accept them*, because the
 contextual lexer looks for a keyword only in a state that expects it::
@@ -30,7 +40,8 @@ contextual lexer looks for a keyword only in a state that expects it::
 So an instance, port, type, parameter or label may be called ``done`` or ``process``. The one
 place where a keyword cannot be a name is a property's name: ``runs``, ``never``, ``always``,
 ``after``, ``formula``, ``start``, ``stop``, ``done`` and ``fail`` begin a property, so
-``never: ...`` is read as the keyword.
+``never: ...`` is read as the keyword. A keyword is a whole word: ``mayfail`` is one name
+(and an error where a clause belongs), never ``may fail``.
 
 Lexical details: identifiers ``[A-Za-z_][A-Za-z0-9_]*``; numbers ``-?digits(.digits)?`` with
 an optional exponent, kept as written; strings ``"..."`` on one line with the escapes
@@ -183,15 +194,17 @@ class _Lexer(Lexer):
 
         by_len = sorted(self.punct, key=len, reverse=True)
         hy = sorted(hyphens, key=len, reverse=True)
+        ignore = "(?:" + "|".join(f"(?:{rx(n)})" for n in conf.ignore) + ")*"
+        self.ignore = re.compile(ignore)
+        # One match per token: the whitespace and comments before it, then the token.
         self.pattern = re.compile(
-            "|".join([
-                "(?P<IGNORE>" + "|".join(f"(?:{rx(n)})" for n in conf.ignore) + ")",
+            ignore + "(?:" + "|".join([
                 "(?P<HYPHEN>(?:" + "|".join(map(re.escape, hy)) + ")(?![A-Za-z0-9_]))",
                 f"(?P<NAME>{rx('NAME')})",
                 f"(?P<STRING>{rx('STRING')})",
                 "(?P<PUNCT>" + "|".join(map(re.escape, by_len)) + ")",
                 f"(?P<NUMBER>{rx('NUMBER')})",
-            ])
+            ]) + ")"
         )
 
     def lex(self, lexer_state: Any, parser_state: Any) -> Iterator[_Tok]:  # type: ignore[override]
@@ -211,17 +224,25 @@ class _Lexer(Lexer):
         while pos < n:
             m = match(text, pos)
             if m is None:
-                raise UnexpectedCharacters(text, pos, line, pos - line_start + 1)
-            kind = m.lastgroup
-            end = m.end()
-            if kind == "IGNORE":
-                nl = text.count("\n", pos, end)
+                # Only whitespace and comments left, or a character no token starts with.
+                start = self.ignore.match(text, pos).end()  # type: ignore[union-attr]
+                if start == n:
+                    return
+                nl = text.count("\n", pos, start)
                 if nl:
                     line += nl
-                    line_start = text.rfind("\n", pos, end) + 1
-                pos = end
-                continue
-            value = m.group()
+                    line_start = text.rfind("\n", pos, start) + 1
+                raise UnexpectedCharacters(text, start, line, start - line_start + 1)
+            kind = m.lastgroup
+            start = m.start(kind)  # type: ignore[arg-type]
+            if start != pos:
+                nl = text.count("\n", pos, start)
+                if nl:
+                    line += nl
+                    line_start = text.rfind("\n", pos, start) + 1
+                pos = start
+            end = m.end()
+            value = m.group(kind)  # type: ignore[arg-type]
             if kind == "NAME":
                 kw = keywords.get(value)  # a keyword only where the parser accepts it
                 kind = kw if kw is not None and kw in states[stack[-1]] else "NAME"
@@ -284,13 +305,6 @@ def _opt_tuple(children: list[Any], i: int) -> tuple[tuple[Any, ...], int]:
     if isinstance(c, tuple):
         return c, i + 1
     return (), i
-
-
-_TERMINATION = {
-    "terminates": Termination.TERMINATES,
-    "may_terminate": Termination.MAY_TERMINATE,
-    "runs_forever_clause": Termination.RUNS_FOREVER,
-}
 
 
 class _Build:
@@ -630,6 +644,19 @@ def _run(text: str, file: str, start: str) -> tuple[Any, list[Diagnostic]]:
             gc.enable()
 
 
+def _reference_parse(text: str, start: str = "start", file: str = "<string>") -> Any:
+    """Parse with lark's own LALR loop (no fast path); raises lark's exceptions.
+
+    For the differential test that the fast :class:`_Driver` builds the same trees.
+    """
+    _STATE.file = file
+    _STATE.text = text
+    try:
+        return _parser().parse(text, start=start)
+    finally:
+        _STATE.text = ""
+
+
 def parse(text: str, file: str = "<string>") -> tuple[Spec | None, list[Diagnostic]]:
     """Parse a whole spec. An empty (or all-comment) text is a valid, empty spec.
 
@@ -673,6 +700,9 @@ def read_source(path: str) -> tuple[str | None, list[Diagnostic]]:
         return None, [error("E0001", f"`{path}` cannot be read: permission denied", here)]
     except OSError as e:
         return None, [error("E0001", f"`{path}` cannot be read: {e.strerror or e}", here)]
+    except ValueError:  # a NUL byte or a lone surrogate in the path
+        shown = path.encode("utf-8", "backslashreplace").decode("ascii", "backslashreplace")
+        return None, [error("E0001", f"`{shown}` is not a valid file name", here)]
     nul = data.find(b"\x00")
     limit = nul if nul >= 0 else len(data)
     try:
@@ -773,7 +803,7 @@ def _expected_words(expected: set[str], in_term: bool, in_state: bool) -> tuple[
         parts.append("a state formula (`running(x)`, `!`, `(`)")
         rest -= {"!", "running", "("}
     if {"import", "controller", "process"} <= rest:
-        parts.append("`import`, `controller` or `process`")
+        parts += ["`import`", "`controller`", "`process`"]
         rest -= {"import", "controller", "process"}
     parts.extend(words)
     kw_first = sorted(rest, key=lambda s: (not s[0].isalpha(), s))
@@ -1140,27 +1170,25 @@ def _bad_character(e: UnexpectedCharacters, text: str, file: str, ctx: _Context,
     return error("E0103", f"unexpected character `{shown}`{where}", here, hint)
 
 
+_STRING_SPECIAL = re.compile(r'["\\\n]')
+
+
 def _bad_string(text: str, pos: int, file: str, line: int, col: int) -> Diagnostic:
+    """Why the string starting at ``pos`` does not lex: a bad escape, or no closing quote."""
     i = pos + 1
-    n = len(text)
-    while i < n:
-        ch = text[i]
-        if ch == '"':
-            break
-        if ch == "\n":
-            i = n
-            break
-        if ch == "\\":
-            nxt = text[i + 1] if i + 1 < n else ""
-            if nxt not in _ESCAPES:
-                bl, bc = _pos_of(text, i)
-                shown = nxt if nxt.isprintable() and nxt not in ("", "\n") else ""
-                return error("E0103", f"unknown escape `\\{shown}` in a string",
-                             Span(file, bl, bc, bl, bc + 1 + (1 if shown else 0)),
-                             'the escapes are `\\"`, `\\\\`, `\\n` and `\\t`')
-            i += 2
-            continue
-        i += 1
+    while (m := _STRING_SPECIAL.search(text, i)) is not None:
+        ch = m.group()
+        i = m.start()
+        if ch != "\\":
+            break  # the closing quote, or the end of the line: unterminated
+        nxt = text[i + 1 : i + 2]
+        if nxt not in _ESCAPES:
+            bl, bc = _pos_of(text, i)
+            shown = nxt if nxt.isprintable() and nxt else ""
+            return error("E0103", f"unknown escape `\\{shown}` in a string",
+                         Span(file, bl, bc, bl, bc + 1 + (1 if shown else 0)),
+                         'the escapes are `\\"`, `\\\\`, `\\n` and `\\t`')
+        i += 2
     return error("E0104", "unterminated string: no closing `\"` on this line",
                  Span(file, line, col, line, col + 1),
                  'close the string with `"`; write a line break inside a string as `\\n`')

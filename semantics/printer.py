@@ -111,20 +111,17 @@ def _term_paren(parent: Op, child: Term, right: bool) -> bool:
     return right != parent.right_assoc
 
 
-def _walk(root: Any, expand: Callable[[Any], list[Any] | None]) -> str:
-    """Print iteratively: ``expand(node)`` gives the pieces of a node (strings and nodes,
-    left to right), or ``None`` when the node is a leaf already turned into a string."""
+def _walk(root: Any, expand: Callable[[Any], list[Any]]) -> str:
+    """Print iteratively: ``expand(node)`` gives the pieces of a node, strings and child
+    nodes, left to right; an explicit stack replaces recursion."""
     out: list[str] = []
     stack: list[Any] = [root]
     while stack:
         x = stack.pop()
         if isinstance(x, str):
             out.append(x)
-            continue
-        pieces = expand(x)
-        if pieces is None:  # pragma: no cover - expand always returns pieces for nodes
-            continue
-        stack.extend(reversed(pieces))
+        else:
+            stack.extend(reversed(expand(x)))
     return "".join(out)
 
 

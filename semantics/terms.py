@@ -105,14 +105,6 @@ class Layout:
     feeds: tuple[Feed, ...]
     depth: int = 1  # the deepest nesting of nodes, across regions (bounds the recursion)
 
-    def status_of(self, config: bytes, path: str) -> str:
-        """The status of instance ``path`` in ``config`` (``running`` if any bound leaf runs)."""
-        i = self.instances.index(path)
-        sts = {config[m] for m in self.inst_leaves[i]}
-        if RUNNING in sts:
-            return "running"
-        return "idle"
-
     def running(self, config: bytes) -> list[int]:
         """Indices of the running instances, in pre-order."""
         seen = {self.inst[m] for m in self.leaves if config[m] == RUNNING}
@@ -137,6 +129,40 @@ class Layout:
             if config[n] != IDLE:
                 parts.append(f"n{n}[{self.kind[n]}]={STATUS_NAMES[config[n]]}")
         return " ".join(parts)
+
+
+#: Operators whose nesting does not change any reaction (labels, order, result), so that a
+#: chain of them is laid out as a balanced tree: ``a1, ..., a1000`` is then 10 deep, not
+#: 1,000, and a reaction walks O(log n) nodes. ``#`` is not among them: its nesting fixes
+#: the order of the ``stop``s of an abort.
+_REASSOCIABLE = frozenset({Op.PAR, Op.SEQ, Op.COND})
+
+
+def _balanced(node: Bin, synthetic: dict[int, Bin]) -> Bin:
+    """``node``'s maximal chain of same-operator operands, in order, as a balanced tree whose
+    inner nodes carry ``node``'s position (recorded in ``synthetic`` by id, which also keeps
+    them alive while the layout is built)."""
+    operands: list[TermNode] = []
+    stack: list[TermNode] = [node]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, Bin) and x.op is node.op:
+            stack.append(x.right)
+            stack.append(x.left)
+        else:
+            operands.append(x)
+
+    def build(lo: int, hi: int) -> TermNode:
+        if hi - lo == 1:
+            return operands[lo]
+        mid = (lo + hi) // 2
+        b = Bin(node.pos, node.op, build(lo, mid), build(mid, hi))
+        synthetic[id(b)] = b
+        return b
+
+    top = build(0, len(operands))
+    assert isinstance(top, Bin)
+    return top
 
 
 def build_layout(model: Model, root: str) -> Layout:
@@ -167,6 +193,8 @@ def build_layout(model: Model, root: str) -> Layout:
     term_root = [-1] * n_inst
     region_end = [-1] * n_inst
 
+    synthetic: dict[int, Bin] = {}
+
     def lay(term: TermNode, g: int, gpath: str) -> int:
         """Append ``term`` in pre-order (iteratively: terms may be thousands deep)."""
         first = len(kind)
@@ -196,6 +224,8 @@ def build_layout(model: Model, root: str) -> Layout:
                 inst_leaves[child].append(n)
             else:
                 assert isinstance(node, Bin)
+                if node.op in _REASSOCIABLE and id(node) not in synthetic:
+                    node = _balanced(node, synthetic)
                 kind[n] = OP_KIND[node.op]
                 labels.append(())
                 stack.append((node.right, n, True))

@@ -293,6 +293,10 @@ class ControllerProcess:
         self.outputs = {n: OutputPort(self, n) for n in type(impl).declared_outputs()}
         impl._dca = self
 
+    @property
+    def running(self) -> bool:
+        return self.state is LifeCycle.RUNNING
+
     # ------------------------------------------------------------ transport endpoint
     def handle(self, msg: Request) -> Reply:
         if isinstance(msg, Init):
@@ -372,5 +376,8 @@ class ControllerProcess:
             return
         self.state = LifeCycle.ENDED
         self._cancel()
-        text = json.dumps(value, default=repr, sort_keys=True) if ok else "null"
+        if not ok or value is None:
+            text = "null"
+        else:
+            text = json.dumps(value, default=repr, sort_keys=True)
         self.transport.event(self.parent, Report(self.path, self.activation, int(ok), text, reason))

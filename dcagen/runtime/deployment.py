@@ -27,7 +27,7 @@ from functools import cached_property
 from dcagen.runtime.clock import Clock, SimClock
 from dcagen.runtime.controller import CalcRecord, Controller, ControllerProcess
 from dcagen.runtime.messages import Ended, Init, Ready, Reply, Report, Request, Start, Stop
-from dcagen.runtime.supervisor import Child, ChildKind, Supervisor
+from dcagen.runtime.supervisor import Child, ChildKind, ConcurrentUse, Supervisor
 from dcagen.runtime.term import CompiledTerm, Term, compile_term
 from dcagen.runtime.trace import EventKind, TraceEvent, TraceRecorder, TraceSink
 from dcagen.runtime.transport import EmbeddedTransport, Transport
@@ -333,15 +333,23 @@ class Runtime:
     def ended(self) -> bool:
         return self._result is not None or bool(self._halt_reason)
 
-    def run(self, until: float | None = None) -> RunResult:
-        """Init, start, and run the clock until the root ends, ``until``, a halt, or a stall."""
+    def run(self, until: float | None = None, *, shutdown: bool = True) -> RunResult:
+        """Init, start, and run the clock until the root ends, ``until``, a halt, or a stall.
+
+        When the root has not ended, everything still running is stopped (post-order) unless
+        ``shutdown=False`` (then call :meth:`shutdown` yourself)."""
         if not self._initialised and self._result is None:
             self.init()
         if self._result is not None and not self._started:
             return self._result
-        if not self._started:
-            self.start()
-        self.clock.run(until=until, stop=lambda: self.ended)
+        try:
+            if not self._started:
+                self.start()
+            self.clock.run(until=until, stop=lambda: self.ended)
+        except ConcurrentUse as e:
+            # The concurrent-use check reports such specs; the runtime refuses to run one
+            # instance twice at once (see ConcurrentUse) and ends the run cleanly instead.
+            self._halt_reason = f"concurrent use: {e}"
         if self._result is not None:
             return self._result
         status = RunStatus.HALTED if self._halt_reason else RunStatus.STALLED
@@ -350,7 +358,8 @@ class Runtime:
         reason = self._halt_reason or (
             "time limit reached" if status is RunStatus.TIMEOUT else "nothing left to happen"
         )
-        self.shutdown()
+        if shutdown:
+            self.shutdown()
         return RunResult(status, reason=reason, trace=tuple(self.recorder.events))
 
     def shutdown(self) -> None:
@@ -360,6 +369,10 @@ class Runtime:
         if sup is not None and sup.state.value == "running":
             self.transport.request(root, Stop(root))
             self.transport.trace(EventKind.STOP, root)
+        # Anything a broken reaction left running (after a ConcurrentUse) is stopped too.
+        for proc in self.controllers.values():
+            if proc.running:
+                self.transport.request(proc.path, Stop(proc.path))
 
     def running(self) -> frozenset[str]:
         """Paths of every running instance (controllers and groups, the root included)."""

@@ -48,7 +48,12 @@ class SupervisorState(enum.Enum):
 
 
 class ConcurrentUse(RuntimeError):
-    """The term started a child that is already running (the ``concurrent-use`` check's finding)."""
+    """The term started a child that is already running (the ``concurrent-use`` check's finding).
+
+    The LTS gives such a start a meaning (the leaf is bound to the running process); the
+    runtime does not implement it and refuses instead: :meth:`Runtime.run` ends the run
+    as ``halted`` with this reason and stops everything. ``dca-gen`` refuses such specs
+    unless the finding is accepted."""
 
 
 class Supervisor:

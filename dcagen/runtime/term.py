@@ -62,10 +62,25 @@ LEAF = -1  #: :attr:`CompiledTerm.ops` entry of a leaf
 
 
 def flatten(term: Term) -> Term:
-    """The same term with associative chains merged into n-ary nodes (see module docs)."""
-    if isinstance(term, Leaf):
-        return term
-    kids = [flatten(c) for c in term.children]
+    """The same term with associative chains merged into n-ary nodes (see module docs).
+
+    Iterative (post-order), so terms nested thousands deep do not hit the recursion limit."""
+    done: dict[int, Term] = {}
+    stack: list[tuple[Term, bool]] = [(term, False)]
+    while stack:
+        t, seen = stack.pop()
+        if isinstance(t, Leaf):
+            done[id(t)] = t
+            continue
+        if not seen:
+            stack.append((t, True))
+            stack.extend((c, False) for c in reversed(t.children))
+            continue
+        done[id(t)] = _merge(t, [done[id(c)] for c in t.children])
+    return done[id(term)]
+
+
+def _merge(term: Node, kids: list[Term]) -> Term:
     if term.op in (Op.PAR, Op.SEQ, Op.COND):
         merged: list[Term] = []
         for k in kids:
@@ -76,10 +91,8 @@ def flatten(term: Term) -> Term:
         return Node(term.op, tuple(merged), term.pos)
     if term.op is Op.DIS:
         first = kids[0]
-        rest = kids[1:]
         if isinstance(first, Node) and first.op is Op.DIS:
-            return Node(Op.DIS, (*first.children, *rest), term.pos)
-        return Node(Op.DIS, tuple(kids), term.pos)
+            return Node(Op.DIS, (*first.children, *kids[1:]), term.pos)
     return Node(term.op, tuple(kids), term.pos)
 
 

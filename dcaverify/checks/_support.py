@@ -130,7 +130,7 @@ class Analysis:
     @cached_property
     def can_end(self) -> frozenset[int]:
         """States from which a final state is reachable (backward reachability)."""
-        return backward_closure(self.lts, self.final, lambda _ti: True)
+        return backward_closure(self.lts, self.final, None)
 
     @cached_property
     def enabled_done(self) -> tuple[frozenset[Label], ...]:
@@ -158,15 +158,15 @@ def analysis(lts: Lts) -> Analysis:
     return made
 
 
-def backward_closure(lts: Lts, seeds: Iterable[int], allowed: TransitionFilter) -> frozenset[int]:
-    """Every state that reaches a seed through ``allowed`` transitions (seeds included)."""
+def backward_closure(lts: Lts, seeds: Iterable[int], allowed: TransitionFilter | None) -> frozenset[int]:
+    """Every state that reaches a seed through ``allowed`` transitions (``None``: all; seeds included)."""
     seen = set(seeds)
     work = list(seen)
     into, trans = lts.into, lts.transitions
     while work:
         s = work.pop()
         for ti in into[s]:
-            if not allowed(ti):
+            if allowed is not None and not allowed(ti):
                 continue
             src = trans[ti].src
             if src not in seen:
@@ -231,21 +231,24 @@ def bfs_path(
     return None
 
 
-def sccs(lts: Lts, allowed: TransitionFilter, states: Iterable[int] | None = None) -> list[frozenset[int]]:
+def sccs(
+    lts: Lts, allowed: TransitionFilter | None, states: Iterable[int] | None = None
+) -> list[frozenset[int]]:
     """The non-trivial strongly connected components of the graph of ``allowed`` transitions
-    (restricted to ``states`` if given): those with a cycle (two states or more, or a self-loop).
-    Tarjan's algorithm, iterative."""
+    (``None``: all; restricted to ``states`` if given): those with a cycle (two states or more,
+    or a self-loop). Tarjan's algorithm, iterative."""
     n = lts.n_states
     scope = None if states is None else set(states)
     out, trans = lts.out, lts.transitions
     succ: list[list[int]] = [[] for _ in range(n)]
     self_loop = [False] * n
     for s in range(n) if scope is None else scope:
+        row = succ[s]
         for ti in out[s]:
-            if allowed(ti):
+            if allowed is None or allowed(ti):
                 d = trans[ti].dst
                 if scope is None or d in scope:
-                    succ[s].append(d)
+                    row.append(d)
                     if d == s:
                         self_loop[s] = True
     index = [-1] * n
@@ -466,6 +469,21 @@ def nodes(node: TermNode) -> list[TermNode]:
     if isinstance(node, Leaf):
         return [node]
     return [node, *nodes(node.left), *nodes(node.right)]
+
+
+def show_term(node: TermNode, parent: Bin | None = None, right: bool = False) -> str:
+    """The text of an elaborated term, parenthesised only where precedence needs it."""
+    if isinstance(node, Leaf):
+        return node.child + (f"[{', '.join(node.labels)}]" if node.labels else "")
+    sep = ", " if node.op is Op.PAR else f" {node.op.value} "
+    text = f"{show_term(node.left, node)}{sep}{show_term(node.right, node, True)}"
+    if parent is None:
+        return text
+    mine, theirs = node.op.precedence, parent.op.precedence
+    same_side = node.op is parent.op and (right == node.op.right_assoc)
+    if mine > theirs or (mine == theirs and same_side):
+        return text
+    return f"({text})"
 
 
 def recurrences(node: TermNode | None) -> list[Bin]:

@@ -49,6 +49,7 @@ from dcaverify.checks._support import (
     recurrences,
     result,
     sccs,
+    show_term,
     unfair_obligations,
     why_running,
 )
@@ -100,8 +101,7 @@ def _recurrence_note(model: Model, lts: Lts, comp: Iterable[int]) -> tuple[str, 
         if model.instances[g].kind is not Kind.GROUP:
             continue
         for rec in recurrences(model.term_of(g)):
-            pos = model.positions[rec.pos] if rec.pos < len(model.positions) else None
-            text = pos.text if pos is not None else ":;"
+            text = show_term(rec)
             notes.append(f"`{text}` in `{g}` starts again each time its right side ends")
             spans.append(pos_span(model, rec.pos))
     return ("; ".join(notes), spans)
@@ -178,7 +178,7 @@ def _form_a(
     bottoms: list[tuple[int, frozenset[int], bool]] = []  # (entry, states, is_cycle)
     for s in sorted(doomed & an.dead_ends):
         bottoms.append((s, frozenset([s]), False))
-    for comp in sccs(lts, _ALL, doomed):
+    for comp in sccs(lts, None, doomed):
         entry = an.nearest(comp)
         if entry is not None:
             bottoms.append((entry, comp, True))
@@ -242,7 +242,7 @@ def _form_b(
         if not (an.enabled_done[s] & fair):
             seeds.append((s, frozenset([s]), False))
     scope = None if not doomed else frozenset(range(lts.n_states)) - doomed
-    for comp in sccs(lts, _ALL, scope):
+    for comp in sccs(lts, None, scope):
         if unfair_obligations(lts, comp, _ALL, fair):
             continue
         entry = an.nearest(comp)
@@ -259,9 +259,8 @@ def _form_b(
         if is_cycle:
             cycle = fair_cycle(lts, comp, entry, _ALL, fair)
             note, spans = _recurrence_note(model, lts, comp)
-            msg = (
-                f"`{root}` may never end: the cycle of this witness repeats for ever on a weakly fair run"
-                + (f" ({note})" if note else "")
+            msg = f"`{root}` may never end: a weakly fair run repeats the cycle of this witness for ever" + (
+                f" ({note})" if note else ""
             )
         else:
             cycle = []
@@ -272,7 +271,7 @@ def _form_b(
             running = _describe_running(model, lts, comp)
             if running:
                 msg += f"; {running}"
-        msg += f" (though `{root}` could still end from there)"
+        msg += f", although `{root}` could still end from there"
         status = Status.FAIL
         if want_intended:
             groups = _explained_by(lts, comp, declared)

@@ -13,7 +13,11 @@ group *type* is shared by its instances, so the subject is ``instance: text``):
   even starts (the other ends at once); those are dead code;
 * ``fail`` — a side never wins although its declarations let it end: on every run the
   other side ends first, or it is blocked (an unfed input it ``needs``). That is usually
-  a bug. The witness is the shortest run on which the other side wins.
+  a bug. The witness is the shortest run on which the other side wins;
+* when **neither** side ever wins the composite never ends: one result, ``fail`` when
+  something is sequenced after it in the group's term (``;``, ``:``, ``:;``), since that
+  part can then never start, and ``warn`` otherwise (two activities that run for ever).
+  The witness is the shortest run that starts the composite.
 
 *Can end by itself* is decided on the term, from the declarations alone: a controller
 can end ✓ if its type can terminate and ✗ if it ``may fail``; ``P , Q`` ends when both
@@ -42,12 +46,13 @@ from dcaverify.checks._support import (
     leaves,
     nodes,
     pos_span,
-    position,
     result,
+    show_term,
 )
 from dcaverify.verdict import CheckName, CheckResult, Status
 from semantics.lts import LabelKind, Lts, Preemption, Side
 from semantics.model import Bin, Kind, Leaf, Model, TermNode
+from semantics.span import Span
 from semantics.syntax import Op
 
 __all__ = ["can_end", "check_preemption", "rule_violations"]
@@ -93,8 +98,8 @@ def _can_end(model: Model, group: str, node: TermNode | None) -> _Ends:
 
 
 def _text(model: Model, node: TermNode) -> str:
-    p = position(model, node.pos)
-    return p.text if p is not None else "?"
+    del model  # the text is rebuilt from the term (parenthesised where precedence needs it)
+    return show_term(node)
 
 
 def _side_instances(model: Model, group: str, node: TermNode) -> set[str]:
@@ -267,6 +272,9 @@ def _one(
                 )
             )
         return out
+    if not won:
+        out.append(_undecided(model, lts, an, g, node, starts(node), subject, span))
+        return out
 
     for side in (Side.LEFT, Side.RIGHT):
         if side in won:
@@ -301,7 +309,60 @@ def _one(
             )
             if not lts.complete:
                 msg += f" ({PARTIAL})"
-        if not wins_other:
-            msg += f"; neither side ever wins, so `{_text(model, node)}` never ends"
         out.append(result(model, lts, CheckName.PREEMPTION, status, subject, msg, witness, [side_span, span]))
     return out
+
+
+def _after(term: TermNode | None, target: Bin) -> list[TermNode]:
+    """The parts of ``term`` that can only start once ``target`` has ended (sequenced after it)."""
+    out: list[TermNode] = []
+
+    def walk(n: TermNode, pending: list[TermNode]) -> bool:
+        if n is target:
+            out.extend(pending)
+            return True
+        if isinstance(n, Leaf):
+            return False
+        later = [n.right, *pending] if n.op in (Op.SEQ, Op.COND, Op.REC) else pending
+        return walk(n.left, later) or walk(n.right, pending)
+
+    if term is not None:
+        walk(term, [])
+    return out
+
+
+def _undecided(
+    model: Model,
+    lts: Lts,
+    an: Analysis,
+    g: str,
+    node: Bin,
+    starts: list[int],
+    subject: str,
+    span: Span | None,
+) -> CheckResult:
+    """Neither side ever wins: the composite never ends. A defect when something is sequenced
+    after it (that part never starts); otherwise a warning (an activity that runs for ever)."""
+    parts = []
+    for side, n in (("left", node.left), ("right", node.right)):
+        how = "can end by itself" if _can_end(model, g, n).any else "cannot end by itself"
+        parts.append(f"the {side} side `{_text(model, n)}` {how}")
+    msg = f"neither side ever wins, so `{_text(model, node)}` never ends ({'; '.join(parts)})"
+    later = _after(model.term_of(g), node)
+    status = Status.WARN
+    if later:
+        status = Status.FAIL if lts.complete else Status.WARN
+        msg += f"; what follows it never starts: {', '.join(f'`{_text(model, n)}`' for n in later)}"
+    if not lts.complete:
+        msg += f" ({PARTIAL})"
+    witness = None
+    first = an.nearest_transition(starts)
+    if first is not None:
+        path = an.path_through(first)
+        cur = lts.transitions[first].dst
+        while not lts.states[cur].stable and lts.out[cur] and len(path) < 10_000:
+            ti = lts.out[cur][0]
+            path.append(ti)
+            cur = lts.transitions[ti].dst
+        witness = Witness(tuple(path))
+    return result(model, lts, CheckName.PREEMPTION, status, subject, msg, witness, [span])

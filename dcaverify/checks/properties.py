@@ -4,7 +4,7 @@ Each property of a group below the root gives one result (``subject``: its name,
 its text when unnamed):
 
 * ``never F`` / ``always F`` — ``fail`` with the shortest trace to a reachable stable
-  configuration where F holds (resp. fails);
+  configuration, root not ended, where F holds (resp. fails);
 * ``E2 only after E1`` — ``fail`` with the shortest trace that does E2 before any E1;
 * ``after E1 eventually E2`` — under weak fairness; ``fail`` with the shortest trace that
   does E1 and then, without E2, reaches a dead end, a quiescent configuration (nothing has
@@ -130,11 +130,15 @@ def _check_one(model: Model, lts: Lts, p: PropertyDecl) -> CheckResult:
         w = pat.check_response(lts, trig, resp, fair_events(model, lts.root))
         how = ""
         if w is not None:
-            how = (
-                "it then runs for ever (the cycle repeats) without it"
-                if w.cycle
-                else "the run then stops without it, or may wait for ever"
-            )
+            end = lts.transitions[w.path[-1]].dst if w.path else lts.initial
+            if w.cycle:
+                how = "the run then repeats the cycle for ever without it"
+            elif lts.states[end].root.ended:
+                how = f"`{lts.root}` then ends without it"
+            elif not lts.out[end]:
+                how = "then nothing more can happen"
+            else:
+                how = "then no controller that `terminates` can end, so the run may wait there for ever"
         return verdict(
             w,
             f"`{text}` is violated: after `{trig}`, `{resp}` need not come: {how}",

@@ -8,17 +8,19 @@ the shortest witness; the tests check that both agree on random specs.
 Translations (``G`` is the declaring group; ``F`` a state formula over ``running``):
 
 ========================  ==============================================================
-``never F``               ``[true*] (stable => !F)``
-``always F``              ``[true*] (stable => F)``
+``never F``               ``[true*] (stable && !final => !F)``
+``always F``              ``[true*] (stable && !final => F)``
 ``E2 only after E1``      ``[(!E1)* . E2] false``
 ``after E1 eventually E2`` ``[true* . E1] !V`` — V: "some fair maximal run avoids E2"
 ========================  ==============================================================
 
-``never``/``always`` speak of the reachable **stable** configurations (inside a
-reaction chain a supervisor is between two commands). For response, a maximal run
-after E1 avoids E2 when it reaches a dead end (the root ended, or nothing can happen),
-stays for ever in a *quiescent* stable configuration (no controller that ``terminates``
-can do ``done``: nothing has to happen), or is infinite and weakly fair
+``never``/``always`` speak of the reachable **stable** configurations in which the root
+still runs (inside a reaction chain a supervisor is between two commands; once the root
+has ended nothing runs, and ``always running(motion)`` means "while the system runs").
+For response, a maximal run after E1 avoids E2 when it reaches a dead end (the root
+ended, or nothing can happen), stays for ever in a *quiescent* stable configuration
+(no controller that ``terminates`` can do ``done``: nothing has to happen), or is
+infinite and weakly fair
 (:mod:`dcaverify.checks._support`)::
 
     V = (mu W. [true]false || Q || <!E2>W) || Fair
@@ -236,8 +238,8 @@ def state_predicate(f: ast.StateFormula, group: str) -> Callable[[StateInfo], bo
 
 
 def invariant_formula(good: s.Formula) -> s.Formula:
-    """``[true*] (stable => good)``: ``always good``; ``never F`` is ``invariant_formula(!F)``."""
-    return s.FBox(s.RStar(_TRUE), s.FImplies(s.FStable(), good))
+    """``[true*] (stable && !final => good)``: ``always good``; ``never F`` is ``invariant_formula(!F)``."""
+    return s.FBox(s.RStar(_TRUE), s.FImplies(s.FAnd(s.FStable(), s.FNot(s.FFinal())), good))
 
 
 def precedence_formula(event: Label, after: Label) -> s.Formula:
@@ -275,9 +277,9 @@ def response_formula(trigger: Label, response: Label, fair: frozenset[Label] | N
 
 # ------------------------------------------------------------ direct checks
 def check_state_invariant(lts: Lts, bad: Callable[[StateInfo], bool]) -> Witness | None:
-    """The shortest trace to a reachable stable state where ``bad`` holds, or ``None``."""
+    """The shortest trace to a reachable stable state, root not ended, where ``bad`` holds, or ``None``."""
     an = analysis(lts)
-    target = an.nearest(i for i, st in enumerate(lts.states) if st.stable and bad(st))
+    target = an.nearest(i for i, st in enumerate(lts.states) if st.stable and not st.root.ended and bad(st))
     return None if target is None else Witness(tuple(an.path_to(target)))
 
 

@@ -21,6 +21,9 @@
     <default class="door_env">
       <geom contype="1" conaffinity="1" condim="3"/>
     </default>
+    <default class="door_handle">
+      <geom contype="1" conaffinity="1" condim="3" material="handle" solref="0.004 1" solimp="0.95 0.99 0.001"/>
+    </default>
     <default class="door_latch">
       <geom contype="4" conaffinity="4" condim="3" friction="0.1 0.005 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001"/>
     </default>
@@ -33,25 +36,25 @@
   </asset>
   <worldbody>
     <body name="frame" childclass="door_env">
-      <geom name="wall_hinge_side" type="box" material="wall" pos="0.06 -1.0250000000000001 1.2" size="0.06 0.5750000000000001 1.2"/>
-      <geom name="wall_latch_side" type="box" material="wall" pos="0.06 1.0250000000000001 1.2" size="0.06 0.5750000000000001 1.2"/>
-      <geom name="wall_header" type="box" material="wall" pos="0.06 0 2.2249999999999996" size="0.06 0.45 0.17500000000000004"/>
+      <geom name="wall_hinge_side" type="box" material="wall" pos="0.06 -1.025 1.2" size="0.06 0.575 1.2"/>
+      <geom name="wall_latch_side" type="box" material="wall" pos="0.06 1.025 1.2" size="0.06 0.575 1.2"/>
+      <geom name="wall_header" type="box" material="wall" pos="0.06 0 2.225" size="0.06 0.45 0.175"/>
       <geom name="trim_hinge" type="box" material="trim" contype="0" conaffinity="0" pos="-0.005 -0.48 1.025" size="0.005 0.03 1.025"/>
       <geom name="trim_latch" type="box" material="trim" contype="0" conaffinity="0" pos="-0.005 0.48 1.025" size="0.005 0.03 1.025"/>
       <body name="strike" pos="0 0.45 1.02" childclass="door_latch">
         <geom name="strike_lip" type="box" pos="0.009 0.0125 0" size="0.002 0.0125 0.03" rgba="0.7 0.7 0.72 1"/>
-        <geom name="strike_ramp" type="box" pos="0.0033999999999999994 0.0073999999999999995 0" quat="0.9238795325112867 0 0 -0.3826834323650898" size="0.007778174593052023 0.0026870057685088804 0.03" rgba="0.7 0.7 0.72 1"/>
+        <geom name="strike_ramp" type="box" pos="0.0034 0.0074 0" quat="0.923879532511 0 0 -0.382683432365" size="0.00777817459305 0.00268700576851 0.03" rgba="0.7 0.7 0.72 1"/>
       </body>
       <body name="leaf" pos="0 -0.45 0">
-        <joint name="hinge" type="hinge" axis="0 0 1" range="0 1.9198621771937625" stiffness="8" springref="-0.6" damping="4" frictionloss="1"/>
+        <joint name="hinge" type="hinge" axis="0 0 1" range="0 1.91986217719" stiffness="8" springref="-0.6" damping="4" frictionloss="1"/>
         <geom name="leaf" type="box" material="leaf" pos="0.02 0.45 1.0275" size="0.02 0.447 1.0175" mass="25"/>
         <body name="lockset" pos="0 0 1.02">
-          <geom name="rose" type="cylinder" material="trim" contype="0" conaffinity="0" fromto="0 0.8320000000000001 0 -0.008 0.8320000000000001 0" size="0.027" mass="0"/>
-          <site name="handle_spindle" pos="0 0.8320000000000001 0" size="0.005"/>
-          <body name="handle" pos="0 0.8320000000000001 0">
+          <geom name="rose" type="cylinder" material="trim" contype="0" conaffinity="0" fromto="0 0.832 0 -0.008 0.832 0" size="0.027" mass="0"/>
+          <site name="handle_spindle" pos="0 0.832 0" size="0.005"/>
+          <body name="handle" pos="0 0.832 0">
             <joint name="handle" type="hinge" axis="1 0 0" range="0 0.7" stiffness="1.5" springref="-0.25" damping="0.06" armature="0.0005" solreflimit="0.005 1"/>
-            <geom name="handle_spindle" type="cylinder" material="handle" fromto="-0.008 0 0 -0.06 0 0" size="0.009" mass="0.03"/>
-            <geom name="handle_lever" type="capsule" material="handle" fromto="-0.06 0 0 -0.06 -0.13 0" size="0.011" mass="0.12"/>
+            <geom name="handle_spindle" class="door_handle" type="cylinder" fromto="-0.008 0 0 -0.06 0 0" size="0.009" mass="0.03"/>
+            <geom name="handle_lever" class="door_handle" type="capsule" fromto="-0.06 0 0 -0.06 -0.13 0" size="0.011" mass="0.12"/>
             <site name="handle_grip" pos="-0.06 -0.078 0" size="0.006" rgba="0 1 0 0.5"/>
           </body>
           <body name="latch" pos="0.02 0.897 0" childclass="door_latch">

@@ -24,67 +24,71 @@
         <joint type="hinge" axis="0 0 1" actuatorgravcomp="true"/>
       </default>
       <default class="finger_joint">
-        <joint type="slide" range="0 0.045" damping="2" armature="0.01" actuatorgravcomp="true"/>
+        <joint type="slide" range="0 0.045" damping="150" armature="0.01" actuatorgravcomp="true"/>
       </default>
       <default class="finger">
-        <geom type="box" friction="1.2 0.02 0.001" rgba="0.15 0.15 0.15 1"/>
+        <!-- Stiff contacts: with MuJoCo's default solref (20 ms) a 90 g finger squeezing at
+             40 N would sink a centimetre into what it grasps. -->
+        <geom type="box" friction="1.2 0.02 0.001" solref="0.004 1" solimp="0.95 0.99 0.001" rgba="0.15 0.15 0.15 1"/>
       </default>
     </default>
   </default>
   <worldbody>
     <body name="base" childclass="robot">
-      <inertial pos="0 0 0.38" mass="150" diaginertia="10.250000000000002 10.250000000000002 9.610000000000001"/>
+      <inertial pos="0 0 0.38" mass="150" diaginertia="10.25 10.25 9.61"/>
       <joint name="base_x" type="slide" axis="1 0 0"/>
       <joint name="base_y" type="slide" axis="0 1 0"/>
       <joint name="base_yaw" type="hinge" axis="0 0 1"/>
       <geom name="base_box" type="box" pos="0 0 0.38" size="0.31 0.31 0.33" mass="0" rgba="0.25 0.3 0.45 1"/>
-      <geom name="base_column" class="robot_link" type="cylinder" fromto="0 0 0.7100000000000001 0 0 0.78" size="0.09"/>
-      <camera name="base_cam" pos="0.29 0 0.7400000000000001" xyaxes="0 -1 0 -0.20791169081775934 0 0.9781476007338057" fovy="60"/>
-      <site name="laser_0" pos="0.315 0 0.25" zaxis="0.9396926207859084 -0.3420201433256687 0" size="0.01" rgba="1 0 0 0.6"/>
-      <site name="laser_1" pos="0.315 0 0.25" zaxis="0.984807753012208 -0.17364817766693033 0" size="0.01" rgba="1 0 0 0.6"/>
+      <geom name="base_column" class="robot_link" type="cylinder" fromto="0 0 0.71 0 0 0.78" size="0.09"/>
+      <camera name="base_cam" pos="0.29 0 0.74" xyaxes="0 -1 0 -0.207911690818 0 0.978147600734" fovy="60"/>
+      <site name="laser_0" pos="0.315 0 0.25" zaxis="0.939692620786 -0.342020143326 0" size="0.01" rgba="1 0 0 0.6"/>
+      <site name="laser_1" pos="0.315 0 0.25" zaxis="0.984807753012 -0.173648177667 0" size="0.01" rgba="1 0 0 0.6"/>
       <site name="laser_2" pos="0.315 0 0.25" zaxis="1 0 0" size="0.01" rgba="1 0 0 0.6"/>
-      <site name="laser_3" pos="0.315 0 0.25" zaxis="0.984807753012208 0.17364817766693033 0" size="0.01" rgba="1 0 0 0.6"/>
-      <site name="laser_4" pos="0.315 0 0.25" zaxis="0.9396926207859084 0.3420201433256687 0" size="0.01" rgba="1 0 0 0.6"/>
+      <site name="laser_3" pos="0.315 0 0.25" zaxis="0.984807753012 0.173648177667 0" size="0.01" rgba="1 0 0 0.6"/>
+      <site name="laser_4" pos="0.315 0 0.25" zaxis="0.939692620786 0.342020143326 0" size="0.01" rgba="1 0 0 0.6"/>
       <body name="link1" pos="0 0 1" quat="1 0 0 0" gravcomp="1">
-        <inertial pos="0 0 0" quat="0.7071067811865476 0.7071067811865475 0 0" mass="0.001" diaginertia="0.175 0.35 0.175"/>
-        <joint name="j1" class="arm_joint" range="-2.792526803190927 2.792526803190927" armature="0.784029968642" damping="5.8018217679508" actuatorfrcrange="-97.6 97.6"/>
+        <inertial pos="0 0 0" quat="0.707106781187 0.707106781187 0 0" mass="0.001" diaginertia="0.175 0.35 0.175"/>
+        <joint name="j1" class="arm_joint" range="-2.79252680319 2.79252680319" armature="0.784029968642" damping="5.80182176795" actuatorfrcrange="-97.6 97.6"/>
         <geom class="robot_link" type="cylinder" fromto="0 0 -0.22 0 0 0.05" size="0.095"/>
         <geom class="robot_link" type="cylinder" fromto="0 0 0 0 -0.26 0" size="0.085"/>
-        <body name="link2" pos="0 0 0" quat="0.7071067811865476 0.7071067811865475 0 0" gravcomp="1">
+        <body name="link2" pos="0 0 0" quat="0.707106781187 0.707106781187 0 0" gravcomp="1">
           <inertial pos="0.068 0.006 0.2275" quat="1 0 0 0" mass="17.4" diaginertia="0.13 0.524 0.539"/>
-          <joint name="j2" class="arm_joint" range="-0.7853981633974483 3.9269908169872414" armature="2.324814845" damping="9.496868641825001" actuatorfrcrange="-186.4 186.4"/>
+          <joint name="j2" class="arm_joint" range="-0.785398163397 3.92699081699" armature="2.324814845" damping="9.49686864183" actuatorfrcrange="-186.4 186.4"/>
           <geom class="robot_link" type="capsule" fromto="0 0 0.2 0.4318 0 0.2" size="0.065"/>
           <body name="link3" pos="0.4318 0 0" quat="1 0 0 0" gravcomp="1">
-            <inertial pos="0 0.07 0.16415" quat="0.7071067811865476 -0.7071067811865475 0 0" mass="4.8" diaginertia="0.066 0.086 0.02"/>
-            <joint name="j3" class="arm_joint" range="-3.9269908169872414 0.7853981633974483" armature="0.576873331938" damping="3.9804259903721997" actuatorfrcrange="-89.4 89.4"/>
+            <inertial pos="0 0.07 0.16415" quat="0.707106781187 -0.707106781187 0 0" mass="4.8" diaginertia="0.066 0.086 0.02"/>
+            <joint name="j3" class="arm_joint" range="-3.92699081699 0.785398163397" armature="0.576873331938" damping="3.98042599037" actuatorfrcrange="-89.4 89.4"/>
             <geom class="robot_link" type="capsule" fromto="0 0 0 0 0 0.2" size="0.06"/>
-            <body name="link4" pos="0.0203 0 0.15005" quat="0.7071067811865476 -0.7071067811865475 0 0" gravcomp="1">
-              <inertial pos="0 1.1634144591899855e-18 0.45080000000000003" quat="0.7071067811865476 0.7071067811865475 0 0" mass="0.82" diaginertia="0.0018 0.0013 0.0018"/>
-              <joint name="j4" class="arm_joint" range="-1.9198621771937625 2.9670597283903604" armature="0.19079062612368" damping="0.41164522969715195" actuatorfrcrange="-24.2 24.2"/>
+            <body name="link4" pos="0.0203 0 0.15005" quat="0.707106781187 -0.707106781187 0 0" gravcomp="1">
+              <inertial pos="0 0 0.4508" quat="0.707106781187 0.707106781187 0 0" mass="0.82" diaginertia="0.0018 0.0013 0.0018"/>
+              <joint name="j4" class="arm_joint" range="-1.91986217719 2.96705972839" armature="0.190790626124" damping="0.411645229697" actuatorfrcrange="-24.2 24.2"/>
               <geom class="robot_link" type="capsule" fromto="0 0 0.06 0 0 0.4" size="0.042"/>
-              <body name="link5" pos="0 0 0.4318" quat="0.7071067811865476 0.7071067811865475 0 0" gravcomp="1">
-                <inertial pos="0 0 0" quat="0.7071067811865476 -0.7071067811865475 0 0" mass="0.34" diaginertia="0.0003 0.0004 0.0003"/>
-                <joint name="j5" class="arm_joint" range="-1.7453292519943295 1.7453292519943295" armature="0.17070629165700002" damping="0.42728302093540005" actuatorfrcrange="-20.1 20.1"/>
+              <body name="link5" pos="0 0 0.4318" quat="0.707106781187 0.707106781187 0 0" gravcomp="1">
+                <inertial pos="0 0 0" quat="0.707106781187 -0.707106781187 0 0" mass="0.34" diaginertia="0.0003 0.0004 0.0003"/>
+                <joint name="j5" class="arm_joint" range="-1.74532925199 1.74532925199" armature="0.170706291657" damping="0.427283020935" actuatorfrcrange="-20.1 20.1"/>
                 <geom class="robot_link" type="sphere" size="0.04"/>
-                <body name="link6" pos="0 0 0" quat="0.7071067811865476 -0.7071067811865475 0 0" gravcomp="1">
+                <body name="link6" pos="0 0 0" quat="0.707106781187 -0.707106781187 0 0" gravcomp="1">
                   <inertial pos="0 0 0.032" quat="1 0 0 0" mass="0.09" diaginertia="0.00015 0.00015 4e-05"/>
-                  <joint name="j6" class="arm_joint" range="-4.642575810304916 4.642575810304916" armature="0.19406450566800004" damping="0.2158232532732" actuatorfrcrange="-21.3 21.3"/>
+                  <joint name="j6" class="arm_joint" range="-4.6425758103 4.6425758103" armature="0.194064505668" damping="0.215823253273" actuatorfrcrange="-21.3 21.3"/>
                   <geom class="robot_link" type="cylinder" fromto="0 0 0.02 0 0 0.05625" size="0.03"/>
                   <body name="ft_sensor" pos="0 0 0.05625" quat="1 0 0 0" gravcomp="1">
                     <site name="flange" size="0.005"/>
                     <geom class="robot_link" type="cylinder" pos="0 0 0.01665" size="0.0377 0.01665" mass="0.255" rgba="0.3 0.3 0.35 1"/>
                     <body name="gripper" pos="0 0 0.0333" gravcomp="1">
                       <site name="wrist_ft" size="0.01" rgba="0 0 1 0.5"/>
-                      <site name="tcp" pos="0 0 0.057999999999999996" size="0.008" rgba="0 1 0 0.5"/>
+                      <site name="tcp" pos="0 0 0.058" size="0.008" rgba="0 1 0 0.5"/>
                       <geom name="palm" class="robot_link" type="box" pos="0 0 0.015" size="0.035 0.05 0.015" mass="0.6" rgba="0.2 0.2 0.2 1"/>
                       <camera name="wrist_cam" pos="0.047 0 0.03" xyaxes="-1 0 0 0 1 0" fovy="70"/>
-                      <body name="finger_left" pos="0 0 0.057999999999999996" gravcomp="1">
+                      <body name="finger_left" pos="0 0 0.058" gravcomp="1">
                         <joint name="finger_left" class="finger_joint" axis="0 1 0"/>
                         <geom name="finger_left" class="finger" pos="0 0.006 0" size="0.009 0.006 0.028" mass="0.08"/>
+                        <geom name="finger_left_lip" class="finger" pos="0 -0.003 0.024" size="0.009 0.003 0.004" mass="0.005"/>
                       </body>
-                      <body name="finger_right" pos="0 0 0.057999999999999996" gravcomp="1">
+                      <body name="finger_right" pos="0 0 0.058" gravcomp="1">
                         <joint name="finger_right" class="finger_joint" axis="0 -1 0"/>
                         <geom name="finger_right" class="finger" pos="0 -0.006 0" size="0.009 0.006 0.028" mass="0.08"/>
+                        <geom name="finger_right_lip" class="finger" pos="0 0.003 0.024" size="0.009 0.003 0.004" mass="0.005"/>
                       </body>
                     </body>
                   </body>
@@ -97,7 +101,7 @@
     </body>
   </worldbody>
   <equality>
-    <joint name="finger_mimic" joint1="finger_right" joint2="finger_left" polycoef="0 1 0 0 0"/>
+    <joint name="finger_mimic" joint1="finger_right" joint2="finger_left" polycoef="0 1 0 0 0" solref="0.004 1" solimp="0.99 0.999 0.001"/>
   </equality>
   <actuator>
     <velocity name="base_x" joint="base_x" kv="3000" ctrlrange="-0.8 0.8" forcerange="-600 600"/>
@@ -109,7 +113,7 @@
     <velocity name="j4" joint="j4" kv="25" ctrlrange="-5.34 5.34" forcerange="-24.2 24.2"/>
     <velocity name="j5" joint="j5" kv="25" ctrlrange="-5.089 5.089" forcerange="-20.1 20.1"/>
     <velocity name="j6" joint="j6" kv="25" ctrlrange="-5.738 5.738" forcerange="-21.3 21.3"/>
-    <position name="gripper" joint="finger_left" kp="2000" kv="20" ctrlrange="0 0.045" forcerange="-40 40"/>
+    <position name="gripper" joint="finger_left" kp="4000" kv="0" ctrlrange="0 0.045" forcerange="-40 40"/>
   </actuator>
   <sensor>
     <force name="wrist_force" site="wrist_ft"/>

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
@@ -30,6 +31,13 @@ BROKEN = (
     "    internal_event_actions { OpenGripper }\n"
     "}\n"
 )
+
+
+@pytest.fixture(autouse=True)
+def _front_end_only(monkeypatch: pytest.MonkeyPatch) -> None:
+    """These tests are about the front end: the verifier's checks (once they plug in through
+    ``dcaverify.checks``) are left out, except where a test plugs in its own."""
+    monkeypatch.setattr(cli, "_checks_module", lambda: None)
 
 
 def _spec(tmp_path: Path, text: str | bytes, name: str = "spec.dca") -> str:
@@ -184,6 +192,11 @@ def test_usage_errors_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
     capsys.readouterr()
 
 
+def _fifo(path: Path) -> str:
+    os.mkfifo(path)  # reading it would block for ever
+    return str(path)
+
+
 def _hostile_inputs(tmp_path: Path) -> dict[str, str]:
     (tmp_path / "a_directory.dca").mkdir()
     return {
@@ -202,6 +215,9 @@ def _hostile_inputs(tmp_path: Path) -> dict[str, str]:
             tmp_path, "process main() { internal_event_actions { " + "(" * 20_000 + "c", "p2.dca"
         ),
         "missing": str(tmp_path / "does_not_exist.dca"),
+        "a device": "/dev/zero",
+        "imports a device": _spec(tmp_path, 'import "/dev/zero";\nprocess main() { }\n', "imp.dca"),
+        "a FIFO": _fifo(tmp_path / "fifo.dca"),
         "directory": str(tmp_path / "a_directory.dca"),
     }
 
@@ -262,3 +278,13 @@ def test_subcommands_are_a_registry(
         cli.dca_main(["--help"])
     out = capsys.readouterr().out
     assert "hello" in out and "check" in out and "fmt" in out
+
+
+def test_files_over_the_size_limit_are_not_read(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from semantics import elab_imports
+
+    monkeypatch.setattr(elab_imports, "MAX_FILE_BYTES", 50)
+    code, out, _ = _run(capsys, [_spec(tmp_path, CLEAN)])
+    assert code == 2 and "error[E0001]" in out and "a spec file may have" in out

@@ -297,3 +297,23 @@ def test_mutated_specs_never_crash_the_front_end(seed: str, data: st.DataObject)
     assert result.ok == (result.model is not None)
     for d in result.diagnostics:
         assert d.code in CODES and d.span.line >= 1 and d.span.column >= 1
+
+
+def test_a_name_close_to_a_declared_controller_stays_a_warning() -> None:
+    """Controllers are code: `PlaceB` next to a declared `PlaceA` is accepted (W0001), with a hint."""
+    text = (
+        "controller PlaceA(h) { terminates; }\n"
+        'process main() { instantiated_processes { a instof PlaceA("h"); b instof PlaceB("h"); } '
+        "internal_event_actions { a, b } }\n"
+    )
+    (d,) = _diags(text)
+    assert d.code == "W0001" and d.hint is not None and "`PlaceA`" in d.hint
+
+
+def test_a_process_name_with_another_arity_is_not_a_misspelling() -> None:
+    text = (
+        "process DistanceDetector(a, b) { internal_event_actions { } }\n"
+        'process main() { instantiated_processes { d instof DistDetector("h"); '
+        'x instof DistanceDetector("1", "2"); } internal_event_actions { d, x } }\n'
+    )
+    assert [d.code for d in _diags(text)] == ["W0001"]

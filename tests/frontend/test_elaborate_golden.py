@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pytest
 
-from dcaverify.cli import dca_main
+from dcaverify import cli
 from semantics.frontend import load_file
 from semantics.model import Model
 
@@ -74,9 +74,16 @@ def golden_text(case: Path) -> str:
 
 
 def rendered_text(case: Path) -> str:
+    """What ``dca check`` prints for the case, front end only (the verifier's checks, once
+    they plug in, have their own golden corpus)."""
     out = io.StringIO()
-    with contextlib.redirect_stdout(out):
-        dca_main(["check", "--color", "never", str(case)])
+    saved = cli._checks_module
+    cli._checks_module = lambda: None  # type: ignore[assignment]
+    try:
+        with contextlib.redirect_stdout(out):
+            cli.dca_main(["check", "--color", "never", str(case)])
+    finally:
+        cli._checks_module = saved  # type: ignore[assignment]
     return out.getvalue().replace(str(case.parent) + os.sep, "")
 
 

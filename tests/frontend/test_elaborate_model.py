@@ -7,12 +7,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
 
 from semantics.elaborate import elaborate
 from semantics.frontend import load_file, load_text
 from semantics.model import Bin, Kind, Leaf, Model, PortRef, TermNode
 from semantics.parse import parse
 from semantics.syntax import Never, Op, Response, Termination
+from tests.support.strategies import GeneratedSpec, specs
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -54,6 +56,16 @@ def test_examples_elaborate_without_errors_or_warnings(name: str) -> None:
     assert result.ok
     assert result.model is not None
     assert [d.code for d in result.diagnostics] == []
+
+
+@pytest.mark.parametrize(
+    "path",
+    [p for p in sorted(EXAMPLES.glob("*.dca")) if p.stem != "door_opening_as_printed"],
+    ids=lambda p: p.name,
+)
+def test_every_example_but_the_as_printed_listing_elaborates(path: Path) -> None:
+    result = load_file(str(path))
+    assert result.ok, [f"{d.span}: {d.code} {d.message}" for d in result.errors]
 
 
 @pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.dca")), ids=lambda p: p.name)
@@ -326,3 +338,36 @@ def test_default_loader_reads_imports_from_sources_then_disk(tmp_path: Path) -> 
     assert spec is not None
     model, diags = elaborate(spec)  # default loader, no sources
     assert model is not None and not diags
+
+
+def test_deep_external_io_chain_resolves_without_recursion() -> None:
+    depth = 1_500
+    parts = [
+        "controller Leaf(h) { inputs In; runs forever; }",
+        "controller Cmd(h) { outputs Out; terminates; }",
+    ]
+    for i in range(depth):
+        child, ctype = (f"g{i + 1}", f"P{i + 1}") if i + 1 < depth else ("leaf", "Leaf")
+        parts.append(
+            f"process P{i}(h) {{ instantiated_processes {{ {child} instof {ctype}(h); }} "
+            f"external_io {{ In = {child}, In; }} internal_event_actions {{ {child} }} }}"
+        )
+    parts.append(
+        'process main() { instantiated_processes { top instof P0("h"); cmd instof Cmd("h"); } '
+        "internal_connections(cmd, l) { cmd, Out -> top, In; } internal_event_actions { top, cmd[l] } }"
+    )
+    m = _model("\n".join(parts))
+    (cs,) = m.connection_sets
+    (conn,) = cs.connections
+    assert conn.dst.port == "In" and conn.dst.instance.endswith(".g1499.leaf")
+    assert conn.dst.instance.count(".") == depth + 1
+
+
+@settings(max_examples=60, deadline=None)
+@given(specs())
+def test_the_shared_spec_strategy_gives_specs_that_elaborate(gen: GeneratedSpec) -> None:
+    """``tests/support/strategies.py`` feeds the semantics, verifier and runtime tests."""
+    result = load_text(gen.text, "gen.dca")
+    assert result.ok, [f"{d.span}: {d.code} {d.message}" for d in result.errors]
+    assert result.model is not None
+    assert set(result.model.controller_types) == {c.name for c in gen.controllers}

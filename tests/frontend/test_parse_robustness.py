@@ -53,8 +53,9 @@ def spine(t: object, side: str) -> tuple[int, list[object]]:
     return n, others
 
 
-def in_spec(term: str) -> str:
-    return f"process main() {{ instantiated_processes {{ a instof A(); }} internal_event_actions {{ {term} }} }}"
+def in_spec(term: str, more: str = "") -> str:
+    insts = "instantiated_processes { a instof A(); }"
+    return f"process main() {{ {insts} internal_event_actions {{ {term} }}{more} }}"
 
 
 # ---------------------------------------------------------------- sizes and depths
@@ -104,20 +105,18 @@ def test_a_hundred_thousand_long_right_chain(op: str) -> None:
 
 def test_deep_right_nesting_through_parentheses_prints_back() -> None:
     n = 5_000
-    text = "a, (" * n + "a" + ")" * n
+    text = "a, (" * n + "a, a" + ")" * n
     t, diags = shallow(lambda: parse_term(text))
     assert diags == [] and t is not None
     count, _ = spine(t, "right")
-    assert count == n
-    printed = shallow(lambda: format_term(t))
-    assert printed == text.replace("(", "(")  # the parentheses are needed, so all are kept
-    assert shallow(lambda: format_term(parse_term(printed)[0]))  == printed  # type: ignore[arg-type]
+    assert count == n + 1
+    assert shallow(lambda: format_term(t)) == text  # every parenthesis is needed, so all are kept
 
 
 def test_long_state_formula_chains() -> None:
     n = 20_000
     chain = " && ".join(["running(a)"] * n)
-    spec, diags = shallow(lambda: parse(in_spec("a").replace(" } }", f" }} properties {{ never {chain}; }} }}")))
+    spec, diags = shallow(lambda: parse(in_spec("a", f" properties {{ never {chain}; }}")))
     assert diags == [] and spec is not None
     printed = shallow(lambda: format_spec(spec))
     assert chain in printed
@@ -126,10 +125,11 @@ def test_long_state_formula_chains() -> None:
 def test_a_ten_megabyte_file(tmp_path: Path) -> None:
     body = "\n".join(f"        c{i} instof C(h, \"{i}\");" for i in range(2_000))
     pad = "// " + "x" * 1_000 + "\n"
+    host = "h" * 2_000_000
     text = (
         "/*" + "padding " * 500_000 + "*/\n"
-        f"process main() {{\n    host(\"{'h' * 2_000_000}\")\n    instantiated_processes {{\n{body}\n    }}\n}}\n"
-        + pad * 3_000
+        f"process main() {{\n    host(\"{host}\")\n    instantiated_processes {{\n{body}\n    }}\n}}\n"
+        + pad * 4_000
     )
     assert len(text) > 10_000_000
     path = tmp_path / "big.dca"
@@ -180,6 +180,12 @@ def test_missing_file(tmp_path: Path) -> None:
     assert [d.code for d in diags] == ["E0001"] and "no such file" in diags[0].message
 
 
+@pytest.mark.parametrize("name", ["a\x00b.dca", "\ud800.dca"])
+def test_invalid_file_names(name: str) -> None:
+    text, diags = read_source(name)
+    assert text is None and [d.code for d in diags] == ["E0001"]
+
+
 def test_directory(tmp_path: Path) -> None:
     text, diags = read_source(str(tmp_path))
     assert text is None and [d.code for d in diags] == ["E0001"] and "directory" in diags[0].message
@@ -198,7 +204,7 @@ def test_non_utf8_file(tmp_path: Path) -> None:
     path.write_bytes("process main() {\n  host(\"é\")".encode() + b"\xff\xfe }")
     text, diags = read_source(str(path))
     assert text is None and [d.code for d in diags] == ["E0002"]
-    assert (diags[0].span.line, diags[0].span.column) == (2, 11)
+    assert (diags[0].span.line, diags[0].span.column) == (2, 12)
     assert "0xff" in diags[0].message
 
 

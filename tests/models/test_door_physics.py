@@ -138,8 +138,14 @@ def test_randomised_doors_open_the_same_way(seed: int) -> None:
     assert opened.hinge.max() > OPEN_ENOUGH
 
 
-def test_hinge_friction_and_closer_stiffness_change_the_dynamics() -> None:
-    """A stiffer closer pulls the released door back faster."""
+def test_more_hinge_friction_lets_the_same_pull_open_the_door_less() -> None:
+    run = {"pull": 25.0, "handle_torque": 2.5, "seconds": 1.5}
+    slick = simulate(SceneParams(hinge_friction=0.3), **run)
+    stiff = simulate(SceneParams(hinge_friction=2.0), **run)
+    assert slick.hinge[-1] > stiff.hinge[-1] + 0.05
+
+
+def test_a_stiffer_closer_pulls_the_released_door_back_faster() -> None:
     run = {"pull": 40.0, "handle_torque": 2.5, "seconds": 2.0, "release_at": 1.0}
     soft = simulate(SceneParams(closer_stiffness=4.0), **run)
     stiff = simulate(SceneParams(closer_stiffness=12.0), **run)

@@ -22,6 +22,7 @@ from models.robot import (
     command_velocities,
     external_wrench,
     laser_ranges,
+    project_to_pixels,
     reset_home,
     wrist_wrench,
 )
@@ -177,6 +178,14 @@ def test_camera_sees_the_handle_when_the_robot_faces_the_door() -> None:
         assert _handle_pixels(cam.render(data, ix.base_cam)) == 0
 
 
+def test_a_door_shifted_far_sideways_hides_the_handle_from_both_cameras() -> None:
+    """The 'handle out of view' fault the README documents: door_dy = 1.2."""
+    model, data, ix = _setup(SceneParams(door_dy=1.2))
+    with CameraRenderer(model) as cam:
+        assert _handle_pixels(cam.render(data, ix.base_cam)) == 0
+        assert _handle_pixels(cam.render(data, ix.wrist_cam)) == 0
+
+
 def test_handle_pixels_are_the_handle_geoms() -> None:
     model, data, ix = _setup()
     with CameraRenderer(model) as cam:
@@ -192,6 +201,22 @@ def test_handle_pixels_are_the_handle_geoms() -> None:
     assert np.isin(geoms, ix.handle_geoms).mean() > 0.9
     handle_px = np.isin(seg, ix.handle_geoms)
     assert orange[handle_px].mean() > 0.5  # most of the handle shows its colour
+
+
+@pytest.mark.parametrize("seed", [4, 5])
+def test_the_handle_projects_onto_its_pixels(seed: int) -> None:
+    """camera_intrinsics/project_to_pixels agree with the renderer: the lever's grasp point
+    lands on the orange blob in both cameras (what image-based servoing relies on)."""
+    model, data, ix = _setup(sample_scene(seed))
+    with CameraRenderer(model) as cam:
+        for camera in (ix.base_cam, ix.wrist_cam):
+            mask = _handle_mask(cam.render(data, camera))
+            grip = data.site_xpos[ix.handle_grip_site]
+            u, v, depth = project_to_pixels(model, data, camera, grip, 320, 240)
+            assert depth > 0.3
+            rows, cols = np.nonzero(mask)
+            dist = np.hypot(cols + 0.5 - u, rows + 0.5 - v)
+            assert dist.min() < 2.0  # on the blob (it is a few pixels thick)
 
 
 def test_renderer_rejects_images_larger_than_the_offscreen_buffer() -> None:

@@ -64,12 +64,14 @@ class LtsFollower:
         self.state = lts.initial
 
     def chain_from(self, state: int, first_label: str | None) -> tuple[list[str], int]:
-        """The labels from ``state`` (after taking ``first_label`` if given) to the next stable or final state."""
+        """Labels from ``state`` (after ``first_label`` if given) to the next stable or final state."""
         lts = self.lts
         labels: list[str] = []
         s = state
         if first_label is not None:
-            t = next((lts.transitions[i] for i in lts.out[s] if str(lts.transitions[i].label) == first_label), None)
+            t = next(
+                (lts.transitions[i] for i in lts.out[s] if str(lts.transitions[i].label) == first_label), None
+            )
             if t is None:
                 raise AssertionError(f"the LTS does not allow {first_label} in state {s}")
             labels.append(first_label)
@@ -85,8 +87,11 @@ class LtsFollower:
         return labels, s
 
     def world_events(self) -> list[str]:
-        return sorted(str(self.lts.transitions[i].label) for i in self.lts.out[self.state]
-                      if self.lts.transitions[i].world)
+        return sorted(
+            str(self.lts.transitions[i].label)
+            for i in self.lts.out[self.state]
+            if self.lts.transitions[i].world
+        )
 
     def running(self) -> frozenset[str]:
         return self.lts.states[self.state].running

@@ -11,6 +11,8 @@ LTS state's. At the end, the root's status agrees.
 
 from __future__ import annotations
 
+import dataclasses
+
 from hypothesis import HealthCheck, assume, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
@@ -23,7 +25,27 @@ from tests.runtime.runtime_helpers import (
     lts_of_model,
     puppet_runtime,
 )
-from tests.support.strategies import specs
+from tests.support.strategies import controller_specs, specs, terms
+
+
+@st.composite
+def group_specs(draw: st.DrawFn) -> str:
+    """Random specs with sub-groups: two instances of a random group ``Sub``, an empty group,
+    and random controllers, under a random term of ``main``."""
+    ctrls = [draw(controller_specs(f"C{i}")) for i in range(4)]
+    clean = [dataclasses.replace(c, needs_input=False, has_output=False) for c in ctrls]
+    decls = "\n".join(c.declaration() for c in clean)
+    sub_term = draw(terms(["c0", "c1"], max_depth=2))
+    main_term = draw(terms(["c2", "c3", "s1", "s2", "e"], max_depth=3))
+    return (
+        f"{decls}\n"
+        'process Sub() { instantiated_processes { c0 instof C0("h"); c1 instof C1("h"); }\n'
+        f"  internal_event_actions {{ {sub_term} }} }}\n"
+        "process Empty() { }\n"
+        'process main() { instantiated_processes { c2 instof C2("h"); c3 instof C3("h");\n'
+        "  s1 instof Sub(); s2 instof Sub(); e instof Empty(); }\n"
+        f"  internal_event_actions {{ {main_term} }} }}\n"
+    )
 
 GROUPS_SPEC = st.sampled_from(
     [
@@ -39,7 +61,9 @@ process Empty() { }
 process Feed() { instantiated_processes { f instof F("h"); } external_io { Out = f, Out; }
                  internal_event_actions { f } }
 process main() {
-  instantiated_processes { s instof Sub(); e instof Empty(); n instof N("h"); p instof Feed(); t instof A("h"); }
+  instantiated_processes {
+    s instof Sub(); e instof Empty(); n instof N("h"); p instof Feed(); t instof A("h");
+  }
   internal_connections(p, l1) { p, Out -> n, In; }
   internal_event_actions { (s ; e ; (t :; s)) # (p[l1], e, n) }
 }
@@ -72,8 +96,11 @@ process main() {
 class RuntimeFollowsLts(RuleBasedStateMachine):
     @initialize(data=st.data())
     def setup(self, data: st.DataObject) -> None:
-        if data.draw(st.booleans()):
+        kind = data.draw(st.sampled_from(["flat", "groups", "fixed"]), label="kind")
+        if kind == "flat":
             text = data.draw(specs(max_controllers=4), label="spec").text
+        elif kind == "groups":
+            text = data.draw(group_specs(), label="spec")
         else:
             text = data.draw(GROUPS_SPEC, label="spec")
         model, dep = deployment_of_text(text)
@@ -89,7 +116,9 @@ class RuntimeFollowsLts(RuleBasedStateMachine):
         self.follow.state = state
         self.seen = len(expected)
 
-    @precondition(lambda self: hasattr(self, "follow") and not self.follow.final and self.follow.world_events())
+    @precondition(
+        lambda self: hasattr(self, "follow") and not self.follow.final and self.follow.world_events()
+    )
     @rule(data=st.data())
     def controller_event(self, data: st.DataObject) -> None:
         label = data.draw(st.sampled_from(self.follow.world_events()), label="event")

@@ -135,14 +135,8 @@ def test_several_needed_inputs_must_all_be_fed() -> None:
     }
     """
     both = lts_of(text.replace("TERM", "(p[l1] , r[l1]) # q"))
-    assert lts_of_enabled(both) == {"main.q"}
+    assert both.states[first_stable(both)].enabled == {"main.q"}
     one = lts_of(text.replace("TERM", "(p[l1] , r) # q"))
     s = first_stable(one)
     assert one.states[s].fed == {"main.q.A"} and one.states[s].blocked == {"main.q"}
 
-
-def lts_of_enabled(lts: object) -> frozenset[str]:
-    from semantics.lts import Lts
-
-    assert isinstance(lts, Lts)
-    return lts.states[first_stable(lts)].enabled

@@ -3,6 +3,7 @@ a fresh copy of its term at every start, empty terms, and the order of ``stop``s
 
 from __future__ import annotations
 
+from semantics.explore import explore
 from semantics.lts import LabelKind
 from tests.support.builders import (
     chain_end,
@@ -13,7 +14,6 @@ from tests.support.builders import (
     lts_of,
     model_of,
 )
-from semantics.explore import explore
 
 CTRLS = """
 controller T(h) { }
@@ -24,8 +24,10 @@ controller K(h) { may terminate; }
 
 def test_group_starts_then_its_term_and_reports_done_to_its_parent() -> None:
     text = CTRLS + """
-    process G() { instantiated_processes { x instof T("h"); y instof T("h"); } internal_event_actions { x ; y } }
-    process main() { instantiated_processes { g instof G(); z instof T("h"); } internal_event_actions { g ; z } }
+    process G() { instantiated_processes { x instof T("h"); y instof T("h"); }
+        internal_event_actions { x ; y } }
+    process main() { instantiated_processes { g instof G(); z instof T("h"); }
+        internal_event_actions { g ; z } }
     """
     assert complete_traces(lts_of(text)) == {
         (
@@ -39,7 +41,8 @@ def test_nested_group_failure_is_reported_as_fail_of_each_group() -> None:
     text = CTRLS + """
     process Inner() { instantiated_processes { f instof F("h"); } internal_event_actions { f } }
     process Outer() { instantiated_processes { i instof Inner(); } internal_event_actions { i : i } }
-    process main() { instantiated_processes { o instof Outer(); t instof T("h"); } internal_event_actions { o ; t } }
+    process main() { instantiated_processes { o instof Outer(); t instof T("h"); }
+        internal_event_actions { o ; t } }
     """
     traces = complete_traces(lts_of(text))
     assert (
@@ -57,8 +60,10 @@ def test_nested_group_failure_is_reported_as_fail_of_each_group() -> None:
 def test_group_term_is_a_fresh_copy_each_time_the_group_starts() -> None:
     # G's term is x ; y. Restarted by :; it begins again at x, not where it ended.
     text = CTRLS + """
-    process G() { instantiated_processes { x instof T("h"); y instof T("h"); } internal_event_actions { x ; y } }
-    process main() { instantiated_processes { g instof G(); f instof F("h"); } internal_event_actions { f :; g } }
+    process G() { instantiated_processes { x instof T("h"); y instof T("h"); }
+        internal_event_actions { x ; y } }
+    process main() { instantiated_processes { g instof G(); f instof F("h"); }
+        internal_event_actions { f :; g } }
     """
     lts = lts_of(text)
     s0 = first_stable(lts)
@@ -73,7 +78,8 @@ def test_group_term_is_a_fresh_copy_each_time_the_group_starts() -> None:
 def test_empty_group_ends_ok_as_soon_as_it_starts() -> None:
     text = CTRLS + """
     process E() { }
-    process main() { instantiated_processes { e instof E(); t instof T("h"); } internal_event_actions { e ; t } }
+    process main() { instantiated_processes { e instof E(); t instof T("h"); }
+        internal_event_actions { e ; t } }
     """
     assert complete_traces(lts_of(text)) == {
         ("start(main)", "start(e)", "done(e)", "start(t)", "done(t)", "done(main)")
@@ -95,7 +101,9 @@ def test_abort_stops_running_instances_in_post_order_left_to_right() -> None:
         internal_event_actions { d1 , (d2 ; d3) }
     }
     process main() {
-        instantiated_processes { k instof T("h"); c instof K("h"); g instof G(); e instof K("h"); n instof K("h"); }
+        instantiated_processes {
+            k instof T("h"); c instof K("h"); g instof G(); e instof K("h"); n instof K("h");
+        }
         internal_event_actions { k # ((c , g) , (e , (n ; c))) }
     }
     """
@@ -109,7 +117,8 @@ def test_abort_stops_running_instances_in_post_order_left_to_right() -> None:
 
 def test_right_winner_aborts_the_left_in_the_same_order() -> None:
     text = CTRLS + """
-    process G() { instantiated_processes { d1 instof K("h"); d2 instof K("h"); } internal_event_actions { d1 , d2 } }
+    process G() { instantiated_processes { d1 instof K("h"); d2 instof K("h"); }
+        internal_event_actions { d1 , d2 } }
     process main() {
         instantiated_processes { k instof T("h"); c instof K("h"); g instof G(); }
         internal_event_actions { (g , c) # k }
@@ -122,13 +131,17 @@ def test_right_winner_aborts_the_left_in_the_same_order() -> None:
 
 def test_abort_of_a_group_whose_term_has_partly_ended() -> None:
     text = CTRLS + """
-    process G() { instantiated_processes { a instof T("h"); b instof K("h"); } internal_event_actions { a ; b } }
-    process main() { instantiated_processes { g instof G(); k instof T("h"); } internal_event_actions { k # g } }
+    process G() { instantiated_processes { a instof T("h"); b instof K("h"); }
+        internal_event_actions { a ; b } }
+    process main() { instantiated_processes { g instof G(); k instof T("h"); }
+        internal_event_actions { k # g } }
     """
     lts = lts_of(text)
     s0 = first_stable(lts)
     s1 = chain_end(lts, event(lts, s0, "done(g.a)"))
-    assert [c for c in chains(lts)[s1] if c[0] == "done(k)"] == [["done(k)", "stop(g.b)", "stop(g)", "done(main)"]]
+    assert [c for c in chains(lts)[s1] if c[0] == "done(k)"] == [
+        ["done(k)", "stop(g.b)", "stop(g)", "done(main)"]
+    ]
 
 
 def test_group_events_carry_the_position_of_the_group_leaf_in_its_parent() -> None:

@@ -5,6 +5,9 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 
+from hypothesis import strategies as st
+
+from dcaverify.logic import syntax as s
 from semantics.explore import explore
 from semantics.frontend import load_text
 from semantics.lts import Label, Lts, RootStatus, StateInfo, Transition
@@ -70,7 +73,9 @@ def flat_model(children: dict[str, ControllerType], runs_forever: Iterable[str] 
     enough for checks that read only the instance tree and the types."""
     types = {ct.name: ct for ct in children.values()}
     instances = {
-        "main": Instance("main", "main", "main", Kind.GROUP, "local", (), None, tuple(f"main.{c}" for c in children))
+        "main": Instance(
+            "main", "main", "main", Kind.GROUP, "local", (), None, tuple(f"main.{c}" for c in children)
+        )
     }
     for c, ct in children.items():
         instances[f"main.{c}"] = Instance(f"main.{c}", c, ct.name, Kind.CONTROLLER, "local", (), "main")
@@ -107,3 +112,82 @@ def make_lts(
         world = states[src].stable and label.kind.value in ("done", "fail") and "." in label.instance
         trans.append(Transition(src, label, dst, None, world))
     return Lts("main", 0, tuple(states), tuple(trans), complete=complete, **extra)  # type: ignore[arg-type]
+
+
+# ------------------------------------------------------------------ random formulas
+_patterns = st.sampled_from(["a", "main.b", "*", "main.*.x", "c_1"])
+_actions: st.SearchStrategy[s.Action] = st.recursive(
+    st.one_of(
+        st.just(s.ATrue()),
+        st.just(s.AFalse()),
+        st.just(s.ATau()),
+        st.builds(s.ALabel, st.sampled_from(["start", "stop", "done", "fail"]), _patterns),
+    ),
+    lambda inner: st.one_of(
+        st.builds(s.ANot, inner), st.builds(s.AAnd, inner, inner), st.builds(s.AOr, inner, inner)
+    ),
+    max_leaves=4,
+)
+_regexes: st.SearchStrategy[s.Regex] = st.recursive(
+    st.builds(s.RAct, _actions),
+    lambda inner: st.one_of(
+        st.builds(s.RSeq, inner, inner),
+        st.builds(s.RAlt, inner, inner),
+        st.builds(s.RStar, inner),
+        st.builds(s.RPlus, inner),
+    ),
+    max_leaves=4,
+)
+
+
+@st.composite
+def formulas(
+    draw: st.DrawFn, depth: int = 3, bound: tuple[str, ...] = (), patterns: tuple[str, ...] = ()
+) -> s.Formula:
+    """Random closed, positive formulas (variables never under a negation)."""
+    atoms: list[s.Formula] = [
+        s.FTrue(),
+        s.FFalse(),
+        s.FStable(),
+        s.FFinal(),
+        s.FRunning(draw(st.sampled_from(patterns) if patterns else _patterns)),
+    ]
+    atoms.extend(s.FVar(v) for v in bound)
+    if depth == 0:
+        return draw(st.sampled_from(atoms))
+    kind = draw(st.integers(0, 8))
+    sub = lambda: draw(formulas(depth - 1, bound, patterns))  # noqa: E731
+    if kind == 0:
+        return draw(st.sampled_from(atoms))
+    if kind == 1:
+        # negation only of closed formulas, so that variables stay positive
+        return s.FNot(draw(formulas(depth - 1, (), patterns)))
+    if kind == 2:
+        return s.FAnd(sub(), sub())
+    if kind == 3:
+        return s.FOr(sub(), sub())
+    if kind == 4:
+        return s.FImplies(draw(formulas(depth - 1, (), patterns)), sub())
+    if kind == 5:
+        return s.FBox(draw(_regexes), sub())
+    if kind == 6:
+        return s.FDiamond(draw(_regexes), sub())
+    var = f"X{len(bound)}"
+    body = draw(formulas(depth - 1, (*bound, var), patterns))
+    return s.FMu(var, body) if kind == 7 else s.FNu(var, body)
+
+
+def distances(lts: Lts) -> dict[int, int]:
+    """Breadth-first distance of every reachable state from the initial state."""
+    dist = {lts.initial: 0}
+    frontier = [lts.initial]
+    while frontier:
+        nxt = []
+        for st_ in frontier:
+            for ti in lts.out[st_]:
+                d = lts.transitions[ti].dst
+                if d not in dist:
+                    dist[d] = dist[st_] + 1
+                    nxt.append(d)
+        frontier = nxt
+    return dist

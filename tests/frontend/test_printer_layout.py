@@ -1,0 +1,185 @@
+"""The canonical layout of ``format_spec`` and the minimal parentheses of ``format_term``."""
+
+from __future__ import annotations
+
+import pytest
+
+from semantics.parse import parse, parse_term
+from semantics.printer import format_formula, format_spec, format_string, format_term
+from semantics.syntax import BinOp, Ident, Op, Ref, Spec, StringLit, Term
+
+
+def canon(text: str) -> str:
+    spec, diags = parse(text)
+    assert diags == [] and spec is not None
+    return format_spec(spec)
+
+
+def canon_term(text: str) -> str:
+    t, diags = parse_term(text)
+    assert diags == [] and t is not None
+    return format_term(t)
+
+
+def test_layout_of_a_whole_spec() -> None:
+    messy = """
+    import "a.dca"; import "b.dca";
+    controller C(h) { inputs In1,In2; outputs Out; may   terminate; needs In1; may fail; uses arm; }
+    controller E() {}
+    process G(h1,h2) { host(h1) instantiated-processes { a instof C(h1, "x\\"y", 0.5); b instof C(h2); }
+      external-io { In = a, In1; }
+      internal-connections(a, l1) { a, Out -> b, In1; }
+      internal-event-actions { a[l1] , (b ; a) # b }
+      properties { p: never running(a) && running(b); after start(a) eventually done(b); }
+      external_io {}
+    }
+    process main() { }
+    """
+    assert canon(messy) == (
+        'import "a.dca";\n'
+        'import "b.dca";\n'
+        "\n"
+        "controller C(h) {\n"
+        "    inputs In1, In2;\n"
+        "    outputs Out;\n"
+        "    may terminate;\n"
+        "    needs In1;\n"
+        "    may fail;\n"
+        "    uses arm;\n"
+        "}\n"
+        "\n"
+        "controller E() {}\n"
+        "\n"
+        "process G(h1, h2) {\n"
+        "    host(h1)\n"
+        "    instantiated_processes {\n"
+        '        a instof C(h1, "x\\"y", 0.5);\n'
+        "        b instof C(h2);\n"
+        "    }\n"
+        "    external_io {\n"
+        "        In = a, In1;\n"
+        "    }\n"
+        "    internal_connections(a, l1) {\n"
+        "        a, Out -> b, In1;\n"
+        "    }\n"
+        "    internal_event_actions {\n"
+        "        a[l1], (b ; a) # b\n"
+        "    }\n"
+        "    properties {\n"
+        "        p: never running(a) && running(b);\n"
+        "        after start(a) eventually done(b);\n"
+        "    }\n"
+        "    external_io {}\n"
+        "}\n"
+        "\n"
+        "process main() {}\n"
+    )
+
+
+def test_empty_spec_prints_as_nothing() -> None:
+    assert format_spec(Spec(())) == ""
+
+
+def test_comments_are_not_kept() -> None:
+    assert canon("// c\nprocess main() { /* x */ }\n") == "process main() {}\n"
+
+
+@pytest.mark.parametrize(
+    ("written", "printed"),
+    [
+        ("a, b ; c # d : e", "a, b ; c # d : e"),
+        ("(a, b), c", "a, b, c"),
+        ("a, (b, c)", "a, (b, c)"),
+        ("(a ; b) ; c", "a ; b ; c"),
+        ("a ; (b ; c)", "a ; (b ; c)"),
+        ("a # (b # c)", "a # (b # c)"),
+        ("a : (b : c)", "a : b : c"),
+        ("(a : b) : c", "(a : b) : c"),
+        ("(a :; b) : c", "(a :; b) : c"),
+        ("a :; (b : c)", "a :; b : c"),
+        ("(a, b) ; c", "(a, b) ; c"),
+        ("a, (b ; c)", "a, b ; c"),
+        ("(a # b) : c", "(a # b) : c"),
+        ("a : (b # c)", "a : (b # c)"),
+        ("((a))", "a"),
+        ("x[l1,l2]:y", "x[l1, l2] : y"),
+        ("hit # (forcedata[lbl1], compliant[lbl1], puma)", "hit # (forcedata[lbl1], compliant[lbl1], puma)"),
+    ],
+)
+def test_minimal_parentheses(written: str, printed: str) -> None:
+    assert canon_term(written) == printed
+    assert canon_term(printed) == printed
+
+
+def test_printing_keeps_the_tree_shape() -> None:
+    a, b, c = Ref(Ident("a")), Ref(Ident("b")), Ref(Ident("c"))
+    shapes: list[Term] = [
+        BinOp(Op.PAR, BinOp(Op.PAR, a, b), c),
+        BinOp(Op.PAR, a, BinOp(Op.PAR, b, c)),
+        BinOp(Op.COND, BinOp(Op.COND, a, b), c),
+        BinOp(Op.COND, a, BinOp(Op.COND, b, c)),
+    ]
+    printed = [format_term(t) for t in shapes]
+    assert len(set(printed)) == 4
+    for t, text in zip(shapes, printed, strict=True):
+        assert parse_term(text)[0] == t
+
+
+@pytest.mark.parametrize(
+    ("written", "printed"),
+    [
+        ("running(a) && running(b) || running(c)", "running(a) && running(b) || running(c)"),
+        ("running(a) && (running(b) || running(c))", "running(a) && (running(b) || running(c))"),
+        ("(running(a) -> running(b)) -> running(c)", "(running(a) -> running(b)) -> running(c)"),
+        ("running(a) -> (running(b) -> running(c))", "running(a) -> running(b) -> running(c)"),
+        ("!(running(a) && running(b))", "!(running(a) && running(b))"),
+        ("!!running(x.y.z)", "!!running(x.y.z)"),
+        ("(running(a) && running(b)) && running(c)", "running(a) && running(b) && running(c)"),
+        ("running(a) || (running(b) || running(c))", "running(a) || (running(b) || running(c))"),
+    ],
+)
+def test_state_formulas_print_with_minimal_parentheses(written: str, printed: str) -> None:
+    spec, diags = parse(f"process P() {{ properties {{ never {written}; }} }}")
+    assert diags == [] and spec is not None
+    got = format_spec(spec)
+    assert f"never {printed};" in got
+
+
+def test_strings_are_re_escaped() -> None:
+    assert format_string('say "hi"\n\tback\\slash') == r'"say \"hi\"\n\tback\\slash"'
+    spec, _ = parse(r'process P() { host("a\"b\\c\nd\te") }')
+    assert spec is not None
+    out = format_spec(spec)
+    assert r'host("a\"b\\c\nd\te")' in out
+    again, _ = parse(out)
+    assert again == spec
+
+
+def test_format_formula_alone() -> None:
+    spec, _ = parse("process P() { properties { never running(a) || !running(b); } }")
+    assert spec is not None
+    sect = spec.items[0].sections[0]  # type: ignore[union-attr]
+    assert format_formula(sect.properties[0].prop.formula) == "running(a) || !running(b)"  # type: ignore[union-attr]
+
+
+def test_string_literal_values_of_any_text_survive() -> None:
+    for value in ["", "plain", 'q"q', "b\\s", "n\nn", "t\tt", "ünï ✓", "\r", "/* not a comment */"]:
+        text = format_spec(Spec((_import(value),)))
+        spec, diags = parse(text)
+        assert diags == [] and spec == Spec((_import(value),)), (value, text)
+
+
+def _import(path: str) -> object:
+    from semantics.syntax import Import
+
+    return Import(StringLit(path))
+
+
+def test_formatting_the_paper_listing_is_idempotent() -> None:
+    from pathlib import Path
+
+    corpus = Path(__file__).resolve().parents[1] / "corpus" / "parse" / "should_pass"
+    text = (corpus / "paper_door_system_as_printed.dca").read_text(encoding="utf-8")
+    once = canon(text)
+    assert canon(once) == once
+    assert "instantiated-processes" not in once and "internal_event_actions {" in once
