@@ -194,7 +194,8 @@ class _Lexer(Lexer):
 
         by_len = sorted(self.punct, key=len, reverse=True)
         hy = sorted(hyphens, key=len, reverse=True)
-        ignore = "(?:" + "|".join(f"(?:{rx(n)})" for n in conf.ignore) + ")*"
+        # Atomic: a token must never be found by backtracking into a comment.
+        ignore = "(?>(?:" + "|".join(f"(?:{rx(n)})" for n in conf.ignore) + ")*)"
         self.ignore = re.compile(ignore)
         # One match per token: the whitespace and comments before it, then the token.
         self.pattern = re.compile(
