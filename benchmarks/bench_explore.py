@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--min-n", type=int, default=2)
     ap.add_argument("--max-n", type=int, default=12)
-    ap.add_argument("--max-states", type=int, default=2_000_000)
+    ap.add_argument("--max-states", type=int, default=1_000_000)
     ap.add_argument("--progress", action="store_true", help="show a progress bar on stderr")
     args = ap.parse_args(argv)
 

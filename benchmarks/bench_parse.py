@@ -9,6 +9,7 @@ from __future__ import annotations
 import statistics
 import sys
 import time
+from collections.abc import Callable
 
 N_CONTROLLER_TYPES = 10
 GROUP_SIZE = 10
@@ -94,13 +95,16 @@ def generate_spec(n_instances: int) -> str:
     return "\n\n".join(lines) + "\n"
 
 
-def _median_time(fn: object, repeat: int = 5) -> float:
-    times = []
+def _median_times(fn: Callable[[], object], repeat: int = 5) -> tuple[float, float]:
+    """Median wall-clock and median CPU time of ``repeat`` calls (CPU time is the steadier
+    number on a shared machine)."""
+    wall, cpu = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()  # type: ignore[operator]
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+        w0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        wall.append(time.perf_counter() - w0)
+        cpu.append(time.process_time() - c0)
+    return statistics.median(wall), statistics.median(cpu)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -109,16 +113,17 @@ def main(argv: list[str] | None = None) -> int:
 
     sizes = [int(a) for a in (argv if argv is not None else sys.argv[1:])] or [100, 1000, 10_000]
     parse("")  # build the parser once, outside the timings
-    print("| instances | bytes | lines | parse (s, median of 5) |")
-    print("|---:|---:|---:|---:|")
+    print("| instances | bytes | lines | parse wall (s) | parse CPU (s) |")
+    print("|---:|---:|---:|---:|---:|")
     for n in sizes:
         text = generate_spec(n)
         spec, diags = parse(text, "bench.dca")
         if spec is None:
             print(f"generated spec does not parse: {diags[0]}", file=sys.stderr)
             return 1
-        t = _median_time(lambda text=text: parse(text, "bench.dca"))
-        print(f"| {n} | {len(text.encode())} | {text.count(chr(10))} | {t:.3f} |")
+        wall, cpu = _median_times(lambda text=text: parse(text, "bench.dca"))  # type: ignore[misc]
+        print(f"| {n} | {len(text.encode())} | {text.count(chr(10))} | {wall:.3f} | {cpu:.3f} |")
+    print("\n(median of 5 runs each)")
     return 0
 
 

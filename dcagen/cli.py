@@ -30,22 +30,18 @@ did not end (time limit, nothing left to happen, interrupted), 4 the monitor sto
 from __future__ import annotations
 
 import argparse
-import importlib
-import importlib.util
 import os
 import shlex
 import sys
 import traceback
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from types import ModuleType
 from typing import TextIO
 
 from dcagen.build import deployment_of
 from dcagen.generate import GenerationError, SpecInfo, Verdict, check_package, render_package, write_package
 from dcagen.monitor import LtsMonitor, Violation
 from dcagen.runtime import (
-    Controller,
     DeploymentError,
     JsonlWriter,
     RunStatus,
@@ -56,6 +52,7 @@ from dcagen.runtime import (
     format_event,
 )
 from dcagen.runtime.clock import Clock
+from dcagen.runtime.launch import LaunchError, controller_classes, load_module
 from semantics.diagnostics import render
 from semantics.frontend import FrontendResult, load_file
 
@@ -232,51 +229,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-states", type=int, default=1_000_000, help="state limit for --monitor's LTS")
 
 
-class ControllerLookupError(LookupError):
-    pass
-
-
-def load_module(name: str) -> ModuleType:
-    """Import ``name`` as a module (from the current directory too) or load it from a ``.py`` file."""
-    if name.endswith(".py") or os.sep in name:
-        path = Path(name)
-        if not path.is_file():
-            raise ControllerLookupError(f"--controllers {name}: no such file")
-        spec = importlib.util.spec_from_file_location(path.stem, path)
-        if spec is None or spec.loader is None:
-            raise ControllerLookupError(f"--controllers {name}: cannot load it as a Python module")
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[path.stem] = mod
-        spec.loader.exec_module(mod)
-        return mod
-    if "" not in sys.path and os.getcwd() not in sys.path:
-        sys.path.insert(0, os.getcwd())
-    try:
-        return importlib.import_module(name)
-    except ModuleNotFoundError as e:
-        raise ControllerLookupError(f"--controllers {name}: module not found ({e})") from None
-
-
-def controller_classes(mod: ModuleType, type_names: Sequence[str]) -> dict[str, type[Controller]]:
-    """The class of every type in ``type_names``: from ``mod.CONTROLLERS``, else ``getattr(mod, name)``."""
-    table = getattr(mod, "CONTROLLERS", None)
-    out: dict[str, type[Controller]] = {}
-    missing = []
-    for name in type_names:
-        cls = table.get(name) if isinstance(table, Mapping) else None
-        if cls is None:
-            cls = getattr(mod, name, None)
-        if not (isinstance(cls, type) and issubclass(cls, Controller)):
-            missing.append(name)
-        else:
-            out[name] = cls
-    if missing:
-        raise ControllerLookupError(
-            f"module {mod.__name__} has no Controller class for: {', '.join(missing)} "
-            "(define a class of that name, or list it in a CONTROLLERS dict; "
-            "dca-gen writes skeletons.py to start from)"
-        )
-    return out
+ControllerLookupError = LaunchError
 
 
 def run_run(args: argparse.Namespace) -> int:

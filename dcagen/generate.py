@@ -64,7 +64,14 @@ class VerifyReportLike(Protocol):
 
 
 #: Files a generated package always has (supervisor modules come on top).
-FIXED_FILES = ("__init__.py", "deployment.py", "skeletons.py", "manifest.json", "supervisors/__init__.py")
+FIXED_FILES = (
+    "__init__.py",
+    "__main__.py",
+    "deployment.py",
+    "skeletons.py",
+    "manifest.json",
+    "supervisors/__init__.py",
+)
 
 
 class GenerationError(ValueError):
@@ -312,6 +319,21 @@ def _init_module(deps: Sequence[Deployment], spec: SpecInfo) -> str:
     )
 
 
+def _main_module(spec: SpecInfo) -> str:
+    return (
+        _header(spec, "the launcher")
+        + '"""Run these supervisors without the compiler: ``python -m PACKAGE --controllers MODULE``.\n\n'
+        + "Options and exit codes: see :mod:`dcagen.runtime.launch`.\n"
+        + '"""\n\n'
+        + "from __future__ import annotations\n\n"
+        + "import sys\n\n"
+        + "from dcagen.runtime.launch import main\n\n"
+        + "from .deployment import DEPLOYMENTS\n\n"
+        + 'if __name__ == "__main__":\n'
+        + '    sys.exit(main(DEPLOYMENTS, prog=f"python -m {__package__}"))\n'
+    )
+
+
 def _manifest(deps: Sequence[Deployment], names: _Names, spec: SpecInfo, verdicts: Sequence[Verdict]) -> str:
     roots = []
     for d in deps:
@@ -392,6 +414,7 @@ def render_package(
     names = _names(deps)
     files = [
         GeneratedFile("__init__.py", _init_module(deps, spec)),
+        GeneratedFile("__main__.py", _main_module(spec)),
         GeneratedFile("deployment.py", _deployment_module(deps, names, spec)),
         GeneratedFile("skeletons.py", _skeletons(deps, model, names, spec)),
         GeneratedFile("manifest.json", _manifest(deps, names, spec, verdicts)),

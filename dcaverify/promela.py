@@ -8,8 +8,9 @@ The translation compiles ``shared/dca-language.md`` §4 into one Promela process
   root instance. Each node has a 2-bit status ``s<i>``: 0 idle, 1 running, 2 ended ✓,
   3 ended ✗. Nothing else is stored: the phase of ``;`` ``:`` ``:;`` is read off the
   left side's status (ended means the right side is active), so the state vector is
-  ``2 × nodes`` bits. Scratch data of a reaction (dirty marks, the event chosen) is
-  ``hidden``, outside the state vector.
+  ``2 × nodes`` bits. A chain of one associative operator (``,`` ``;`` ``:``) is laid out
+  as a balanced tree, which keeps reactions shallow. Scratch data of a reaction (dirty
+  marks, the event chosen) is ``hidden``, outside the state vector.
 * **Canonical configurations.** The descendants of an ended node are reset, and so is
   a group's region when the group ends or stops. This is the configuration encoding of
   :mod:`semantics.terms`, so the number of states SPIN stores is the number of *stable*
@@ -55,6 +56,10 @@ from semantics.syntax import Op, Termination
 __all__ = ["PromelaError", "PromelaExport", "export", "to_promela"]
 
 IDLE, RUN, OK, KO = 0, 1, 2, 3
+
+#: Chains of these operators are laid out as balanced trees (they are associative, §2), as
+#: :mod:`semantics.terms` lays them out, so that both encode a configuration alike.
+_REASSOCIABLE = frozenset({Op.PAR, Op.SEQ, Op.COND})
 _STATUS = {OK: "OK", KO: "KO", RUN: "RUN", IDLE: "0"}
 
 
@@ -140,12 +145,36 @@ class _Layout:
             self.inst_leaves.setdefault(path, []).append(n)
             return n
         assert isinstance(t, Bin)
-        n = self._new("bin", g, op=t.op, pos=t.pos)
-        for side in (t.left, t.right):
-            c = self._lay(side, g)
+        if t.op in _REASSOCIABLE:
+            return self._lay_chain(t, g)
+        return self._bin(t.op, t.pos, t.left, t.right, g)
+
+    def _bin(self, op: Op, pos: int, left: TermNode | list[TermNode], right: TermNode | list[TermNode],
+             g: str) -> _Node:
+        n = self._new("bin", g, op=op, pos=pos)
+        for side in (left, right):
+            c = self._lay(side, g) if not isinstance(side, list) else self._balanced(op, pos, side, g)
             c.parent = n
             n.children.append(c)
         return n
+
+    def _lay_chain(self, t: Bin, g: str) -> _Node:
+        """A maximal chain of one associative operator, laid out as a balanced tree."""
+        operands: list[TermNode] = []
+        stack: list[TermNode] = [t]
+        while stack:
+            x = stack.pop()
+            if isinstance(x, Bin) and x.op is t.op:
+                stack += [x.right, x.left]
+            else:
+                operands.append(x)
+        return self._balanced(t.op, t.pos, operands, g)
+
+    def _balanced(self, op: Op, pos: int, operands: list[TermNode], g: str) -> _Node:
+        if len(operands) == 1:
+            return self._lay(operands[0], g)
+        mid = len(operands) // 2
+        return self._bin(op, pos, operands[:mid], operands[mid:], g)
 
     def _instant(self, n: _Node) -> bool:
         """Does a fresh start of ``n`` end within its first reaction (empty groups only)?"""
@@ -193,21 +222,23 @@ class _Gen:
 
     # -- marking and ending
     def mark(self, n: _Node, ind: str) -> list[str]:
-        """Mark ``n`` and its ancestors dirty, across group boundaries, stopping at a dirty one."""
-        inner: list[str]
-        if n.parent is not None:
-            inner = self.mark(n.parent, ind + "   ")
-        elif n.id == 0:
-            inner = []
-        else:  # a region's term root: mark every running leaf bound to its group
-            inner = []
-            for m in self.lay.inst_leaves[n.region]:
-                inner += [f"{ind}   if :: {m.s} == RUN ->"]
-                inner += self.mark(m, ind + "      ")
-                inner += [f"{ind}   :: else fi;"]
-        if not inner:
-            return [f"{ind}{n.d} = 1;"]
-        return [f"{ind}if :: !{n.d} -> {n.d} = 1;", *inner, f"{ind}:: else fi;"]
+        """Mark ``n`` and its ancestors dirty, across group boundaries to the root.
+
+        (:mod:`semantics.rules` stops at the first dirty ancestor; marking further only
+        makes the walk revisit a settled node, which does nothing.)"""
+        chain: list[_Node] = []
+        cur: _Node | None = n
+        while cur is not None:
+            chain.append(cur)
+            if cur.parent is None:
+                break
+            cur = cur.parent
+        top = chain[-1]
+        lines = self._wrap([f"{c.d} = 1;" for c in chain], ind)
+        if top.id != 0:  # a region's term root: on to every running leaf bound to its group
+            for m in self.lay.inst_leaves[top.region]:
+                lines += [f"{ind}if :: {m.s} == RUN ->", *self.mark(m, ind + "   "), f"{ind}:: else fi;"]
+        return lines
 
     def end_node(self, n: _Node, status: str, ind: str) -> list[str]:
         """``n`` ends with ``status``; its subtree (same region) is reset."""

@@ -58,6 +58,7 @@ CODES: dict[str, str] = {
     "E0209": "no root process",
     "E0210": "unknown instance path in a property",
     "E0211": "a process section written twice (`host`, `internal_event_actions`)",
+    "E0212": "syntax error in a property formula",
     # E03xx: ports and connections
     "E0301": "unknown port",
     "E0302": "output connected to output, or input to input",

@@ -36,6 +36,7 @@ transition's index (see :mod:`semantics.rules` for what the semantics does then)
 
 from __future__ import annotations
 
+import gc
 import sys
 import time
 from collections import deque
@@ -247,10 +248,17 @@ def explore(
     # higher limit is safe; it is restored afterwards.
     old_limit = sys.getrecursionlimit()
     sys.setrecursionlimit(max(old_limit, 4 * lay.depth + 1000))
+    # Exploration allocates millions of small acyclic objects; the cyclic collector would
+    # rescan them again and again (it made large runs several times slower), so it is
+    # paused meanwhile.
+    gc_was_on = gc.isenabled()
+    gc.disable()
     try:
         return _explore(lay, root, max_states, progress)
     finally:
         sys.setrecursionlimit(old_limit)
+        if gc_was_on:
+            gc.enable()
 
 
 def _explore(lay: Layout, root: str, max_states: int, progress: bool) -> Lts:

@@ -26,6 +26,7 @@ from functools import cached_property
 
 from dcagen.runtime.clock import Clock, SimClock
 from dcagen.runtime.controller import CalcRecord, Controller, ControllerProcess
+from dcagen.runtime.interp import ReactionLivelock
 from dcagen.runtime.messages import Ended, Init, Ready, Reply, Report, Request, Start, Stop
 from dcagen.runtime.supervisor import Child, ChildKind, ConcurrentUse, Supervisor
 from dcagen.runtime.term import CompiledTerm, Term, compile_term
@@ -350,6 +351,10 @@ class Runtime:
             # The concurrent-use check reports such specs; the runtime refuses to run one
             # instance twice at once (see ConcurrentUse) and ends the run cleanly instead.
             self._halt_reason = f"concurrent use: {e}"
+        except ReactionLivelock as e:
+            # `P :; Q` whose operands both end at once reacts for ever (the LTS shows a
+            # divergent chain); the run ends here instead of hanging.
+            self._halt_reason = f"livelock: {e}"
         if self._result is not None:
             return self._result
         status = RunStatus.HALTED if self._halt_reason else RunStatus.STALLED

@@ -133,6 +133,14 @@ class Analysis:
         return backward_closure(self.lts, self.final, None)
 
     @cached_property
+    def label_ids(self) -> tuple[dict[Label, int], tuple[int, ...]]:
+        """``(index, ids)``: a number per distinct label, and the label number of each transition
+        (comparing numbers is much cheaper than comparing :class:`~semantics.lts.Label` s)."""
+        index: dict[Label, int] = {}
+        ids = tuple(index.setdefault(t.label, len(index)) for t in self.lts.transitions)
+        return index, ids
+
+    @cached_property
     def enabled_done(self) -> tuple[frozenset[Label], ...]:
         """Per state, the ``done(x)`` labels of the controller events that can happen there."""
         lts = self.lts

@@ -63,7 +63,7 @@ def compile_formula(model: Model, p: PropertyDecl, root: str) -> Formula:
 
 
 def formula_diagnostics(model: Model) -> list[Diagnostic]:
-    """E0211 / E0210 diagnostics for the ``formula "…"`` properties that cannot be checked."""
+    """E0212 / E0210 diagnostics for the ``formula "…"`` properties that cannot be checked."""
     out: list[Diagnostic] = []
     for p in model.properties:
         if not isinstance(p.decl.prop, ast.Formula):
@@ -72,7 +72,7 @@ def formula_diagnostics(model: Model) -> list[Diagnostic]:
         try:
             compile_formula(model, p, root)
         except FormulaError as e:
-            code = "E0210" if "names no instance" in e.message else "E0211"
+            code = "E0210" if "names no instance" in e.message else "E0212"
             out.append(error(code, e.message, e.span, e.hint))
     return out
 

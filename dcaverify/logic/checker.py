@@ -75,15 +75,18 @@ class ModelChecker:
         self.all = frozenset(range(lts.n_states))
         self._by_action: dict[s.Action, tuple[int, ...]] = {}
         self._pre: dict[s.Action, dict[int, list[int]]] = {}
-        self._labels = sorted({t.label for t in lts.transitions}, key=str)
+        index: dict[Label, int] = {}
+        self._ids = tuple(index.setdefault(t.label, len(index)) for t in lts.transitions)
+        self._index = index
+        self._labels = sorted(index, key=str)
 
     # ------------------------------------------------------------ actions
     def transitions_of(self, a: s.Action) -> tuple[int, ...]:
         """Indices of the transitions whose label satisfies ``a``."""
         found = self._by_action.get(a)
         if found is None:
-            ok = {lab for lab in self._labels if matches(a, lab)}
-            found = tuple(i for i, t in enumerate(self.lts.transitions) if t.label in ok)
+            ok = {self._index[lab] for lab in self._labels if matches(a, lab)}
+            found = tuple(i for i, lid in enumerate(self._ids) if lid in ok)
             self._by_action[a] = found
         return found
 

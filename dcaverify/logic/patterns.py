@@ -319,8 +319,11 @@ def check_response(
     trans = lts.transitions
     frontier_states = an.frontier
 
+    index, ids = an.label_ids
+    resp_id = index.get(response, -1)
+
     def allowed(ti: int) -> bool:
-        return trans[ti].label != response
+        return ids[ti] != resp_id
 
     seeds: dict[int, frozenset[int] | None] = {}  # state -> its cycle component (None: ends there)
     for st in an.dead_ends:
@@ -339,6 +342,7 @@ def check_response(
     if not seeds:
         return None
     bad = backward_closure(lts, seeds, allowed)
+    trig_id = index.get(trigger, -2)
     # Breadth-first over (state, phase): phase 1 = after a trigger, no response since.
     start = (lts.initial, 0)
     parent: dict[tuple[int, int], tuple[tuple[int, int], int] | None] = {start: None}
@@ -352,7 +356,7 @@ def check_response(
             nexts: list[tuple[int, int]] = []
             if phase == 0:
                 nexts.append((t.dst, 0))
-                if t.label == trigger and t.dst in bad:
+                if ids[ti] == trig_id and t.dst in bad:
                     nexts.append((t.dst, 1))
             elif allowed(ti) and t.dst in bad:
                 nexts.append((t.dst, 1))

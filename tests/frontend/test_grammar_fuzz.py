@@ -6,7 +6,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.lark import from_lark
@@ -14,23 +13,56 @@ from lark import Lark
 from lark.exceptions import UnexpectedInput
 
 from semantics.parse import _reference_parse, grammar_text, parse, parse_term, read_source
-from semantics.printer import format_spec, format_term
+from semantics.printer import format_spec
 from semantics.syntax import Spec
 
 GRAMMAR = Lark(grammar_text(), parser="lalr", start=["start", "term_only"])
 PLAIN = Lark(grammar_text(), parser="lalr", start="start")  # lark's own contextual lexer
 
+
+def generation_grammar() -> str:
+    """grammar.lark with its term and state-formula rules flattened for generation.
+
+    Drawn uniformly, the layered precedence rules nest without bound (a term's expected
+    size is infinite), so lark's generator discards every spec with a term in it. Here a
+    term is one or two operands, an operand a reference or a parenthesised term, which
+    has a small expected size; every string it makes is still a string of grammar.lark.
+    """
+    text = grammar_text()
+    a, b = text.index("?term: seq"), text.index("ref: NAME")
+    text = text[:a] + (
+        '?term: atom (TERM_OP atom)?\n'
+        'TERM_OP: "," | ";" | "#" | ":" | ":;"\n'
+        '?atom: ref | NAME | "(" term ")"\n'
+    ) + text[b:]
+    a, b = text.index("?state: s_or"), text.index("event:")
+    text = text[:a] + (
+        '?state: s_atom (STATE_OP s_atom)?\n'
+        'STATE_OP: "->" | "||" | "&&"\n'
+        '?s_atom: "running" "(" path ")" | "!" s_atom | "(" state ")"\n\n'
+    ) + text[b:]
+    return text
+
+
+# Generators only (they never parse, so no LALR table is needed).
+GENERATOR = Lark(generation_grammar(), parser="earley", start=["start", "process"])
+
 #: Keywords padded with spaces (lark's generator glues tokens: `processA`), and line
 #: comments ended by a newline, so that every generated string is valid DCA.
 PADDED = {
     t.name: st.just(f" {t.pattern.value} ")
-    for t in GRAMMAR.terminals
+    for t in GENERATOR.terminals
     if t.pattern.type == "str" and str(t.pattern.value)[0].isalpha()
 }
 PADDED["COMMENT"] = st.from_regex(r"//[^\n]*", fullmatch=True).map(lambda s: s + "\n")
 
-valid_specs = from_lark(GRAMMAR, start="start", explicit=PADDED)
-valid_terms = from_lark(GRAMMAR, start="term_only", explicit={"COMMENT": PADDED["COMMENT"]})
+#: Keywords that a process cannot contain (the generator refuses strategies for them).
+PROCESSLESS = {"CONTROLLER", "IMPORT", "INPUTS", "MAY", "NEEDS", "OUTPUTS", "TERMINATE", "TERMINATES", "USES"}
+# Whole specs, and single processes (a spec too) so that sections and terms come often.
+valid_specs = st.one_of(
+    from_lark(GENERATOR, start="start", explicit=PADDED),
+    from_lark(GENERATOR, start="process", explicit={k: v for k, v in PADDED.items() if k not in PROCESSLESS}),
+)
 raw_specs = from_lark(GRAMMAR, start="start")
 
 FUZZ = settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -65,17 +97,21 @@ def test_generated_specs_parse_and_round_trip(text: str) -> None:
     assert format_spec(again) == printed
 
 
-# lark's generator wanders deep into the term rules and throws most attempts away, so
-# this one is slow; terms are also covered by the specs above and test_printer_roundtrip.
-@pytest.mark.slow
-@settings(max_examples=40, deadline=None,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-@given(valid_terms)
-def test_generated_terms_parse_and_round_trip(text: str) -> None:
-    term, diags = parse_term(text)
-    assert diags == [] and term is not None, (text, diags)
-    assert term == _reference_parse(text, "term_only")
-    assert parse_term(format_term(term))[0] == term
+def test_the_generator_makes_terms_and_formulas() -> None:
+    seen: set[str] = set()
+
+    @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(valid_specs)
+    def collect(text: str) -> None:
+        spec, _ = parse(text)
+        assert spec is not None
+        printed = format_spec(spec)
+        for op in (" # ", " :; ", " && ", " -> ", "!"):
+            if op in printed:
+                seen.add(op)
+
+    collect()
+    assert seen == {" # ", " :; ", " && ", " -> ", "!"}
 
 
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])

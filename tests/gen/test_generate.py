@@ -147,7 +147,11 @@ def test_strings_from_the_spec_never_become_code(tmp_path: Path) -> None:
     weird.write_text(EVIL.read_text())
     out = tmp_path / "evil_pkg"
     assert _gen_ok(weird, out) == 0
+    main_text = (out / "__main__.py").read_text()
+    assert "pwned" not in main_text and "SystemExit" not in main_text  # the launcher holds no spec data
     for f in out.rglob("*.py"):
+        if f.name == "__main__.py":
+            continue
         tree = ast.parse(f.read_text(), str(f))
         for node in ast.walk(tree):
             if isinstance(node, ast.Call):
@@ -231,3 +235,32 @@ def test_library_generate_refuses_unaccepted_findings(tmp_path: Path) -> None:
         "args": ["robot", "120"],
         "parent": "main",
     }
+
+
+def test_the_generated_package_runs_without_the_compiler(tmp_path: Path) -> None:
+    out = tmp_path / "tidy_pkg"
+    assert _gen_ok(EXAMPLES / "tidy_up.dca", out) == 0
+    trace = tmp_path / "t.jsonl"
+    ctrls = ROOT / "tests" / "runtime" / "tidy_controllers.py"
+    # Block the compiler's packages: the generated code and the runtime must not need them.
+    blocker = tmp_path / "sitecustomize.py"
+    blocker.write_text(
+        "import sys\n"
+        "class _Block:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] in ('semantics', 'dcaverify', 'lark'):\n"
+        "            raise ImportError('blocked: ' + name)\n"
+        "sys.meta_path.insert(0, _Block())\n"
+    )
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{ROOT}"}
+    r = subprocess.run(
+        [sys.executable, "-m", "tidy_pkg", "--controllers", str(ctrls), "--trace", str(trace), "--quiet"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=env,
+    )
+    assert r.returncode in (0, 1), r.stdout + r.stderr
+    lines = trace.read_text().splitlines()
+    assert json.loads(lines[0])["label"] == "start(main)"
+    assert json.loads(lines[-1])["label"] == ("done(main)" if r.returncode == 0 else "fail(main)")

@@ -5,7 +5,7 @@ Views (all compared modulo branching bisimulation):
 
 * ``exact`` — the LTS with every §3 label (what ``--aut`` exports);
 * ``unordered`` — each reaction chain ``e, r1, …, rk`` becomes one step labelled by ``e``
-  and the *set* of ``r1 … rk``: what happens, not in which order the supervisors say it;
+  and the multiset of ``r1 … rk``: what happens, not in which order the supervisors say it;
 * ``events`` — only the controller events and the root's end are visible (every
   ``start``/``stop`` and group ``done``/``fail`` below the root is internal): what the
   world can do and how the whole ends.
@@ -130,16 +130,23 @@ def view(lts: Lts, name: str) -> GenericLts:
         )
     assert name == "unordered"
     trans: list[tuple[int, str, int]] = []
+    livelock = lts.n_states  # where a reaction that never ends leads (an instantaneous loop)
     starts = [lts.initial] + [s for s, info in enumerate(lts.states) if info.stable]
     for s in dict.fromkeys(starts):
         for ti in lts.out[s]:
             t = lts.transitions[ti]
             labels = [str(t.label)]
             cur = t.dst
-            while not lts.states[cur].stable:
+            seen = {s}
+            while not lts.states[cur].stable and cur not in seen:
+                seen.add(cur)
                 (nxt,) = lts.out[cur]  # inside a chain: exactly one successor
                 labels.append(str(lts.transitions[nxt].label))
                 cur = lts.transitions[nxt].dst
             head, rest = (labels[0], labels[1:]) if t.world else ("react", labels)
-            trans.append((s, f"{head} / {{{', '.join(sorted(rest))}}}", cur))
-    return GenericLts(lts.initial, lts.n_states, tuple(trans))
+            if lts.states[cur].stable:
+                trans.append((s, f"{head} / {{{', '.join(sorted(rest))}}}", cur))
+            else:  # a reaction that never ends: what it does for ever, as a set
+                trans.append((s, f"{head} / loop {{{', '.join(sorted(set(rest)))}}}", livelock))
+    trans.append((livelock, TAU, livelock))
+    return GenericLts(lts.initial, lts.n_states + 1, tuple(trans))

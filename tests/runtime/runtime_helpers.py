@@ -49,6 +49,10 @@ def puppet_runtime(dep: Deployment, **kw: object) -> Runtime:
     return Runtime(dep, puppet_class(dep), clock=SimClock(), **kw)  # type: ignore[arg-type]
 
 
+class Divergent(Exception):
+    """The LTS chain is a cycle of non-stable states: a reaction that never ends."""
+
+
 @dataclass
 class Step:
     event: str
@@ -76,14 +80,15 @@ class LtsFollower:
                 raise AssertionError(f"the LTS does not allow {first_label} in state {s}")
             labels.append(first_label)
             s = t.dst
-        guard = 0
+        seen = {s}
         while not lts.states[s].stable and lts.out[s]:
             (ti,) = lts.out[s]
             t = lts.transitions[ti]
             labels.append(str(t.label))
             s = t.dst
-            guard += 1
-            assert guard < 100_000, "chain does not end"
+            if s in seen:
+                raise Divergent(labels)
+            seen.add(s)
         return labels, s
 
     def world_events(self) -> list[str]:

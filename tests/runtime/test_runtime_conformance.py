@@ -19,6 +19,7 @@ from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, pr
 
 from dcagen.runtime import RunStatus, Runtime
 from tests.runtime.runtime_helpers import (
+    Divergent,
     LtsFollower,
     controller_path,
     deployment_of_text,
@@ -109,9 +110,14 @@ class RuntimeFollowsLts(RuleBasedStateMachine):
         self.lts = lts
         self.follow = LtsFollower(lts)
         self.rt: Runtime = puppet_runtime(dep)
+        try:
+            expected, state = self.follow.chain_from(lts.initial, None)
+        except Divergent:
+            res = self.rt.run(until=0.0)  # the runtime must not hang either
+            assert res.status is RunStatus.HALTED and "livelock" in res.reason
+            assume(False)
         self.rt.init()
         self.rt.start()
-        expected, state = self.follow.chain_from(lts.initial, None)
         assert self.rt.recorder.labels() == expected, (text, self.rt.recorder.labels(), expected)
         self.follow.state = state
         self.seen = len(expected)
@@ -122,13 +128,16 @@ class RuntimeFollowsLts(RuleBasedStateMachine):
     @rule(data=st.data())
     def controller_event(self, data: st.DataObject) -> None:
         label = data.draw(st.sampled_from(self.follow.world_events()), label="event")
+        try:
+            expected, state = self.follow.chain_from(self.follow.state, label)
+        except Divergent:
+            assume(False)
         path, ok = controller_path(label)
         proc = self.rt.controllers[path]
         if ok:
             proc.impl.done(None)
         else:
             proc.impl.fail("scripted failure")
-        expected, state = self.follow.chain_from(self.follow.state, label)
         got = self.rt.recorder.labels()[self.seen :]
         assert got == expected, f"after {label}: runtime {got} != LTS {expected}"
         self.follow.state = state

@@ -18,18 +18,22 @@ import random
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from dcagen.runtime import CalcRecord, Controller, InstanceDecl, Runtime, SimClock, TraceEvent
+from dcagen.runtime import CalcRecord, Controller, InstanceDecl, RunStatus, Runtime, SimClock, TraceEvent
 from tests.runtime.runtime_helpers import deployment_of_text
 from tests.support.strategies import specs
 
 WITH_GROUPS = """
 controller A(h) { may fail; }
 controller B(h) { }
+process Sub2() { instantiated_processes { z instof B("h"); } internal_event_actions { z } }
 process Sub() { instantiated_processes { x instof A("h"); y instof B("h"); y2 instof B("h"); }
                 internal_event_actions { (x, y) # y2 } }
 process main() {
-  instantiated_processes { s instof Sub(); t instof Sub(); c instof B("h"); d instof A("h"); }
-  internal_event_actions { ((s , c) # (t ; d)) , (d # c) }
+  instantiated_processes {
+    s instof Sub(); t instof Sub(); s2 instof Sub2();
+    c instof B("h"); d instof A("h"); e instof A("h"); f instof B("h");
+  }
+  internal_event_actions { ((s , c) # (t ; d)) , (e # (f :; s2)) }
 }
 """
 
@@ -99,12 +103,10 @@ def test_losers_stop_and_stay_stopped(data: st.DataObject, seed: int) -> None:
     log: list[object] = []
     impls = {c.name: timed_factory(seed, may_fail, (c.inputs, c.outputs)) for c in dep.controller_types}
     rt = Runtime(dep, impls, clock=SimClock(), sinks=[log.append], on_calc=log.append)
-    try:
-        rt.run(until=100.0, shutdown=False)
-    except Exception as e:  # concurrent use (`a, a`) is refused by the runtime, by design
-        if type(e).__name__ == "ConcurrentUse":
-            return
-        raise
+    res = rt.run(until=100.0, shutdown=False)
+    if res.status is RunStatus.HALTED:  # concurrent use (`a, a`): the runtime refuses it, by design
+        assert "concurrent use" in res.reason
+        return
     _check(log, {i.path for i in dep.groups()})
     if rt.ended:
         assert rt.running() == frozenset()

@@ -158,3 +158,13 @@ def test_precedence_in_a_term_follows_the_parser() -> None:
     assert (*INIT, "start(a)", "start(b)", "done(b)", "start(c)", "done(c)", "done(a)", "done(main)") in (
         complete_traces(lts)
     )
+
+
+def test_what_an_abort_leaves_unstarted_never_starts() -> None:
+    lts = lts_of(spec_text("(k # (a ; b)) ; c", k="", a="may terminate;", b="", c=""))
+    traces = complete_traces(lts)
+    aborted = (*INIT, "start(k)", "start(a)", "done(k)", "stop(a)", "start(c)", "done(c)", "done(main)")
+    assert aborted in traces
+    assert not any(
+        "start(b)" in t[t.index("done(k)") :] for t in traces if "done(k)" in t
+    ), "b started after the abort"

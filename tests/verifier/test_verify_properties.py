@@ -134,7 +134,7 @@ def test_formula_errors_are_located_in_the_spec() -> None:
     )
     model = load(text)
     diags = formula_diagnostics(model)
-    assert [(d.code, d.span.line, d.span.column) for d in diags] == [("E0211", 7, 44), ("E0210", 8, 33)]
+    assert [(d.code, d.span.line, d.span.column) for d in diags] == [("E0212", 7, 44), ("E0210", 8, 33)]
     assert "ends too early" in diags[0].message
     assert "`main.zz` names no instance" in diags[1].message
     model, lts = load_lts(text)

@@ -1,0 +1,1 @@
+"""Control laws of the door task, built with CasADi."""

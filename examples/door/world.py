@@ -1,0 +1,119 @@
+"""The simulated hardware the controllers talk to: one MuJoCo scene, its sensors and actuators.
+
+:class:`World` is the robot's device layer: controllers read sensors (joint encoders,
+odometry, the wrist F/T, the laser, the cameras) and write actuator commands through it,
+as the paper's controllers talk to their hardware. It holds no control logic and makes
+no decisions; data between controllers flows through the runtime's connections.
+It also records the signals the report plots (:class:`Recorder`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from models.kinematics import Kinematics
+from models.robot import (
+    CameraRenderer,
+    SceneIndex,
+    camera_intrinsics,
+    command_gripper,
+    external_wrench,
+    laser_ranges,
+    reset_home,
+)
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass
+class Recorder:
+    """Signals sampled by the loop for the report (lists of floats / arrays)."""
+
+    t: list[float] = field(default_factory=list)
+    door_angle: list[float] = field(default_factory=list)
+    handle_angle: list[float] = field(default_factory=list)
+    force: list[float] = field(default_factory=list)
+    base_vel: list[FloatArray] = field(default_factory=list)
+    arm_vel: list[FloatArray] = field(default_factory=list)
+
+
+class World:
+    """The device layer over one MuJoCo model and data (see the module docs)."""
+
+    def __init__(self, model: mujoco.MjModel, *, render_size: tuple[int, int] = (320, 240)) -> None:
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.ix = SceneIndex.from_model(model)
+        reset_home(model, self.data, self.ix)
+        self.kin = Kinematics()
+        self.render_size = render_size
+        self._renderer: CameraRenderer | None = None
+        self.renders = 0
+        self.base_cmd = np.zeros(3)
+        self.arm_cmd = np.zeros(6)
+
+    # ------------------------------------------------------------ sensors
+    def arm_joints(self) -> FloatArray:
+        return np.array(self.data.qpos[self.ix.arm_qpos], dtype=float)
+
+    def base_pose(self) -> FloatArray:
+        """Odometry: (x, y, yaw) of the base in the world (the start pose is the origin)."""
+        return np.array(self.data.qpos[self.ix.base_qpos], dtype=float)
+
+    def q(self) -> FloatArray:
+        return np.concatenate([self.base_pose(), self.arm_joints()])
+
+    def tool_pose(self, frame: str = "tcp") -> pin.SE3:
+        """The tool pose from the encoders and odometry through the kinematic model."""
+        return self.kin.fk(self.q(), frame)
+
+    def wrench(self) -> FloatArray:
+        """Wrist F/T reading, tool weight removed, world axes (environment on the gripper)."""
+        return external_wrench(self.model, self.data, self.ix, "world")
+
+    def laser(self) -> FloatArray:
+        return laser_ranges(self.data, self.ix)
+
+    def finger_opening(self) -> float:
+        return float(self.data.qpos[self.ix.finger_qpos][0])
+
+    def render(self, camera: str = "wrist_cam") -> npt.NDArray[np.uint8]:
+        if self._renderer is None:
+            self._renderer = CameraRenderer(self.model, *self.render_size)
+        self.renders += 1
+        cam = self.ix.wrist_cam if camera == "wrist_cam" else self.ix.base_cam
+        return self._renderer.render(self.data, cam)
+
+    def camera_matrix(self, camera: str = "wrist_cam") -> FloatArray:
+        cam = self.ix.wrist_cam if camera == "wrist_cam" else self.ix.base_cam
+        return camera_intrinsics(self.model, cam, *self.render_size)
+
+    # ------------------------------------------------------------ actuators
+    def command_base(self, v_world: FloatArray) -> None:
+        self.base_cmd = np.asarray(v_world, dtype=float)
+        self.data.ctrl[self.ix.base_actuators] = self.base_cmd
+
+    def command_arm(self, qd: FloatArray) -> None:
+        self.arm_cmd = np.asarray(qd, dtype=float)
+        self.data.ctrl[self.ix.arm_actuators] = self.arm_cmd
+
+    def command_gripper(self, opening: float) -> None:
+        command_gripper(self.data, self.ix, opening)
+
+    # ------------------------------------------------------------ ground truth (task and report only)
+    def door_angle(self) -> float:
+        """Hinge angle (rad): for the task's success metric and the report, never for control."""
+        return float(self.data.qpos[self.ix.door_hinge_qpos])
+
+    def handle_angle(self) -> float:
+        return float(self.data.qpos[self.ix.handle_qpos])
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
