@@ -19,7 +19,7 @@ from dcaverify.bisim.branching import BranchingRefiner
 from dcaverify.bisim.explain import FormulaBuilder, has_trace, trace_difference
 from dcaverify.bisim.formula import Checker, Formula, distinguishes, leading_trace, show, simplify
 from dcaverify.bisim.generic import TAU, GenericLts, disjoint_union, from_lts
-from dcaverify.bisim.refine import refine
+from dcaverify.bisim.refine import refine, refine_incremental
 from dcaverify.bisim.strong import StrongRefiner
 
 __all__ = [
@@ -97,7 +97,7 @@ def minimise(lts: GenericLts, equivalence: Equivalence = Equivalence.BRANCHING) 
     lts.validate()
     lts = lts.reachable()
     refiner = _refiner(lts, equivalence)
-    block = refine(refiner)[-1]
+    block = refine_incremental(refiner)
     trans = refiner.quotient_transitions(block)
     n_blocks = max(block) + 1 if block else 1
     initial = block[refiner.state_map[lts.initial]]
@@ -138,8 +138,7 @@ def equivalent(
     a, b = a.reachable(), b.reachable()
     union, shift = disjoint_union(a, b)
     refiner = _refiner(union, equivalence)
-    history = refine(refiner, keep_history=True)
-    final = history[-1]
+    final = refine_incremental(refiner)
     sa, sb = refiner.state_map[a.initial], refiner.state_map[b.initial + shift]
     if final[sa] == final[sb]:
         return EquivResult(True, equivalence)
@@ -157,6 +156,9 @@ def equivalent(
         explanation = f"{where}{steps}, {yes} can do {tw.trace[-1]} and {no} cannot"
         return EquivResult(False, equivalence, list(tw.trace), explanation, None, tw.side)
 
+    # No single trace shows it: explain with the splitter history (plain refinement, which
+    # keeps every round's partition).
+    history = refine(refiner, keep_history=True)
     builder = FormulaBuilder(refiner, history, branching=weak)
     f = builder.between(sa, sb)
     ca, cb = Checker(a), Checker(b)

@@ -195,6 +195,15 @@ class _Layout:
         return out
 
 
+#: Branches (``::`` options) allowed in one ``d_step``: SPIN's ``MAXDSTEP`` bounds its jump
+#: labels (2048 in SPIN 6); a bigger reaction is split into several ``d_step`` s.
+MAX_BRANCHES = 400
+
+
+def _branches(lines: list[str]) -> int:
+    return sum(line.count("::") for line in lines)
+
+
 def _comment(text: str) -> str:
     return " ".join(text.replace("*/", "* /").replace("/*", "/ *").split())
 
@@ -277,11 +286,32 @@ class _Gen:
         r = self.lay.term_root.get(g)
         return [] if r is None else list(r.subtree())
 
+    # -- splitting: SPIN bounds the branches of one d_step (MAXDSTEP jump labels)
+    def sub_react(self, n: _Node, ind: str, split: bool) -> list[str]:
+        return self.react_block(n, ind) if split else self.react(n, ind)
+
+    def sub_abort(self, n: _Node, ind: str, split: bool) -> list[str]:
+        return self.abort_block(n, ind) if split else self.abort(n, ind)
+
+    def react_block(self, n: _Node, ind: str) -> list[str]:
+        """``react(n)`` as one ``d_step`` if it is small enough, else its rule at the level of
+        the enclosing ``atomic`` (no state is stored inside it either) with children as blocks."""
+        code = self.react(n, ind + "  ")
+        if _branches(code) <= MAX_BRANCHES:
+            return [f"{ind}d_step {{", *code, f"{ind}}};"]
+        return self.react(n, ind, split=True)
+
+    def abort_block(self, n: _Node, ind: str) -> list[str]:
+        code = self.abort(n, ind + "  ")
+        if _branches(code) <= MAX_BRANCHES:
+            return [f"{ind}d_step {{", *code, f"{ind}}};"]
+        return self.abort(n, ind, split=True)
+
     # -- react
-    def react(self, n: _Node, ind: str) -> list[str]:
+    def react(self, n: _Node, ind: str, split: bool = False) -> list[str]:
         """React ``n``: idle nodes start, dirty running nodes apply their rule."""
         i2 = ind + "   "
-        body = self.rule(n, i2)
+        body = self.rule(n, i2, split)
         return [
             f"{ind}if  /* react {_comment(self.describe(n))} */",
             f"{ind}:: ({n.s} == 0 || ({n.s} == RUN && {n.d})) -> {n.d} = 0;",
@@ -290,19 +320,19 @@ class _Gen:
             f"{ind}fi;",
         ]
 
-    def rule(self, n: _Node, ind: str) -> list[str]:
+    def rule(self, n: _Node, ind: str, split: bool = False) -> list[str]:
         if n.kind == "ctrl":
             return [f'{ind}if :: {n.s} == 0 -> printf("LBL start({n.instance})\\n"); {n.s} = RUN :: else fi;']
         if n.kind == "group":
-            return self.rule_group(n, ind)
+            return self.rule_group(n, ind, split)
         assert n.op is not None
         p, q = n.children
         i2 = ind + "   "
         if n.op is Op.PAR:
             return [
-                *self.react(p, ind),
+                *self.sub_react(p, ind, split),
                 f"{ind}t{n.id} = {p.s};",
-                *self.react(q, ind),
+                *self.sub_react(q, ind, split),
                 f"{ind}if",
                 f"{ind}:: (t{n.id} >= OK && {q.s} >= OK) ->",
                 *self.end_node(n, f"((t{n.id} == OK && {q.s} == OK) -> OK : KO)", i2),
@@ -313,12 +343,12 @@ class _Gen:
             go_on = f"{p.s} >= OK" if n.op is Op.SEQ else f"{p.s} == OK"
             failed = [] if n.op is Op.SEQ else [f"{ind}:: {p.s} == KO ->", *self.end_node(n, "KO", i2)]
             return [
-                *self.react(p, ind),
+                *self.sub_react(p, ind, split),
                 f"{ind}if",
                 f"{ind}:: {p.s} == RUN -> {n.s} = RUN",
                 *failed,
                 f"{ind}:: {go_on} ->",
-                *self.react(q, i2),
+                *self.sub_react(q, i2, split),
                 f"{i2}if",
                 f"{i2}:: {q.s} >= OK ->",
                 *self.end_node(n, q.s, i2 + "   "),
@@ -328,16 +358,16 @@ class _Gen:
             ]
         if n.op is Op.DIS:
             return [
-                *self.react(p, ind),
+                *self.sub_react(p, ind, split),
                 f"{ind}if",
                 f"{ind}:: {p.s} >= OK ->  /* the left side wins */",
-                *self.abort(q, i2),
+                *self.sub_abort(q, i2, split),
                 *self.end_node(n, p.s, i2),
                 f"{ind}:: else ->",
-                *self.react(q, i2),
+                *self.sub_react(q, i2, split),
                 f"{i2}if",
                 f"{i2}:: {q.s} >= OK ->  /* the right side wins */",
-                *self.abort(p, i2 + "   "),
+                *self.sub_abort(p, i2 + "   ", split),
                 *self.end_node(n, q.s, i2 + "   "),
                 f"{i2}:: else -> {n.s} = RUN",
                 f"{i2}fi",
@@ -348,14 +378,14 @@ class _Gen:
         return [
             f"{ind}do  /* P :; Q = P : (Q ; (P :; Q)) */",
             f"{ind}:: true ->",
-            *self.react(p, i2),
+            *self.sub_react(p, i2, split),
             f"{i2}if",
             f"{i2}:: {p.s} == RUN -> {n.s} = RUN; break",
             f"{i2}:: {p.s} == KO ->",
             *self.end_node(n, "KO", i3),
             f"{i3}break",
             f"{i2}:: {p.s} == OK ->",
-            *self.react(q, i3),
+            *self.sub_react(q, i3, split),
             f"{i3}if",
             f"{i3}:: {q.s} == RUN -> {n.s} = RUN; break",
             f"{i3}:: else ->  /* Q ended: a fresh copy of P :; Q */",
@@ -367,7 +397,7 @@ class _Gen:
             f"{ind}od;",
         ]
 
-    def rule_group(self, n: _Node, ind: str) -> list[str]:
+    def rule_group(self, n: _Node, ind: str, split: bool = False) -> list[str]:
         g = n.instance
         r = self.lay.term_root.get(g)
         lines = [f'{ind}if :: {n.s} == 0 -> printf("LBL start({g})\\n"); {n.s} = RUN :: else fi;']
@@ -381,7 +411,7 @@ class _Gen:
         i2 = ind + "   "
         return [
             *lines,
-            *self.react(r, ind),
+            *self.sub_react(r, ind, split),
             f"{ind}if",
             f'{ind}:: {r.s} == OK -> printf("LBL done({g})\\n");',
             *self.end_instance(g, OK, n, i2),
@@ -393,7 +423,7 @@ class _Gen:
             f"{ind}fi;",
         ]
 
-    def abort(self, n: _Node, ind: str) -> list[str]:
+    def abort(self, n: _Node, ind: str, split: bool = False) -> list[str]:
         """``stop(x)`` for every running instance under ``n``, post-order, left to right."""
         i2 = ind + "   "
         if n.kind == "ctrl":
@@ -405,7 +435,7 @@ class _Gen:
             ]
         if n.kind == "group":
             r = self.lay.term_root.get(n.instance)
-            inner = [] if r is None else self.abort(r, i2)
+            inner = [] if r is None else self.sub_abort(r, i2, split)
             return [
                 f"{ind}if :: {n.s} == RUN ->",
                 *inner,
@@ -418,8 +448,8 @@ class _Gen:
         p, q = n.children
         return [
             f"{ind}if :: {n.s} == RUN ->",
-            *self.abort(p, i2),
-            *self.abort(q, i2),
+            *self.sub_abort(p, i2, split),
+            *self.sub_abort(q, i2, split),
             f"{ind}:: else fi;",
         ]
 
@@ -538,6 +568,19 @@ def export(model: Model, root: str | None = None, *, may_terminate_blocks: bool 
     out.append("")
 
     ind = "            "
+    effects: list[list[str]] = []  # per event: its effect on the leaves (marked dirty)
+    for label, _, x, status in events:
+        eff = [f'{ind}printf("LBL {label}\\n");']
+        for m in lay.inst_leaves[x]:
+            eff += [f"{ind}if :: {m.s} == RUN -> {m.s} = {_STATUS[status]};", *gen.mark(m, ind + "   ")]
+            eff.append(f"{ind}:: else fi;")
+        effects.append(eff)
+    clear = gen._wrap([f"{n.d} = 0;" for n in lay.nodes], "         ")
+    settle = [
+        "         do  /* react from the root until nothing is pending */",
+        f"         :: {lay.root.d} && {lay.root.s} < OK ->  /* (an ended root has nothing left) */",
+    ]
+    whole = gen.react(lay.root, ind)
     out += [
         "active proctype dca()",
         "{",
@@ -547,31 +590,32 @@ def export(model: Model, root: str | None = None, *, may_terminate_blocks: bool 
         "       if",
         "       :: s0 == 0 -> ev = 1  /* the first reaction */",
     ]
-    for k, (label, _, _, _) in enumerate(events):
-        out.append(f"       :: E{k} -> ev = {k + 2}  /* {label} */")
-    out += [
-        "       fi;",
-        "       d_step {",
-        "         loops = 0;",
-        "         if",
-        f"         :: ev == 1 -> {lay.root.d} = 1  /* react starts the root */",
-    ]
-    for k, (label, _, x, status) in enumerate(events):
-        out.append(f'         :: ev == {k + 2} -> printf("LBL {label}\\n");')
-        for m in lay.inst_leaves[x]:
-            out += [f"{ind}if :: {m.s} == RUN -> {m.s} = {_STATUS[status]};", *gen.mark(m, ind + "   ")]
-            out.append(f"{ind}:: else fi;")
-    out += [
-        "         fi;",
-        "         ev = 0;",
-        "         do  /* react from the root until nothing is pending */",
-        f"         :: {lay.root.d} ->",
-        *gen.react(lay.root, ind),
-        "         :: else -> break",
-        "         od;",
-    ]
-    out += gen._wrap([f"{n.d} = 0;" for n in lay.nodes], "         ")
-    out += ["       }", "     }"]
+    if _branches(whole) + sum(_branches(e) for e in effects) <= MAX_BRANCHES:
+        # One d_step: the event chosen, its effect, the whole reaction.
+        out += [f"       :: E{k} -> ev = {k + 2}  /* {ev[0]} */" for k, ev in enumerate(events)]
+        out += [
+            "       fi;",
+            "       d_step {",
+            "         loops = 0;",
+            "         if",
+            f"         :: ev == 1 -> {lay.root.d} = 1  /* react starts the root */",
+        ]
+        for k, eff in enumerate(effects):
+            out += [f"         :: ev == {k + 2} ->", *eff]
+        out += ["         fi;", "         ev = 0;", *settle, *whole]
+        out += ["         :: else -> break", "         od;", *clear, "       }", "     }"]
+    else:
+        # Too big for one d_step (SPIN's MAXDSTEP): the reaction runs as several d_steps
+        # inside the atomic block, which still stores no intermediate state.
+        for k, (label, *_) in enumerate(events):
+            out += [f"       :: E{k} -> d_step {{  /* {label} */", *effects[k], "          }"]
+        out += ["       fi;", "       loops = 0;"]
+        out += settle
+        out += gen.react_block(lay.root, ind)
+        out += ["         :: else -> break", "         od;", "       d_step {", *clear, "       }", "     }"]
+    out[out.index("       :: s0 == 0 -> ev = 1  /* the first reaction */")] = (
+        f"       :: s0 == 0 -> {lay.root.d} = 1; ev = 1  /* the first reaction */"
+    )
     if blockers:
         out += [
             "  :: (s0 == RUN && !ANY && BLOCKED) ->",

@@ -42,6 +42,7 @@ import time
 from collections import deque
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import TYPE_CHECKING
 
 from semantics.lts import (
     ConcurrentStart,
@@ -56,6 +57,9 @@ from semantics.lts import (
 from semantics.model import Model
 from semantics.rules import Divergence, Emitted, Reactor
 from semantics.terms import FAILED, IDLE, OK, RUNNING, Layout, build_layout
+
+if TYPE_CHECKING:
+    from rich.progress import Progress
 
 _ROOT_STATUS = {
     IDLE: RootStatus.IDLE,
@@ -205,7 +209,7 @@ def _bin_pos(lay: Layout, node: int) -> int:
 
 
 @contextmanager
-def _progress(enabled: bool) -> Iterator[object]:
+def _progress(enabled: bool) -> Iterator[Progress | None]:
     """A rich progress display on stderr (states, states/s), or nothing."""
     if not enabled:
         yield None
@@ -232,8 +236,10 @@ def explore(
 ) -> Lts:
     """The LTS of ``model`` from ``root`` (default: ``model.roots[0]``), breadth-first.
 
-    Exploration stops expanding once ``max_states`` states exist (the chain in progress
-    is finished); the result then has ``complete=False``. Raises ``ValueError`` when the
+    Exploration stops expanding once ``max_states`` states exist (the stable state being
+    expanded is finished, so the count may pass the limit by its chains); the result then
+    has ``complete=False`` and the stable states left unexpanded have no transitions.
+    ``progress=True`` shows a progress bar (states, states/s) on stderr. Raises ``ValueError`` when the
     root is not a group instance of the model.
     """
     if root is None:
@@ -276,7 +282,7 @@ def _explore(lay: Layout, root: str, max_states: int, progress: bool) -> Lts:
     complete = True
     t0 = time.perf_counter()
     with _progress(progress) as bar:
-        task = bar.add_task("explore", states=0, rate=0.0) if bar is not None else None  # type: ignore[attr-defined]
+        task = bar.add_task("explore", states=0, rate=0.0) if bar is not None else None
         popped = 0
         while b.queue:
             if len(b.states) >= max_states:
@@ -292,9 +298,9 @@ def _explore(lay: Layout, root: str, max_states: int, progress: bool) -> Lts:
                 except Divergence as dv:
                     b.chain(sid, (ev, x, pos), reactor.labels, None, dv.cycle_start, reactor)
             popped += 1
-            if bar is not None and popped % 512 == 0:
+            if bar is not None and task is not None and popped % 512 == 0:
                 dt = max(time.perf_counter() - t0, 1e-9)
-                bar.update(task, states=len(b.states), rate=len(b.states) / dt)  # type: ignore[attr-defined]
+                bar.update(task, states=len(b.states), rate=len(b.states) / dt)
 
     return Lts(
         root=root,

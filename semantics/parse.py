@@ -636,7 +636,7 @@ def _run(text: str, file: str, start: str) -> tuple[Any, list[Diagnostic]]:
     except _TooDeep as e:
         return None, [_too_deep(e.token, file)]
     except UnexpectedInput as e:
-        return None, [_syntax_error(e, text, file)]
+        return None, [_syntax_error(e, text, file, start)]
     except RecursionError:  # pragma: no cover - nothing here recurses; kept as a last guard
         return None, [error("E0105", "nesting too deep", Span(file, 1, 1, 1, 1))]
     finally:
@@ -1070,8 +1070,10 @@ def _word_at(text: str, pos: int) -> str:
     return m.group(0).rstrip("-") if m else ""
 
 
-def _syntax_error(e: UnexpectedInput, text: str, file: str) -> Diagnostic:
+def _syntax_error(e: UnexpectedInput, text: str, file: str, start: str = "start") -> Diagnostic:
     ctx = _Context(_stack_of(e))
+    if start == "term_only":
+        ctx.in_term = True
     where = f" {ctx.where}" if ctx.where else ""
     if isinstance(e, UnexpectedCharacters):
         return _bad_character(e, text, file, ctx, where)

@@ -8,8 +8,9 @@ Public API::
 
 The layout: items separated by a blank line; 4-space indentation; one declaration, clause,
 connection or property per line; the underscore spellings of the section keywords; the
-event-action term on one line inside its section; strings re-escaped (``\\"`` ``\\\\``
-``\\n`` ``\\t``); numbers as written.
+event-action term on one line inside its section when it fits in 100 columns, else one
+operand of its top-level chain a line (:func:`term_lines`); strings re-escaped (``\\"``
+``\\\\`` ``\\n`` ``\\t``); numbers as written.
 
 Parentheses are the fewest that keep the tree: a child is parenthesised when it binds
 looser than its parent, or equally tight on the side against the associativity
@@ -68,10 +69,21 @@ from semantics.syntax import (
     TerminationClause,
 )
 
-__all__ = ["format_arg", "format_formula", "format_property", "format_spec", "format_string", "format_term"]
+__all__ = [
+    "format_arg",
+    "format_formula",
+    "format_property",
+    "format_spec",
+    "format_string",
+    "format_term",
+    "term_lines",
+]
 
 INDENT = "    "
 
+# Op.precedence and Op.right_assoc, looked up once (the properties build a dict per call).
+_PREC = {op: op.precedence for op in Op}
+_RIGHT = {op: op.right_assoc for op in Op}
 _SPACED = {Op.PAR: ", ", Op.SEQ: " ; ", Op.DIS: " # ", Op.COND: " : ", Op.REC: " :; "}
 
 #: Binding strength of the state-formula operators (``!`` binds tightest, then atoms).
@@ -104,11 +116,11 @@ def _term_paren(parent: Op, child: Term, right: bool) -> bool:
     """Whether ``child`` (left or right operand of ``parent``) needs parentheses."""
     if not isinstance(child, BinOp):
         return False
-    p, c = parent.precedence, child.op.precedence
+    p, c = _PREC[parent], _PREC[child.op]
     if c != p:
         return c < p
     # Same level: keep parentheses on the side against the associativity.
-    return right != parent.right_assoc
+    return right != _RIGHT[parent]
 
 
 def _walk(root: Any, expand: Callable[[Any], list[Any]]) -> str:
@@ -143,8 +155,83 @@ def _term_pieces(t: Any) -> list[Any]:
 
 
 def format_term(term: Term) -> str:
-    """An event-action term with the fewest parentheses that keep its tree."""
+    """An event-action term on one line, with the fewest parentheses that keep its tree."""
+    if isinstance(term, Ref):
+        return _ref(term)
     return _walk(term, _term_pieces)
+
+
+#: The width the event actions are laid out to (the section's indentation included).
+WIDTH = 100
+_SUFFIX = {Op.PAR: ",", Op.SEQ: " ;", Op.DIS: " #", Op.COND: " :", Op.REC: " :;"}
+_MAX_BREAK_DEPTH = 20  # deeper groups stay on one line (and nothing recurses further)
+
+
+def _operands(t: BinOp) -> list[tuple[Term, bool, str]]:
+    """The chain of operands at the level of ``t``'s operator, iteratively: for a
+    left-grouping operator the left spine of the same operator, for ``:``/``:;`` the right
+    spine of that level. Each with whether it needs parentheses and the operator after it."""
+    out: list[tuple[Term, bool, str]] = []
+    if not _RIGHT[t.op]:
+        node: Term = t
+        rights: list[Term] = []
+        while isinstance(node, BinOp) and node.op is t.op:
+            rights.append(node.right)
+            node = node.left
+        out.append((node, _term_paren(t.op, node, right=False), _SUFFIX[t.op]))
+        for r in reversed(rights):
+            out.append((r, _term_paren(t.op, r, right=True), _SUFFIX[t.op]))
+    else:
+        node = t
+        while isinstance(node, BinOp) and _RIGHT[node.op]:
+            out.append((node.left, _term_paren(node.op, node.left, right=False), _SUFFIX[node.op]))
+            node = node.right
+        out.append((node, False, ""))
+    last, paren, _ = out[-1]
+    out[-1] = (last, paren, "")
+    return out
+
+
+def _flat_lengths(term: Term) -> dict[int, int]:
+    """``len(format_term(x))`` for every node ``x`` of ``term`` (by ``id``), in one
+    iterative post-order pass, so that laying out a term costs time linear in its size."""
+    lengths: dict[int, int] = {}
+    stack: list[tuple[Term, bool]] = [(term, False)]
+    while stack:
+        node, done = stack.pop()
+        if isinstance(node, Ref):
+            lengths[id(node)] = len(_ref(node))
+        elif done:
+            n = lengths[id(node.left)] + len(_SPACED[node.op]) + lengths[id(node.right)]
+            n += 2 * _term_paren(node.op, node.left, right=False)
+            lengths[id(node)] = n + 2 * _term_paren(node.op, node.right, right=True)
+        else:
+            stack += [(node, True), (node.right, False), (node.left, False)]
+    return lengths
+
+
+def term_lines(term: Term, indent: int = 0) -> list[str]:
+    """The term laid out in lines: on one line when it fits in :data:`WIDTH` (counting
+    ``indent``), else one operand of its top-level chain a line; an operand that does not
+    fit either goes between a `(` and a `)` on lines of their own, indented by four, and
+    is laid out the same way. (Those parentheses may be more than the fewest, which the
+    one-line form keeps to; the tree is the same.)"""
+    return _lines(term, indent, _flat_lengths(term), 0)
+
+
+def _lines(term: Term, indent: int, lengths: dict[int, int], depth: int) -> list[str]:
+    if indent + lengths[id(term)] <= WIDTH or not isinstance(term, BinOp) or depth >= _MAX_BREAK_DEPTH:
+        return [format_term(term)]
+    lines: list[str] = []
+    for x, paren, sep in _operands(term):
+        if indent + lengths[id(x)] + len(sep) + (2 if paren else 0) <= WIDTH or not isinstance(x, BinOp):
+            flat = format_term(x)
+            lines.append(f"({flat}){sep}" if paren else flat + sep)
+        else:
+            lines.append("(")
+            lines.extend(INDENT + ln for ln in _lines(x, indent + len(INDENT), lengths, depth + 1))
+            lines.append(")" + sep)
+    return lines
 
 
 # ---------------------------------------------------------------- properties
@@ -261,7 +348,8 @@ def _section(s: Section, depth: int) -> Iterator[str]:
                  for c in s.connections]
         yield from _block(f"internal_connections({s.owner.name}, {s.label.name})", conns, depth)
     elif isinstance(s, EventActionsSection):
-        yield from _block("internal_event_actions", [] if s.term is None else [format_term(s.term)], depth)
+        body = [] if s.term is None else term_lines(s.term, len(INDENT) * (depth + 1))
+        yield from _block("internal_event_actions", body, depth)
     else:
         assert isinstance(s, PropertiesSection), s
         yield from _block("properties", [_named(p) for p in s.properties], depth)

@@ -33,12 +33,15 @@ class Op(enum.Enum):
     @property
     def precedence(self) -> int:
         """Binding strength: higher binds tighter (``:`` and ``:;`` share the top level)."""
-        return {Op.PAR: 0, Op.SEQ: 1, Op.DIS: 2, Op.COND: 3, Op.REC: 3}[self]
+        return _PRECEDENCE[self]
 
     @property
     def right_assoc(self) -> bool:
         """``:`` and ``:;`` associate to the right; ``,`` ``;`` ``#`` are associative (parsed left)."""
         return self in (Op.COND, Op.REC)
+
+
+_PRECEDENCE: dict[Op, int] = {Op.PAR: 0, Op.SEQ: 1, Op.DIS: 2, Op.COND: 3, Op.REC: 3}
 
 
 class Termination(enum.Enum):

@@ -20,6 +20,10 @@ The vector is kept canonical so that equal behaviour gives equal bytes: a region
 all ``IDLE`` while its group is not running, and the descendants of an ended node are
 reset to ``IDLE`` (an ended node's subtree is never consulted again).
 
+Chains of ``,``, ``;`` and ``:`` (``a1, a2, …, a1000``) are laid out as balanced trees:
+their nesting changes no reaction, and a balanced chain keeps every walk from a leaf to
+the root logarithmic. ``#`` keeps its nesting (it fixes the order of an abort's stops).
+
 The phase of every operator is derived from its children's statuses (``P ; Q`` is in
 ``Q`` once ``P`` has ended), so no other state is needed. ``P :; Q`` restarts by
 resetting its subtree.

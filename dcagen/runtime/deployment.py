@@ -348,8 +348,8 @@ class Runtime:
                 self.start()
             self.clock.run(until=until, stop=lambda: self.ended)
         except ConcurrentUse as e:
-            # The concurrent-use check reports such specs; the runtime refuses to run one
-            # instance twice at once (see ConcurrentUse) and ends the run cleanly instead.
+            # A group asked to start while it runs (a broken transport or parent; a term's
+            # concurrent use binds instead, see ConcurrentUse): end the run cleanly.
             self._halt_reason = f"concurrent use: {e}"
         except ReactionLivelock as e:
             # `P :; Q` whose operands both end at once reacts for ever (the LTS shows a

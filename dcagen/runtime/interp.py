@@ -125,8 +125,24 @@ class Interpreter:
     # ------------------------------------------------------------ walk up
     def leaf_ended(self, st: TermState, node: int, out: Outcome) -> Outcome | None:
         """The child of leaf ``node`` ended with ``out``: react; the whole term's outcome if it ended."""
-        t = self.term
         self._finish(st, node, out)
+        return self.walk_up(st, node)
+
+    def mark_ended(self, st: TermState, node: int, out: Outcome) -> None:
+        """Record that leaf ``node`` ended, without reacting yet (see :meth:`walk_up`)."""
+        self._finish(st, node, out)
+
+    def walk_up(self, st: TermState, node: int) -> Outcome | None:
+        """React to the end of ``node`` (already recorded): walk up while ancestors end.
+
+        Nothing happens when ``node``'s parent is no longer running (it was aborted or
+        ended meanwhile, e.g. by another leaf bound to the same instance)."""
+        t = self.term
+        out = st.outcome[node]
+        assert out is not None
+        par = t.parent[node]
+        if par >= 0 and st.status[par] is not Status.RUNNING:
+            return None
         while True:
             par = t.parent[node]
             if par < 0:

@@ -19,7 +19,7 @@ import enum
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from dcagen.runtime.interp import Interpreter, Outcome, TermState
+from dcagen.runtime.interp import Interpreter, Outcome, Status, TermState
 from dcagen.runtime.messages import Ended, Init, Ready, Reply, Report, Request, Start, Started, Stop, Stopped
 from dcagen.runtime.term import CompiledTerm
 from dcagen.runtime.trace import EventKind
@@ -48,12 +48,12 @@ class SupervisorState(enum.Enum):
 
 
 class ConcurrentUse(RuntimeError):
-    """The term started a child that is already running (the ``concurrent-use`` check's finding).
+    """A group was sent ``Start`` while it is running: a broken transport or parent.
 
-    The LTS gives such a start a meaning (the leaf is bound to the running process); the
-    runtime does not implement it and refuses instead: :meth:`Runtime.run` ends the run
-    as ``halted`` with this reason and stops everything. ``dca-gen`` refuses such specs
-    unless the finding is accepted."""
+    A term that starts a running child (the ``concurrent-use`` check's finding) does not
+    raise this: as in the LTS, the leaf is bound to the running process (``start`` is
+    recorded with a note, nothing restarts), every end of the process ends every leaf
+    bound to it, and a stop reaching one of them stops it once and ends them all ✗."""
 
 
 class Supervisor:
@@ -78,8 +78,9 @@ class Supervisor:
         self.activation = 0
         self._interp = Interpreter(term, self._start_leaf, self._stop_leaf) if term is not None else None
         self._st: TermState | None = None
-        # child path -> (leaf node, activation) for every running child
-        self._running: dict[str, tuple[int, int]] = {}
+        # child path -> (leaves bound to it, activation) for every running child
+        self._running: dict[str, tuple[list[int], int]] = {}
+        self._pending: list[int] = []  # leaves ended by another leaf's stop, to react to
         self._activations: dict[str, int] = {}
         self.events_handled = 0
 
@@ -97,21 +98,39 @@ class Supervisor:
         entry = self._running.get(msg.source)
         if self.state is not SupervisorState.RUNNING or entry is None or entry[1] != msg.activation:
             return  # stale: the child was stopped (or restarted) before its event arrived
-        node, _ = entry
+        nodes, _ = entry
         del self._running[msg.source]
         self.events_handled += 1
-        child = self.children[self._local(node)]
+        child = self.children[self._local(nodes[0])]
         if child.kind is ChildKind.CONTROLLER:
             kind = EventKind.DONE if msg.ok else EventKind.FAIL
             self.transport.trace(kind, msg.source, reason=msg.reason, value=msg.value if msg.ok else "")
-        self._deactivate(node)
         assert self._interp is not None and self._st is not None
-        out = self._interp.leaf_ended(self._st, node, Outcome(bool(msg.ok), msg.value, msg.reason))
+        outcome = Outcome(bool(msg.ok), msg.value, msg.reason)
+        # Every leaf bound to the instance ends with it (more than one only under concurrent
+        # use); they react in term order, as the walk from the root meets them.
+        for node in nodes:
+            self._deactivate(node)
+            self._interp.mark_ended(self._st, node, outcome)
+        self._pending[:0] = sorted(nodes)
+        out = self._react_pending()
         if out is not None:
             self._end(out)
-            self.transport.report(
-                self.parent, Report(self.path, self.activation, int(out.ok), out.value, out.reason)
-            )
+            rep = Report(self.path, self.activation, int(out.ok), out.value, out.reason)
+            self.transport.report(self.parent, rep)
+
+    def _react_pending(self) -> Outcome | None:
+        """Walk up from every leaf that ended but has not been reacted to, in order."""
+        assert self._interp is not None and self._st is not None
+        while self._pending:
+            node = self._pending.pop(0)
+            if self._st.status[node] not in (Status.OK, Status.FAIL):
+                continue  # restarted meanwhile (a `:;` went round): its old end is void
+            out = self._interp.walk_up(self._st, node)
+            if out is not None:
+                self._pending.clear()
+                return out
+        return None
 
     # ------------------------------------------------------------ requests
     def _init(self) -> Ready:
@@ -129,11 +148,14 @@ class Supervisor:
         self.activation = msg.activation
         self.state = SupervisorState.RUNNING
         self._running.clear()
+        self._pending.clear()
         if self._interp is None:
             out: Outcome | None = Outcome(True)
         else:
             self._st = self._interp.new_state()  # a fresh term each time the group starts
             out = self._interp.start(self._st, 0, msg.value)
+            if out is None:
+                out = self._react_pending()
         if out is None:
             return Started(self.path)
         self._end(out)
@@ -153,11 +175,14 @@ class Supervisor:
 
     def _start_leaf(self, node: int, value: str) -> Outcome | None:
         child = self.children[self._local(node)]
-        if child.path in self._running:
-            raise ConcurrentUse(
-                f"{self.path}: the term starts {child.path} while it is already running "
-                "(the concurrent-use check reports this; a spec that has it cannot run)"
-            )
+        bound = self._running.get(child.path)
+        if bound is not None:
+            # Concurrent use (the concurrent-use check reports it): one instance is one
+            # process, so this leaf is bound to the running one; nothing is restarted.
+            self._activate(node, True)
+            self.transport.trace(EventKind.START, child.path, note="concurrent use: already running")
+            bound[0].append(node)
+            return None
         self._activate(node, True)
         self.transport.trace(EventKind.START, child.path)
         act = self._activations.get(child.path, 0) + 1
@@ -166,16 +191,25 @@ class Supervisor:
         if isinstance(reply, Ended):
             self._activate(node, False)
             return Outcome(bool(reply.ok), reply.value, reply.reason)
-        self._running[child.path] = (node, act)
+        self._running[child.path] = ([node], act)
         return None
 
     def _stop_leaf(self, node: int) -> None:
         child = self.children[self._local(node)]
-        self._running.pop(child.path, None)
+        entry = self._running.pop(child.path, None)
+        if entry is None:
+            return  # already stopped through another leaf bound to it: one stop only
         reply = self.transport.request(child.path, Stop(child.path))
         note = reply.note if isinstance(reply, Stopped) else ""
         self.transport.trace(EventKind.STOP, child.path, note=note)
-        self._activate(node, False)
+        stopped = Outcome(False, reason="stopped")
+        assert self._interp is not None and self._st is not None
+        for other in entry[0]:
+            self._activate(other, False)
+            if other != node:
+                # The other leaves bound to it end ✗ too; they react after the current walk.
+                self._interp.mark_ended(self._st, other, stopped)
+                self._pending.append(other)
 
     def _deactivate(self, node: int) -> None:
         self._activate(node, False)

@@ -17,6 +17,17 @@ Three planes:
   goes from controller to controller: no supervisor is on its path.
 * **trace** — :meth:`trace` records a §3 label with the transport's time.
 
+Implementing a networked transport (supervisors, controllers and connections in
+different processes): ``request`` is a remote call that returns the reply (a query);
+``report`` and ``event`` are one-way messages; every message is a frozen dataclass
+of ``str``/``int``/``float`` fields (:mod:`dcagen.runtime.messages`), so
+``dataclasses.asdict`` + JSON (or any codec) carries it. An endpoint must receive its
+messages one at a time, in order (a supervisor's reaction is not reentrant): queue
+reports that arrive while it is inside a request. Data samples are opaque objects
+here; a networked transport needs a codec for them. The labels then come from
+several processes, so their global order is only the order of §4.2 within each
+supervisor (time stamps order the rest).
+
 Embedded delivery and the order of §4.2: requests and group reports are delivered by
 direct call, depth first, so a reaction that spans several supervisors emits its
 labels in exactly the order of ``react`` from the root. Controller events are queued

@@ -101,9 +101,16 @@ class BranchingRefiner:
             edges.add((cs, a, ct))
         self.divergent = divergent
         out: list[list[tuple[str, int]]] = [[] for _ in range(n_comp)]
+        preds: list[list[int]] = [[] for _ in range(n_comp)]
+        silent: list[list[int]] = [[] for _ in range(n_comp)]
         for cs, a, ct in sorted(edges):
             out[cs].append((a, ct))
+            preds[ct].append(cs)
+            if a == TAU:
+                silent[ct].append(cs)
         self.out = out
+        self.preds = preds
+        self.silent_preds = silent
 
     @property
     def n(self) -> int:
@@ -113,18 +120,21 @@ class BranchingRefiner:
         sigs: list[Signature] = [frozenset()] * self._n
         # Components are numbered so that τ-successors come first: one pass suffices.
         for c in range(self._n):
-            bc = block[c]
-            own: set[SigEntry] = set()
-            if self.divergence and self.divergent[c]:
-                own.add((None, bc))
-            for a, d in self.out[c]:
-                bd = block[d]
-                if a == TAU and bd == bc:
-                    own |= sigs[d]  # inert: c can do whatever d can, silently
-                else:
-                    own.add((a, bd))
-            sigs[c] = frozenset(own)
+            sigs[c] = self.sig_of(c, block, sigs)
         return sigs
+
+    def sig_of(self, c: int, block: Sequence[int], sigs: Sequence[Signature]) -> Signature:
+        bc = block[c]
+        own: set[SigEntry] = set()
+        if self.divergence and self.divergent[c]:
+            own.add((None, bc))
+        for a, d in self.out[c]:
+            bd = block[d]
+            if a == TAU and bd == bc:
+                own |= sigs[d]  # inert: c can do whatever d can, silently
+            else:
+                own.add((a, bd))
+        return frozenset(own)
 
     def quotient_transitions(self, block: Sequence[int]) -> set[tuple[int, str, int]]:
         trans: set[tuple[int, str, int]] = set()

@@ -20,6 +20,11 @@ class StrongRefiner:
     def __init__(self, lts: GenericLts) -> None:
         self.lts = lts
         self.state_map: list[int] = list(range(lts.n_states))  # LTS state -> refiner state
+        preds: list[list[int]] = [[] for _ in range(lts.n_states)]
+        for s, _a, t in lts.transitions:
+            preds[t].append(s)
+        self.preds = preds
+        self.silent_preds: list[list[int]] = [[] for _ in range(lts.n_states)]
 
     @property
     def n(self) -> int:
@@ -27,6 +32,9 @@ class StrongRefiner:
 
     def signatures(self, block: Sequence[int]) -> list[Signature]:
         return [frozenset((a, block[t]) for a, t in row) for row in self.lts.out]
+
+    def sig_of(self, s: int, block: Sequence[int], sigs: Sequence[Signature]) -> Signature:
+        return frozenset((a, block[t]) for a, t in self.lts.out[s])
 
     def quotient_transitions(self, block: Sequence[int]) -> set[tuple[int, str, int]]:
         return {(block[s], a, block[t]) for s, a, t in self.lts.transitions}

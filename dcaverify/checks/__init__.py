@@ -25,11 +25,33 @@ __all__ = ["add_arguments", "last_report", "render_checks", "run_checks"]
 _LAST: dict[int, Any] = {}
 
 
+def _positive(text: str) -> int:
+    try:
+        value = int(text.replace("_", "").replace(",", ""))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number of states: {text!r} (write e.g. 100000)") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"the state limit must be at least 1, not {value}")
+    return value
+
+
+def _check_names(text: str) -> str:
+    from dcaverify.verdict import CheckName
+
+    for part in text.split(","):
+        if part.strip():
+            try:
+                CheckName.parse(part)
+            except ValueError as e:
+                raise argparse.ArgumentTypeError(str(e)) from None
+    return text
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The verifier's options of ``dca-check``."""
+    """The verifier's options of ``dca-check``; bad values are usage errors (exit 2)."""
     parser.add_argument(
         "--max-states",
-        type=int,
+        type=_positive,
         default=1_000_000,
         metavar="N",
         help="explore at most N states per root (default: 1,000,000); beyond it results are partial",
@@ -37,6 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--only",
         action="append",
+        type=_check_names,
         default=None,
         metavar="CHECK",
         help="run only these checks (repeatable, or comma-separated): deadlock, non-termination, "

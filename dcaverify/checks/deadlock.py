@@ -83,7 +83,8 @@ def check_deadlock(model: Model, lts: Lts) -> list[CheckResult]:
         spans = []
         for c in sorted(blocked):
             ports = _unfed(model, lts, s, c)
-            parts.append(f"`{c}` waits for input {', '.join(f'`{p}`' for p in ports)}, which nothing feeds")
+            names = ", ".join(f"`{p}`" for p in ports)
+            parts.append(f"`{c}` waits for input {names}, which no running controller feeds")
             # the leaf that started the blocked controller, then its type declaration
             start = next(
                 (ti for ti in reversed(an.path_to(s)) if str(lts.transitions[ti].label) == f"start({c})"),

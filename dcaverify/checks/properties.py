@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from dcaverify.checks._support import PARTIAL, Witness, fair_events, result
 from dcaverify.logic import patterns as pat
-from dcaverify.logic.checker import ModelChecker, counterexample, glob_regex
+from dcaverify.logic.checker import ModelChecker, counterexample_run, glob_regex
 from dcaverify.logic.parser import FormulaError, Origin, parse_formula
 from dcaverify.logic.syntax import Formula
 from dcaverify.verdict import CheckName, CheckResult, Status
@@ -164,10 +164,17 @@ def _check_one(model: Model, lts: Lts, p: PropertyDecl) -> CheckResult:
                 where,
             )
         return result(model, lts, CheckName.PROPERTY, Status.PASS, subject, "the formula holds", None, where)
-    path = counterexample(mc, f)
-    msg = "the formula fails in the initial state"
-    msg += ": the witness leads to where it breaks" if path else " (no single finite trace shows it)"
+    path, cycle_start = counterexample_run(mc, f)
+    msg = "the formula does not hold"
+    if cycle_start is not None:
+        msg += ": on the witness's run, repeating its cycle for ever, it is never satisfied"
+    elif path:
+        msg += ": the witness leads to where it breaks"
+    else:
+        msg += " in the initial state (no single trace shows why)"
     status = Status.FAIL if lts.complete else Status.WARN
     if not lts.complete:
         msg = f"{PARTIAL}: {msg}"
-    return result(model, lts, CheckName.PROPERTY, status, subject, msg, Witness(tuple(path)), where)
+    cut = len(path) if cycle_start is None else cycle_start
+    witness = Witness(tuple(path[:cut]), tuple(path[cut:]))
+    return result(model, lts, CheckName.PROPERTY, status, subject, msg, witness, where)

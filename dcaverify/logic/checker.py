@@ -20,8 +20,12 @@ Instance patterns must be absolute here (``main.a``, ``main.*``);
 for ``[R] f`` the shortest R-path to a state where f fails (a breadth-first search in the
 product of the LTS with R's automaton), then why f fails there; for ``f && g`` the failing
 conjunct; for ``nu X. f`` the approximant in which the state drops out (so the unfolding
-terminates). Failures of ``<R>``, ``||`` and ``mu`` are not shown by one finite path, so the
-explanation stops there.
+terminates); for ``mu X. f`` the body, read with X as the fixpoint, until the descent comes
+back to X in a state it has met: that closes a lasso, an infinite run on which the least
+fixpoint never holds (as for ``mu X. <true>true && [!a]X``: a run that never does a).
+For ``f || g`` it goes on in the side with modalities when the other is decided by the
+state alone; failures of ``<R>`` (and of a disjunction of two modal formulas) are not shown
+by one path, so the explanation stops there.
 """
 
 from __future__ import annotations
@@ -35,7 +39,7 @@ from functools import lru_cache
 from dcaverify.logic import syntax as s
 from semantics.lts import Label, LabelKind, Lts
 
-__all__ = ["ModelChecker", "counterexample", "glob_regex", "matches", "nnf"]
+__all__ = ["ModelChecker", "counterexample", "counterexample_run", "glob_regex", "matches", "nnf"]
 
 Env = Mapping[str, frozenset[int]]
 
@@ -319,60 +323,114 @@ def _box_path(mc: ModelChecker, r: s.Regex, start: int, bad: frozenset[int]) -> 
 
 def counterexample(mc: ModelChecker, f: s.Formula, state: int | None = None) -> list[int]:
     """Transitions from ``state`` (default: the initial state) that show why ``f`` fails there
-    (see the module docstring); ``[]`` if ``f`` holds or no finite path shows it."""
+    (see the module docstring); ``[]`` if ``f`` holds or no finite path shows it. For a lasso
+    (:func:`counterexample_run`), the path includes its cycle once."""
+    return counterexample_run(mc, f, state)[0]
+
+
+def counterexample_run(
+    mc: ModelChecker, f: s.Formula, state: int | None = None
+) -> tuple[list[int], int | None]:
+    """``(path, cycle_start)``: why ``f`` fails at ``state``; ``cycle_start`` is the index in
+    ``path`` where a cycle begins that repeats for ever (a least fixpoint that regenerates
+    itself on an infinite run), or ``None`` for a finite witness."""
     g = nnf(f)
     st = mc.lts.initial if state is None else state
     if st in mc.sat(g):
-        return []
-    return _explain(mc, g, st, {}, {}, 0)
+        return [], None
+    ex = _Explainer(mc)
+    ex.explain(g, st, {}, {}, {})
+    return ex.trail, ex.cycle_start
 
 
 _MAX_DEPTH = 10_000
 
-
-def _explain(
-    mc: ModelChecker,
-    f: s.Formula,
-    st: int,
-    env: dict[str, frozenset[int]],
-    nus: dict[str, tuple[s.FNu, list[frozenset[int]], dict[str, frozenset[int]]]],
-    depth: int,
-) -> list[int]:
-    if depth > _MAX_DEPTH:
-        return []
-    if isinstance(f, s.FAnd):
-        left_ok = st in mc.sat(f.left, env)
-        return _explain(mc, f.right if left_ok else f.left, st, env, nus, depth + 1)
-    if isinstance(f, s.FBox):
-        bad = mc.all - mc.sat(f.operand, env)
-        path = _box_path(mc, f.regex, st, bad)
-        if path is None:
-            return []
-        end = mc.lts.transitions[path[-1]].dst if path else st
-        return [*path, *_explain(mc, f.operand, end, env, nus, depth + 1)]
-    if isinstance(f, s.FNu):
-        approx = mc.fixpoint(f, env)
-        return _unfold(mc, f, approx, dict(env), st, env, nus, depth)
-    if isinstance(f, s.FVar) and f.name in nus:
-        fix, approx, outer = nus[f.name]
-        return _unfold(mc, fix, approx, outer, st, env, nus, depth)
-    return []
+_Nus = dict[str, tuple[s.FNu, list[frozenset[int]], dict[str, frozenset[int]]]]
+_Mus = dict[str, tuple[s.FMu, dict[str, frozenset[int]]]]
 
 
-def _unfold(
-    mc: ModelChecker,
-    fix: s.FNu,
-    approx: list[frozenset[int]],
-    outer: dict[str, frozenset[int]],
-    st: int,
-    env: dict[str, frozenset[int]],
-    nus: dict[str, tuple[s.FNu, list[frozenset[int]], dict[str, frozenset[int]]]],
-    depth: int,
-) -> list[int]:
-    # The least k with st outside approximant k; st fails the body with X read as approximant k-1.
-    k = next((i for i, a in enumerate(approx) if st not in a), None)
-    if k is None or k == 0:
-        return []
-    inner_env = {**outer, fix.var: approx[k - 1]}
-    inner_nus = {**nus, fix.var: (fix, approx[:k], outer)}
-    return _explain(mc, fix.body, st, inner_env, inner_nus, depth + 1)
+def _propositional(f: s.Formula) -> bool:
+    """No modality, fixpoint or variable in ``f``: its truth is decided by the state alone."""
+    if isinstance(f, (s.FBox, s.FDiamond, s.FMu, s.FNu, s.FVar)):
+        return False
+    if isinstance(f, s.FNot):
+        return _propositional(f.operand)
+    if isinstance(f, (s.FAnd, s.FOr, s.FImplies)):
+        return _propositional(f.left) and _propositional(f.right)
+    return True
+
+
+class _Explainer:
+    """Builds a counterexample by descending the NNF formula; the trail is explicit state."""
+
+    def __init__(self, mc: ModelChecker) -> None:
+        self.mc = mc
+        self.trail: list[int] = []
+        self.cycle_start: int | None = None
+        self.seen: dict[tuple[str, int], int] = {}
+        self.depth = 0
+
+    def explain(self, f: s.Formula, st: int, env: dict[str, frozenset[int]], nus: _Nus, mus: _Mus) -> None:
+        mc = self.mc
+        self.depth += 1
+        if self.depth > _MAX_DEPTH or self.cycle_start is not None:
+            return
+        if isinstance(f, s.FAnd):
+            left_ok = st in mc.sat(f.left, env)
+            self.explain(f.right if left_ok else f.left, st, env, nus, mus)
+        elif isinstance(f, s.FOr):
+            # Both sides fail here; a side without modalities or variables fails on the spot,
+            # so the explanation goes on in the other one, if only one has them.
+            lp, rp = _propositional(f.left), _propositional(f.right)
+            if lp != rp:
+                self.explain(f.right if lp else f.left, st, env, nus, mus)
+        elif isinstance(f, s.FBox):
+            bad = mc.all - mc.sat(f.operand, env)
+            path = _box_path(mc, f.regex, st, bad)
+            if path is None:
+                return
+            self.trail.extend(path)
+            end = mc.lts.transitions[path[-1]].dst if path else st
+            self.explain(f.operand, end, env, nus, mus)
+        elif isinstance(f, s.FNu):
+            self._unfold(f, mc.fixpoint(f, env), dict(env), st, nus, mus)
+        elif isinstance(f, s.FVar) and f.name in nus:
+            fix, approx, outer = nus[f.name]
+            self._unfold(fix, approx, outer, st, nus, mus)
+        elif isinstance(f, s.FMu):
+            self._regenerate(f, dict(env), st, nus, mus)
+        elif isinstance(f, s.FVar) and f.name in mus:
+            mu_fix, mu_outer = mus[f.name]
+            self._regenerate(mu_fix, mu_outer, st, nus, mus)
+
+    def _unfold(
+        self,
+        fix: s.FNu,
+        approx: list[frozenset[int]],
+        outer: dict[str, frozenset[int]],
+        st: int,
+        nus: _Nus,
+        mus: _Mus,
+    ) -> None:
+        # The least k with st outside approximant k; st fails the body with X read as approximant k-1,
+        # and k decreases at every return to X, so the unfolding ends.
+        k = next((i for i, a in enumerate(approx) if st not in a), None)
+        if k is None or k == 0:
+            return
+        inner_env = {**outer, fix.var: approx[k - 1]}
+        inner_mus = {v: m for v, m in mus.items() if v != fix.var}  # the inner binding wins
+        self.explain(fix.body, st, inner_env, {**nus, fix.var: (fix, approx[:k], outer)}, inner_mus)
+
+    def _regenerate(
+        self, fix: s.FMu, outer: dict[str, frozenset[int]], st: int, nus: _Nus, mus: _Mus
+    ) -> None:
+        # A least fixpoint fails where its body fails with X read as the fixpoint itself; coming
+        # back to X in a state already met closes an infinite run on which it never holds.
+        key = (fix.var, st)
+        if key in self.seen:
+            self.cycle_start = self.seen[key]
+            return
+        self.seen[key] = len(self.trail)
+        value = self.mc.sat(fix, outer)
+        inner_nus = {v: n for v, n in nus.items() if v != fix.var}  # the inner binding wins
+        self.explain(fix.body, st, {**outer, fix.var: value}, inner_nus, {**mus, fix.var: (fix, outer)})

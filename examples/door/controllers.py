@@ -55,10 +55,10 @@ class Tuning:
     hit_force: float = 6.0  #: contact threshold of the hit detector (N)
     force_limit: float = 60.0  #: safety limit of the force-limit detector (N)
     approach_speed: float = 0.08  #: to the pre-grasp point (m/s)
-    approach_final_speed: float = 0.03  #: the last few cm onto the lever (m/s)
+    approach_final_speed: float = 0.02  #: the last few cm onto the lever (m/s)
     pregrasp: float = 0.06  #: pre-grasp distance in front of the lever (m)
     overshoot: float = 0.03  #: target beyond the lever axis, so the palm touches it (m)
-    press_angle: float = 0.62  #: rad, past the latch release (0.5), short of the stop (0.70)
+    press_angle: float = 0.66  #: rad, past the latch release (0.5), short of the stop (0.70)
     press_rate: float = 0.45  #: rad/s
     pull_rate: float = 0.3  #: door rate the model-based controller asks for (rad/s)
     open_angle: float = np.deg2rad(80.0)  #: the door model's "open"
@@ -225,11 +225,14 @@ class Puma560Joints(WorldController):
 
 # ====================================================================== detectors
 class ForceThreshold(WorldController):
-    """Done when the contact force (mean of the last 3 samples) exceeds ``hit_force``."""
+    """Done when the contact force, averaged over 30 ms, exceeds ``hit_force``.
+
+    The average rejects the apparent wrench of the tool's own acceleration (the F/T
+    compensation is quasi-static), e.g. when visual servoing stops the base abruptly."""
 
     In = Input(doc="Wrench")
     period = FAST
-    window = 3
+    window = 15
 
     def threshold(self) -> float:
         return self.tuning.hit_force
@@ -418,26 +421,47 @@ class LinearTrajectory(WorldController):
 
 
 class PressHandle(WorldController):
-    """Turns the grasped lever about its spindle by ``press_angle`` (tool z = spindle
-    axis; the spindle ``GRIP_TO_SPINDLE`` along tool +x from the TCP, the door model's
-    prior), then ends."""
+    """Turns the grasped lever about its spindle by ``press_angle``, then ends.
+
+    The spindle axis is tool z (the approach aligned the tool with the door normal); the
+    spindle sits ``GRIP_TO_SPINDLE`` along tool +x from the TCP (the door model's prior:
+    the gripper holds the lever at the blob's centroid, about mid-lever). Closed loop on
+    the tool's measured rotation about that axis since the start."""
 
     Vel = Output()
     period = 0.01
 
     def run(self) -> None:
+        tool = self.world.tool_pose()
+        self.r0 = tool.rotation.copy()
+        self.p0 = tool.translation.copy()
+        self.spindle = self.p0 + self.r0 @ np.array([GRIP_TO_SPINDLE, 0.0, 0.0])
         self.t0 = self.now()
-        self.duration = self.tuning.press_angle / self.tuning.press_rate
+
+    def turned(self, r: FloatArray) -> float:
+        rel = self.r0.T @ r
+        return float(np.arctan2(rel[1, 0], rel[0, 0]))
 
     def calc(self) -> None:
-        if self.now() - self.t0 >= self.duration:
-            self.Vel.write(VelocityCommand())
-            self.done(self.tuning.press_angle)
-            return
         r = self.world.tool_pose().rotation
-        w_tool = np.array([0.0, 0.0, self.tuning.press_rate])
-        v_tool = np.cross(w_tool, -np.array([GRIP_TO_SPINDLE, 0.0, 0.0]))
-        self.Vel.write(VelocityCommand(np.r_[r @ v_tool, r @ w_tool]))
+        angle = self.turned(r)
+        t = self.tuning
+        if angle >= t.press_angle:
+            self.Vel.write(VelocityCommand())
+            self.done(round(angle, 4))
+            return
+        if self.now() - self.t0 > 4.0 * t.press_angle / t.press_rate:
+            self.fail(f"press handle: turned only {angle:.2f} of {t.press_angle:.2f} rad")
+            return
+        rate = min(t.press_rate, 3.0 * (t.press_angle + 0.03 - angle))
+        axis = self.r0[:, 2]
+        omega = rate * axis
+        # Stay on the circle about the spindle: feed-forward plus a correction toward the
+        # point the measured turn puts the TCP at.
+        p = self.world.tool_pose().translation
+        p_des = self.spindle + pin.exp3(angle * axis) @ (self.p0 - self.spindle)
+        lin = np.cross(omega, p - self.spindle) + 4.0 * (p_des - p)
+        self.Vel.write(VelocityCommand(np.r_[lin, omega]))
 
     def stop(self) -> None:
         self.Vel.write(VelocityCommand())
@@ -512,14 +536,21 @@ class ModelBasedCtrl(WorldController):
         if self.model is None:
             self.model = DoorModel.from_grasp(tool.translation, tool.rotation,
                                               np.array([GRIP_TO_SPINDLE, 0.0, 0.0]))
+            self.r_start = tool.rotation.copy()
         m = self.model
         m.observe(tool.translation)
-        if m.angle(tool.translation) >= self.tuning.open_angle:
+        angle = m.angle(tool.translation)
+        if angle >= self.tuning.open_angle:
             self.Vel.write(VelocityCommand())
-            self.done(round(m.angle(tool.translation), 4))
+            self.done(round(angle, 4))
             return
-        ramp = min(1.0, (self.now() - self.t0) / 1.0)
-        self.Vel.write(VelocityCommand(m.pull_twist(tool.translation, ramp * self.tuning.pull_rate)))
+        ramp = min(1.0, (self.now() - self.t0) / 0.3)
+        twist = m.pull_twist(tool.translation, ramp * self.tuning.pull_rate)
+        # The tool turns with the door and otherwise keeps its grasp orientation, which
+        # keeps the lever pressed (the velocity servos alone would let its spring lift it).
+        r_des = pin.exp3(np.array([0.0, 0.0, m.sign * angle])) @ self.r_start
+        twist[3:] += 3.0 * pin.log3(r_des @ tool.rotation.T)
+        self.Vel.write(VelocityCommand(twist))
 
 
 class ConfigCtrl(WorldController):

@@ -45,7 +45,7 @@ class Recorder:
 class World:
     """The device layer over one MuJoCo model and data (see the module docs)."""
 
-    def __init__(self, model: mujoco.MjModel, *, render_size: tuple[int, int] = (320, 240)) -> None:
+    def __init__(self, model: mujoco.MjModel, *, render_size: tuple[int, int] = (160, 120)) -> None:
         self.model = model
         self.data = mujoco.MjData(model)
         self.ix = SceneIndex.from_model(model)
@@ -53,6 +53,11 @@ class World:
         self.kin = Kinematics()
         self.render_size = render_size
         self._renderer: CameraRenderer | None = None
+        self._view: mujoco.Renderer | None = None
+        self._view_cam: mujoco.MjvCamera | None = None
+        self.recorder = Recorder()
+        self._wrench = np.zeros(6)
+        self._wrench_time = -1.0
         self.renders = 0
         self.base_cmd = np.zeros(3)
         self.arm_cmd = np.zeros(6)
@@ -73,8 +78,13 @@ class World:
         return self.kin.fk(self.q(), frame)
 
     def wrench(self) -> FloatArray:
-        """Wrist F/T reading, tool weight removed, world axes (environment on the gripper)."""
-        return external_wrench(self.model, self.data, self.ix, "world")
+        """Wrist F/T reading, tool weight removed, world axes (environment on the gripper).
+
+        Computed once per physics step (every reader at that step gets the same sample)."""
+        if self._wrench_time != self.data.time:
+            self._wrench = external_wrench(self.model, self.data, self.ix, "world")
+            self._wrench_time = self.data.time
+        return self._wrench.copy()
 
     def laser(self) -> FloatArray:
         return laser_ranges(self.data, self.ix)
@@ -88,6 +98,18 @@ class World:
         self.renders += 1
         cam = self.ix.wrist_cam if camera == "wrist_cam" else self.ix.base_cam
         return self._renderer.render(self.data, cam)
+
+    def render_view(self, size: tuple[int, int] = (200, 150)) -> npt.NDArray[np.uint8]:
+        """A third-person view of robot and door (for the report's GIF, not for control)."""
+        if self._view is None:
+            self._view = mujoco.Renderer(self.model, size[1], size[0])
+            cam = mujoco.MjvCamera()
+            cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+            cam.lookat[:] = (0.9, -0.1, 0.8)
+            cam.distance, cam.azimuth, cam.elevation = 3.6, -135.0, -22.0
+            self._view_cam = cam
+        self._view.update_scene(self.data, camera=self._view_cam)
+        return np.array(self._view.render())
 
     def camera_matrix(self, camera: str = "wrist_cam") -> FloatArray:
         cam = self.ix.wrist_cam if camera == "wrist_cam" else self.ix.base_cam
@@ -117,3 +139,6 @@ class World:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        if self._view is not None:
+            self._view.close()
+            self._view = None

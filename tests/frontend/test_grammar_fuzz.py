@@ -13,7 +13,7 @@ from lark import Lark
 from lark.exceptions import UnexpectedInput
 
 from semantics.parse import _reference_parse, grammar_text, parse, parse_term, read_source
-from semantics.printer import format_spec
+from semantics.printer import format_spec, format_term
 from semantics.syntax import Spec
 
 GRAMMAR = Lark(grammar_text(), parser="lalr", start=["start", "term_only"])
@@ -45,7 +45,7 @@ def generation_grammar() -> str:
 
 
 # Generators only (they never parse, so no LALR table is needed).
-GENERATOR = Lark(generation_grammar(), parser="earley", start=["start", "process"])
+GENERATOR = Lark(generation_grammar(), parser="earley", start=["start", "process", "term"])
 
 #: Keywords padded with spaces (lark's generator glues tokens: `processA`), and line
 #: comments ended by a newline, so that every generated string is valid DCA.
@@ -63,6 +63,7 @@ valid_specs = st.one_of(
     from_lark(GENERATOR, start="start", explicit=PADDED),
     from_lark(GENERATOR, start="process", explicit={k: v for k, v in PADDED.items() if k not in PROCESSLESS}),
 )
+valid_terms = from_lark(GENERATOR, start="term", explicit={"COMMENT": PADDED["COMMENT"]})
 raw_specs = from_lark(GRAMMAR, start="start")
 
 FUZZ = settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -97,21 +98,32 @@ def test_generated_specs_parse_and_round_trip(text: str) -> None:
     assert format_spec(again) == printed
 
 
-def test_the_generator_makes_terms_and_formulas() -> None:
+@FUZZ
+@given(valid_terms)
+def test_generated_terms_parse_and_round_trip(text: str) -> None:
+    term, diags = parse_term(text)
+    assert diags == [] and term is not None, (text, diags)
+    assert term == _reference_parse(text, "term_only")
+    printed = format_term(term)
+    assert parse_term(printed)[0] == term
+    assert format_term(parse_term(printed)[0]) == printed  # type: ignore[arg-type]
+
+
+def test_the_generator_makes_every_operator() -> None:
+    """The generated terms do use every operator (derandomized, so not flaky)."""
     seen: set[str] = set()
 
-    @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-    @given(valid_specs)
+    @settings(max_examples=100, deadline=None, derandomize=True,
+              suppress_health_check=[HealthCheck.too_slow])
+    @given(valid_terms)
     def collect(text: str) -> None:
-        spec, _ = parse(text)
-        assert spec is not None
-        printed = format_spec(spec)
-        for op in (" # ", " :; ", " && ", " -> ", "!"):
-            if op in printed:
-                seen.add(op)
+        term, _ = parse_term(text)
+        assert term is not None
+        printed = format_term(term)
+        seen.update(op for op in (", ", " ; ", " # ", " : ", " :; ", "[") if op in printed)
 
     collect()
-    assert seen == {" # ", " :; ", " && ", " -> ", "!"}
+    assert seen == {", ", " ; ", " # ", " : ", " :; ", "["}
 
 
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -233,3 +233,21 @@ def test_lone_surrogates_and_odd_unicode_do_not_crash() -> None:
     for text in ["process \ud800 main", "process main() { host(\"\ud800\") }", "\u2028\u2029", "\ufeff"]:
         spec, diags = parse(text)
         assert spec is not None or diags
+
+
+def test_formatting_a_spec_with_a_hundred_thousand_long_chain() -> None:
+    spec, diags = shallow(lambda: parse(in_spec(", ".join(["a"] * 100_000))))
+    assert diags == [] and spec is not None
+    out = shallow(lambda: format_spec(spec))
+    assert out.count("\n") > 100_000  # broken one operand a line
+
+
+def test_formatting_deeply_nested_long_groups() -> None:
+    n = 2_000
+    text = "a, (" * n + "b, c" + ")" * n
+    spec, diags = shallow(lambda: parse(in_spec(text)))
+    assert diags == [] and spec is not None
+    out = shallow(lambda: format_spec(spec))
+    again, diags = shallow(lambda: parse(out))
+    assert diags == [] and again is not None
+    assert shallow(lambda: format_spec(again)) == out  # (`==` on trees this deep would recurse)

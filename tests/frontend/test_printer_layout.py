@@ -183,3 +183,38 @@ def test_formatting_the_paper_listing_is_idempotent() -> None:
     once = canon(text)
     assert canon(once) == once
     assert "instantiated-processes" not in once and "internal_event_actions {" in once
+
+
+def test_a_long_term_is_broken_one_operand_a_line() -> None:
+    text = (
+        "process P() { internal_event_actions { motionctrl, ((visualserv[lbl1] # distdetect) ; "
+        "((opengrip, approach[lbl1]) # hit) ; closegrip ; presshandle[lbl1] ; dooropen[lbl1]) } }"
+    )
+    assert canon(text) == (
+        "process P() {\n"
+        "    internal_event_actions {\n"
+        "        motionctrl,\n"
+        "        (\n"
+        "            visualserv[lbl1] # distdetect ;\n"
+        "            (opengrip, approach[lbl1]) # hit ;\n"
+        "            closegrip ;\n"
+        "            presshandle[lbl1] ;\n"
+        "            dooropen[lbl1]\n"
+        "        )\n"
+        "    }\n"
+        "}\n"
+    )
+
+
+@pytest.mark.parametrize("op", [",", ";", "#", ":", ":;"])
+def test_broken_chains_keep_their_tree(op: str) -> None:
+    names = [f"instance_with_a_long_name_{i}" for i in range(12)]
+    chain = f" {op} ".join(names)
+    for written in (chain, f"({chain}) {op} tail", f"head {op} ({chain})"):
+        spec, _ = parse(f"process P() {{ internal_event_actions {{ {written} }} }}")
+        assert spec is not None
+        out = format_spec(spec)
+        assert max(len(line) for line in out.splitlines()) <= 100
+        again, diags = parse(out)
+        assert diags == [] and again == spec
+        assert again is not None and format_spec(again) == out

@@ -5,8 +5,11 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from dcaverify.bisim.branching import BranchingRefiner
 from dcaverify.bisim.explain import has_trace
 from dcaverify.bisim.formula import Checker
+from dcaverify.bisim.refine import refine, refine_incremental
+from dcaverify.bisim.strong import StrongRefiner
 from dcaverify.minimise import Equivalence, equivalent, minimise
 from tests.lts.lts_helpers import random_lts
 
@@ -56,3 +59,13 @@ def test_the_equivalences_are_ordered(x) -> None:
     assert b.n_states <= d.n_states <= s.n_states
     assert equivalent(x, s, Equivalence.BRANCHING).equivalent
     assert equivalent(x, d, Equivalence.BRANCHING).equivalent
+
+
+@settings(max_examples=200, deadline=None)
+@given(random_lts(max_states=9), EQUIVS)
+def test_incremental_refinement_finds_the_same_partition_as_plain_refinement(x, eq) -> None:
+    refiner = (
+        StrongRefiner(x) if eq is Equivalence.STRONG
+        else BranchingRefiner(x, divergence=eq is Equivalence.DIVBRANCHING)
+    )
+    assert refine_incremental(refiner) == refine(refiner)[-1]

@@ -51,8 +51,8 @@ def test_sequence_and_conditional_differ_when_the_first_may_fail() -> None:
 
 
 def test_behaviour_options_change_the_verdict() -> None:
-    # c runs for ever, so in c # a only a can win: the same as c , a would be if a ...
-    assert run("c # a", "c # a", "--forever", "c")[0] == 0
+    # c runs for ever: c # a can only end by a, c , a never ends
+    assert run("c # a", "c , a", "--forever", "c")[0] == 1
     # with a failing, a : b may end without b ever starting; without, b always starts
     assert run("a : b", "a ; b", "--may-fail", "a")[0] == 1
     # a controller that runs for ever never lets `;` go on

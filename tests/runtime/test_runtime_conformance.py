@@ -6,18 +6,21 @@ LTS alongside. Each rule step picks one controller event the LTS enables in the
 current stable state and makes the puppet do it; the labels the runtime emits must
 be exactly the LTS chain after that event (stops inside an abort burst included: the
 runtime emits the order §4.2 prescribes). Invariant: the runtime's running set is the
-LTS state's. At the end, the root's status agrees.
+LTS state's. At the end, the root's status agrees. Specs with concurrent use (``a, a``)
+are included (the runtime binds the second leaf as the LTS does); a reaction that the
+LTS shows diverging must make the runtime report a livelock, not hang.
 """
 
 from __future__ import annotations
 
 import dataclasses
 
+import pytest
 from hypothesis import HealthCheck, assume, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
 
-from dcagen.runtime import RunStatus, Runtime
+from dcagen.runtime import ReactionLivelock, RunStatus, Runtime
 from tests.runtime.runtime_helpers import (
     Divergent,
     LtsFollower,
@@ -106,7 +109,7 @@ class RuntimeFollowsLts(RuleBasedStateMachine):
             text = data.draw(GROUPS_SPEC, label="spec")
         model, dep = deployment_of_text(text)
         lts = lts_of_model(model)
-        assume(lts.complete and not lts.concurrent_starts)
+        assume(lts.complete)
         self.lts = lts
         self.follow = LtsFollower(lts)
         self.rt: Runtime = puppet_runtime(dep)
@@ -128,16 +131,23 @@ class RuntimeFollowsLts(RuleBasedStateMachine):
     @rule(data=st.data())
     def controller_event(self, data: st.DataObject) -> None:
         label = data.draw(st.sampled_from(self.follow.world_events()), label="event")
+        path, ok = controller_path(label)
+        proc = self.rt.controllers[path]
+
+        def act() -> None:
+            if ok:
+                proc.impl.done(None)
+            else:
+                proc.impl.fail("scripted failure")
+
         try:
             expected, state = self.follow.chain_from(self.follow.state, label)
         except Divergent:
+            # The LTS's reaction never ends; the runtime must say so rather than hang.
+            with pytest.raises(ReactionLivelock):
+                act()
             assume(False)
-        path, ok = controller_path(label)
-        proc = self.rt.controllers[path]
-        if ok:
-            proc.impl.done(None)
-        else:
-            proc.impl.fail("scripted failure")
+        act()
         got = self.rt.recorder.labels()[self.seen :]
         assert got == expected, f"after {label}: runtime {got} != LTS {expected}"
         self.follow.state = state

@@ -299,10 +299,19 @@ def test_wall_clock_run_with_a_controller_ending_from_another_thread() -> None:
     assert 0.04 < done.time < 2.0 and done.value == '"from a thread"'
 
 
-def test_concurrent_use_ends_the_run_cleanly() -> None:
+def test_concurrent_use_binds_the_second_leaf_to_the_running_process() -> None:
+    # As the LTS does it: `a, a` starts the one process once; its end ends both leaves.
     text = ONE.replace("internal_event_actions { a }", "internal_event_actions { a, a }")
     _, dep = deployment_of_text(text)
-    rt = Runtime(dep, {"A": Controller})
-    res = rt.run()
-    assert res.status is RunStatus.HALTED and "concurrent use" in res.reason
-    assert not any(p.running for p in rt.controllers.values())
+    LOG.clear()
+    res = Runtime(dep, {"A": EndsAfter}).run()
+    assert res.status is RunStatus.DONE
+    assert [e.label for e in res.trace] == [
+        "start(main)",
+        "start(main.a)",
+        "start(main.a)",
+        "done(main.a)",
+        "done(main)",
+    ]
+    assert "concurrent use" in res.trace[2].note
+    assert LOG.count("run main.a") == 1

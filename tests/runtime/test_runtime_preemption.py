@@ -104,8 +104,8 @@ def test_losers_stop_and_stay_stopped(data: st.DataObject, seed: int) -> None:
     impls = {c.name: timed_factory(seed, may_fail, (c.inputs, c.outputs)) for c in dep.controller_types}
     rt = Runtime(dep, impls, clock=SimClock(), sinks=[log.append], on_calc=log.append)
     res = rt.run(until=100.0, shutdown=False)
-    if res.status is RunStatus.HALTED:  # concurrent use (`a, a`): the runtime refuses it, by design
-        assert "concurrent use" in res.reason
+    if res.status is RunStatus.HALTED:  # `e :; e` over groups that end at once: a livelock
+        assert "livelock" in res.reason
         return
     _check(log, {i.path for i in dep.groups()})
     if rt.ended:

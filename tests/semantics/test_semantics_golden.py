@@ -91,3 +91,19 @@ def test_compliant_motion_without_the_force_data_set_is_stuck() -> None:
     assert lts.out[s] == ()
     assert lts.states[s].blocked == {"CompliantMotion.hit"}
     assert lts.states[s].fed == {"CompliantMotion.puma.In1"}
+
+
+def test_the_tidy_up_example_shows_both_endings_and_both_winners() -> None:
+    from pathlib import Path
+
+    from semantics.explore import explore
+    from semantics.frontend import load_file
+    from semantics.lts import RootStatus, Side
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "tidy_up.dca"
+    res = load_file(str(path))
+    assert res.model is not None
+    lts = explore(res.model)
+    assert lts.complete
+    assert {s.root for s in lts.states if s.root.ended} == {RootStatus.DONE, RootStatus.FAILED}
+    assert {p.winner for p in lts.preemptions} == {Side.LEFT, Side.RIGHT}

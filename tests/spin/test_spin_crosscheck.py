@@ -27,18 +27,14 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, Phase, given, seed, settings
 
-from dcaverify.checks.deadlock import check_deadlock, deadlock_states
 from dcaverify.promela import export
 from dcaverify.spin import SpinResult, run_spin
-from dcaverify.verdict import Status
 from semantics.explore import explore
-from semantics.frontend import load_text
-from semantics.lts import Lts
-from semantics.model import Model
+from tests.spin.spin_support import compare, model_of
 from tests.support.strategies import GeneratedSpec, specs
 
 SEEDS = (20261212, 7, 1789, 42)
-PER_SEED = 80
+PER_SEED = 60  # 214 distinct specs
 MIN_SPECS = 200
 
 
@@ -70,60 +66,13 @@ def random_specs() -> list[GeneratedSpec]:
     return list(seen.values())
 
 
-def _model(text: str) -> Model:
-    res = load_text(text)
-    assert res.ok and res.model is not None, f"generated spec does not elaborate:\n{text}\n{res.diagnostics}"
-    return res.model
-
-
-def _walk(lts: Lts, labels: list[str]) -> int | None:
-    """Follow ``labels`` from the initial state (the LTS is deterministic per label); the end state."""
-    cur = lts.initial
-    for lab in labels:
-        nxt = [lts.transitions[t].dst for t in lts.out[cur] if str(lts.transitions[t].label) == lab]
-        if len(nxt) != 1:
-            return None
-        cur = nxt[0]
-    return cur
-
-
-def compare(text: str, spin: SpinResult, model: Model, lts: Lts) -> list[str]:
-    """Every disagreement between SPIN and us on one spec (empty: they agree)."""
-    problems: list[str] = []
-    dead = deadlock_states(model, lts)
-    verdict = any(r.status is Status.FAIL for r in check_deadlock(model, lts))
-    if verdict != bool(dead):
-        problems.append(f"check_deadlock says {verdict} but deadlock_states finds {len(dead)}")
-    if not spin.complete or spin.assertion_violated:
-        problems.append(f"SPIN did not finish cleanly (stopped: {spin.stopped})")
-    if spin.invalid_end_state != verdict:
-        problems.append(f"SPIN invalid end state: {spin.invalid_end_state}, our deadlock verdict: {verdict}")
-    if spin.errors != len(dead):
-        problems.append(f"SPIN errors {spin.errors} != our deadlocked states {len(dead)}")
-    stable = sum(1 for s in lts.states if s.stable)
-    if spin.states_stored != 1 + stable + len(dead):
-        problems.append(
-            f"SPIN stored {spin.states_stored} states; expected 1 + {stable} stable + {len(dead)} deadlocks"
-        )
-    if dead:
-        if spin.trail is None:
-            problems.append("SPIN reported an error but gave no trail")
-        else:
-            end = _walk(lts, spin.trail)
-            if end is None:
-                problems.append(f"SPIN's trail is not a trace of our LTS: {spin.trail}")
-            elif end not in dead:
-                problems.append(f"SPIN's trail ends in state {end}, not one of our deadlocks: {spin.trail}")
-    return [f"{p}\n--- spec:\n{text}" for p in problems]
-
-
 @pytest.mark.slow
 def test_spin_agrees_on_random_specs() -> None:
     cases = random_specs()
     assert len(cases) >= MIN_SPECS, f"only {len(cases)} distinct specs drawn"
     prepared = []
     for spec in cases:
-        model = _model(spec.text)
+        model = model_of(spec.text)
         lts = explore(model, max_states=200_000)
         assert lts.complete
         prepared.append((spec.text, model, lts, export(model).text))

@@ -156,3 +156,46 @@ def test_counterexample_of_a_box_reaches_a_violation(lts: Lts, f: s.Formula) -> 
 
 def _state_after(lts: Lts, path: list[int]) -> int:
     return lts.initial if not path else lts.transitions[path[-1]].dst
+
+
+def test_least_fixpoint_failures_give_lassos() -> None:
+    mc = ModelChecker(SMALL)
+    from dcaverify.logic.checker import counterexample_run
+
+    for text in (
+        "[true*] mu X. (<true>true && [!done(main.b)] X)",  # after anything, eventually done(main.b)
+        "mu X. final || (<true>true && [true]X)",  # inevitably final
+    ):
+        path, cycle = counterexample_run(mc, parse_formula(text))
+        assert [str(SMALL.transitions[t].label) for t in path] == [
+            "start(main.a)",
+            "done(main.a)",
+            "start(main.b)",
+        ]
+        assert cycle == 2, text  # state 2 loops on start(main.b) for ever
+    # a least fixpoint that fails at a dead end gives a finite trace
+    path, cycle = counterexample_run(mc, parse_formula("mu X. <true>true && [!start(main.b)] X"))
+    assert [str(SMALL.transitions[t].label) for t in path] == [
+        "start(main.a)",
+        "done(main.a)",
+        "done(main.b)",
+    ]
+    assert cycle is None
+
+
+@settings(max_examples=150, deadline=None)
+@given(small_ltss(), formulas(depth=3, patterns=("main.a", "main.b")))
+def test_every_counterexample_is_a_run_of_the_lts(lts: Lts, f: s.Formula) -> None:
+    from dcaverify.logic.checker import counterexample_run
+
+    mc = ModelChecker(lts)
+    path, cycle = counterexample_run(mc, f)
+    if lts.initial in mc.sat(f):
+        assert (path, cycle) == ([], None)
+        return
+    visited = [lts.initial]
+    for t in path:
+        assert lts.transitions[t].src == visited[-1]
+        visited.append(lts.transitions[t].dst)
+    if cycle is not None:
+        assert visited[cycle] == visited[-1]

@@ -323,3 +323,49 @@ def test_undecided_composite_fails_when_something_follows_it() -> None:
     model, lts = load_lts(spec(FOREVER, {"f": "Forever", "g": "Forever"}, "f # g"))
     [r] = check_preemption(model, lts)
     assert r.status is Status.WARN and "neither side ever wins" in r.message
+
+
+# ------------------------------------------------------------------ hand-built LTSs
+def test_checks_on_a_hand_built_lts() -> None:
+    from semantics.lts import RootStatus
+    from semantics.syntax import Termination
+    from tests.verifier.verifier_support import controller, flat_model, make_lts, state
+
+    model = flat_model(
+        {
+            "c": controller("Needy", needs=("In",)),
+            "x": controller("Step"),
+            "m": controller("M", Termination.RUNS_FOREVER),
+        }
+    )
+    states = [
+        state(stable=False, root=RootStatus.IDLE, running=()),
+        state(stable=False, running=("main",)),
+        state(running=("main", "main.c"), blocked=("main.c",)),
+    ]
+    edges = [(0, "start(main)", 1), (1, "start(main.c)", 2)]
+    lts = make_lts(states, edges)
+    [r] = check_deadlock(model, lts)
+    assert (r.status, r.subject, r.trace) == (Status.FAIL, "main.c", ("start(main)", "start(main.c)"))
+    # The same picture cut short by the state limit, with `x` able to end in the last state:
+    # an unexplored state, not a deadlock.
+    states[2] = state(running=("main", "main.c", "main.x"), enabled=("main.x",), blocked=("main.c",))
+    partial = make_lts(states, edges, complete=False)
+    [r] = check_deadlock(model, partial)
+    assert r.status is Status.WARN and "partial" in r.message
+    [r] = check_nontermination(model, partial)
+    assert r.status is Status.WARN and "partial" in r.message
+
+
+def test_declared_loop_is_intended_weakly_fair_non_termination() -> None:
+    text = (
+        RISKY
+        + STEP
+        + "process Loop(h) { instantiated_processes { s instof Risky(h); a instof Step(h); }\n"
+        "  internal_event_actions { s :; a }\n  properties { runs forever; } }\n"
+        + spec("", {"loop": "Loop"}, "loop")
+    )
+    model, lts = load_lts(text)
+    [r] = check_nontermination(model, lts)
+    assert (r.status, r.intended) == (Status.WARN, True)
+    assert r.cycle_start is not None and "`main.loop` `runs forever`" in r.message

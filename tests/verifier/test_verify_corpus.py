@@ -26,10 +26,22 @@ SPECS = sorted(CORPUS.glob("*.dca"))
 UPDATE = os.environ.get("DCA_UPDATE_GOLDEN") == "1"
 
 
+def _options(text: str) -> dict[str, int]:
+    """``// verify: max_states=N`` on a line of its own sets the exploration limit."""
+    opts: dict[str, int] = {}
+    for line in text.splitlines():
+        if line.startswith("// verify:"):
+            for item in line.removeprefix("// verify:").split():
+                key, _, value = item.partition("=")
+                opts[key] = int(value)
+    return opts
+
+
 def _verdicts(spec: Path) -> tuple[dict[str, object], object, object]:
-    res = load_text(spec.read_text(encoding="utf-8"), spec.name)
+    text = spec.read_text(encoding="utf-8")
+    res = load_text(text, spec.name)
     assert res.ok and res.model is not None, [d.message for d in res.diagnostics]
-    report = run_checks(res.model)
+    report = run_checks(res.model, **_options(text))
     data = report_json(report)
     keep = ("check", "status", "subject", "message", "trace", "cycle_start", "intended", "spans")
     checks = [{k: c[k] for k in keep} for c in data["checks"]]  # type: ignore[union-attr, index]
@@ -67,7 +79,10 @@ def test_witnesses_replay(spec: Path) -> None:
                 assert visited[r.cycle_start] == end, "a lasso's cycle must return to where it began"
                 assert r.cycle_start < len(r.trace)
             if r.check is CheckName.DEADLOCK and r.status is Status.FAIL:
-                assert end in deadlock_states(model, lts)  # type: ignore[arg-type]
+                targets = deadlock_states(model, lts)  # type: ignore[arg-type]
+                assert end in targets
+                shortest = lts.shortest_path(frozenset(targets))
+                assert shortest is not None and len(r.trace) == len(shortest)
             if r.check is CheckName.CONCURRENT_USE and r.status is Status.FAIL:
                 last = r.steps[-1].transition
                 assert last in {cs.transition for cs in lts.concurrent_starts}

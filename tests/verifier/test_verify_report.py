@@ -127,4 +127,8 @@ def test_dca_check_plugin() -> None:
     assert [c["check"] for c in checks] == ["deadlock", "dead-code"]
     assert "witness 1" in plugin.render_checks(checks, model, args)
     with pytest.raises(ValueError, match="unknown check"):
-        plugin.run_checks(model, parser.parse_args(["--only", "nope"]))
+        plugin.run_checks(model, argparse.Namespace(only=["nope"], max_states=10, progress=False))
+    for bad in (["--only", "nope"], ["--max-states", "0"], ["--max-states", "many"]):
+        with pytest.raises(SystemExit) as info:
+            parser.parse_args(bad)
+        assert info.value.code == 2

@@ -22,8 +22,10 @@ FloatArray = npt.NDArray[np.float64]
 
 @dataclass(frozen=True)
 class AdmittanceParams:
-    damping: tuple[float, ...] = (250.0, 250.0, 250.0, 8.0, 8.0, 8.0)
-    deadband: tuple[float, ...] = (2.0, 2.0, 2.0, 0.3, 0.3, 0.3)
+    damping: tuple[float, ...] = (400.0, 400.0, 400.0, 10.0, 10.0, 10.0)
+    #: The torque deadband exceeds the handle's spring (1.4 N m pressed): the admittance must
+    #: not let the lever spring back and re-latch the door.
+    deadband: tuple[float, ...] = (2.0, 2.0, 2.0, 2.5, 2.5, 2.5)
     v_max: tuple[float, ...] = (0.25, 0.25, 0.25, 0.6, 0.6, 0.6)
     tau: float = 0.03
 

@@ -23,7 +23,8 @@ from models.params import DOOR
 FloatArray = npt.NDArray[np.float64]
 
 #: Prior geometry of the handle and door (from the door model, not measured).
-GRIP_TO_SPINDLE = 0.078
+#: The grasp is at the lever blob's centroid, about mid-lever (lever 0.13 m; measured 0.05).
+GRIP_TO_SPINDLE = 0.055
 SPINDLE_TO_HINGE = DOOR.handle_spindle_y
 FACE_OFFSET = DOOR.handle_standoff
 
@@ -69,14 +70,14 @@ class DoorModel:
         ang = np.arctan2(a[0] * b[1] - a[1] * b[0], float(a @ b))
         return float(self.sign * ang)
 
-    def observe(self, p_tcp: FloatArray, min_angle: float = 0.15) -> None:
+    def observe(self, p_tcp: FloatArray, min_angle: float = 0.5) -> None:
         """Add a grasp-point sample; refit the hinge once the arc is long enough."""
         if not self.samples or np.linalg.norm(p_tcp[:2] - self.samples[-1]) > 0.01:
             self.samples.append(p_tcp[:2].copy())
         if len(self.samples) >= 8 and self.angle(p_tcp) > min_angle:
             c, r = fit_circle(np.array(self.samples))
             # Trust the fit only where it is plausible (a door is 0.6-1.2 m wide).
-            if 0.5 < r < 1.3 and np.linalg.norm(c - self.hinge) < 0.3:
+            if 0.5 < r < 1.3 and np.linalg.norm(c - self.hinge) < 0.1:
                 self.hinge, self.radius = c, r
 
     def pull_twist(self, p_tcp: FloatArray, rate: float, k_radial: float = 2.0) -> FloatArray:

@@ -84,9 +84,12 @@ def box_qp_kkt_error(h: FloatArray, g: FloatArray, lb: FloatArray, ub: FloatArra
 class QPWeights:
     """Weights of the redundancy-resolution QP."""
 
-    task: tuple[float, ...] = (1.0, 1.0, 1.0, 0.3, 0.3, 0.3)  #: W: linear, angular rows
-    damping: float = 1e-3  #: λ
-    posture: float = 2e-2  #: μ
+    task: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)  #: W: linear, angular rows
+    #: λ and μ are small: they regularise near singularities and choose among the
+    #: redundant solutions, and must not eat into the tracking (larger values lose
+    #: a third of a small linear twist next to a large angular one).
+    damping: float = 1e-4  #: λ
+    posture: float = 1e-3  #: μ
     limit_gain: float = 5.0  #: k (1/s): joint-limit-aware bounds
     #: How far inside the joint limits the bounds already reach zero (rad).
     limit_margin: float = 0.05
@@ -128,7 +131,13 @@ class RedundancyQP:
         self.solver = box_qp_solver(solver, self.nq)
         self.stats = QPStats()
         self._a = ca.DM(0, self.nq)
-        self._last = np.zeros(self.nq)
+        # The hot path: matrices and solve fused into one CasADi call (each call from
+        # Python costs tens of microseconds here, more than the arithmetic).
+        qm, vm, pm = ca.MX.sym("q", self.nq), ca.MX.sym("v", 6), ca.MX.sym("qd_pref", self.nq)
+        hm, gm, lbm, ubm = self.matrices(qm, vm, pm)
+        sol = self.solver(h=hm, g=gm, lbx=lbm, ubx=ubm, a=ca.MX(0, self.nq))
+        self.fused = ca.Function("rr_solve", [qm, vm, pm], [ca.vertcat(sol["x"], lbm, ubm)],
+                                 ["q", "v", "qd_pref"], ["qd_lbx_ubx"])
 
     def solve(self, q: FloatArray, v: FloatArray, qd_pref: FloatArray | None = None) -> FloatArray:
         """Joint-space velocity ``qd`` (9) realising the tool twist ``v`` as well as the bounds allow.
@@ -136,13 +145,22 @@ class RedundancyQP:
         On a solver failure the result is zero velocity (safe: the servos hold position),
         counted in ``stats.failures``."""
         pref = np.zeros(self.nq) if qd_pref is None else qd_pref
-        h, g, lb, ub = self.matrices(q, v, pref)
         t0 = time.perf_counter()
-        res = self.solver(h=h, g=g, lbx=lb, ubx=ub, a=self._a)
+        out = np.asarray(self.fused(q, v, pref).nonzeros())
         self.stats.solve_times.append(time.perf_counter() - t0)
         self.stats.solves += 1
-        if not self.solver.stats()["success"]:
+        n = self.nq
+        x, lb, ub = out[:n], out[n:2 * n], out[2 * n:]
+        # The fused call hides the plugin's success flag; a failed solve shows as a
+        # non-finite or out-of-bounds answer, and is replaced by the safe zero.
+        if not np.all(np.isfinite(x)) or np.any(x < lb - 1e-6) or np.any(x > ub + 1e-6):
             self.stats.failures += 1
             return np.zeros(self.nq)
-        x = np.asarray(res["x"], dtype=float).reshape(self.nq)
-        return np.clip(x, np.asarray(lb).ravel(), np.asarray(ub).ravel())
+        return np.clip(x, lb, ub)
+
+    def solve_checked(self, q: FloatArray, v: FloatArray, qd_pref: FloatArray | None = None) -> tuple[FloatArray, bool]:
+        """The unfused path (matrices, then the plugin), with the plugin's own success flag."""
+        pref = np.zeros(self.nq) if qd_pref is None else qd_pref
+        h, g, lb, ub = self.matrices(q, v, pref)
+        res = self.solver(h=h, g=g, lbx=lb, ubx=ub, a=self._a)
+        return np.asarray(res["x"], dtype=float).reshape(self.nq), bool(self.solver.stats()["success"])

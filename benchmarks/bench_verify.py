@@ -1,0 +1,223 @@
+"""Time to verdict of the verifier, side by side with SPIN on the Promela export (a script, not a test).
+
+    .venv/bin/python -m benchmarks.bench_verify [--min-n 2] [--max-n 12] [--max-states 1000000]
+                                                [--spin-timeout 300] [--spin-memory 8192] [--no-spin]
+
+Specs: the door-opening system (``examples/door_opening.dca``) and the tidy-up task of
+the paper with N objects, ``timeout # (find1 : place1, ..., findN : placeN)`` (``find_i``
+may fail, ``place_i`` and ``timeout`` terminate), generated here.
+
+**Ours**: :func:`semantics.explore.explore` (breadth-first, all reachable configurations)
+then the deadlock and non-termination checks; *time to verdict* is their sum, *states/s*
+is LTS states (chain states included) per second of exploration. **SPIN**: the export of
+:func:`dcaverify.promela.export`, ``spin -a`` + ``gcc -O2`` (*compile*, counted apart), then
+``pan`` (*verify*: a full search, ``-c0``, every invalid end state counted). SPIN stores
+one state per stable configuration (plus the initial one and one per deadlock), so its
+states are compared with our *stable* configurations: the ``=`` column says whether
+``stored == 1 + stable + deadlocks``.
+
+Both sides run under limits so that N = 12 cannot run away: ``--max-states`` for ours,
+``--spin-timeout`` and ``--spin-memory`` for pan; a run that hits one says ``limit``,
+and the larger N are then skipped for that side.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from dcaverify.checks.deadlock import check_deadlock, deadlock_states
+from dcaverify.checks.nontermination import check_nontermination
+from dcaverify.promela import export
+from dcaverify.spin import SpinError, SpinResult, run_spin, spin_version
+from dcaverify.verdict import Status
+from semantics.explore import explore
+from semantics.frontend import load_file, load_text
+from semantics.model import Model
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def tidy_up_spec(n: int) -> str:
+    """The tidy-up task with ``n`` objects, as spec text."""
+    insts = "\n".join(
+        f'        find{i} instof FindObject("robot", "o{i}");\n'
+        f'        place{i} instof PlaceObject("robot", "o{i}");'
+        for i in range(1, n + 1)
+    )
+    branches = ", ".join(f"find{i} : place{i}" for i in range(1, n + 1))
+    return f"""
+controller Timeout(host, seconds) {{ terminates; }}
+controller FindObject(host, object) {{ terminates; may fail; }}
+controller PlaceObject(host, object) {{ terminates; uses arm; }}
+process main() {{
+    instantiated_processes {{
+        timeout instof Timeout("robot", 120);
+{insts}
+    }}
+    internal_event_actions {{ timeout # ({branches}) }}
+}}
+"""
+
+
+def _model(text: str | None, path: Path | None = None) -> Model:
+    res = load_file(str(path)) if path is not None else load_text(text or "")
+    if res.model is None:
+        raise SystemExit(f"spec does not elaborate: {[str(d.message) for d in res.errors]}")
+    return res.model
+
+
+@dataclass
+class Ours:
+    states: int
+    stable: int
+    deadlocks: int
+    explore_s: float
+    checks_s: float
+    complete: bool
+    verdict: str
+
+
+def run_ours(model: Model, max_states: int) -> Ours:
+    t0 = time.perf_counter()
+    lts = explore(model, max_states=max_states)
+    t1 = time.perf_counter()
+    dl = check_deadlock(model, lts)
+    nt = check_nontermination(model, lts)
+    t2 = time.perf_counter()
+    dead = len(deadlock_states(model, lts))
+    fails = [r.check.value for r in dl + nt if r.status is Status.FAIL]
+    warns = [r.check.value for r in dl + nt if r.status is Status.WARN]
+    verdict = ("fail: " + ", ".join(sorted(set(fails)))) if fails else ("warn" if warns else "pass")
+    return Ours(
+        states=lts.n_states,
+        stable=sum(1 for s in lts.states if s.stable),
+        deadlocks=dead,
+        explore_s=t1 - t0,
+        checks_s=t2 - t1,
+        complete=lts.complete,
+        verdict=verdict,
+    )
+
+
+def run_theirs(model: Model, timeout_s: float, memory_mb: int, workdir: Path) -> SpinResult:
+    text = export(model).text
+    return run_spin(
+        text,
+        workdir=workdir,
+        max_errors=0,
+        timeout_s=timeout_s,
+        memory_mb=memory_mb,
+        optimize=True,
+        want_trail=False,
+    )
+
+
+def _f(x: float) -> str:
+    return f"{x:.3f}" if x < 10 else f"{x:.1f}"
+
+
+def row(name: str, ours: Ours | str, spin: SpinResult | str) -> str:
+    if isinstance(ours, Ours):
+        total = ours.explore_s + ours.checks_s
+        lim = "" if ours.complete else " (limit)"
+        o = (
+            f"{ours.states:,}{lim} | {ours.stable:,} | {_f(ours.explore_s)} | {_f(ours.checks_s)} | "
+            f"{_f(total)} | {ours.states / max(ours.explore_s, 1e-9):,.0f} | {ours.verdict}"
+        )
+    else:
+        o = " | ".join([ours] + [""] * 6)
+    if isinstance(spin, SpinResult):
+        lim = "" if spin.complete else f" (limit: {spin.stopped})"
+        s = (
+            f"{spin.states_stored:,}{lim} | {_f(spin.compile_s)} | {_f(spin.verify_s)} | "
+            f"{spin.states_stored / max(spin.verify_s, 1e-9):,.0f} | "
+            f"{'deadlock' if spin.invalid_end_state else 'no deadlock'}"
+        )
+        if isinstance(ours, Ours) and ours.complete and spin.complete:
+            agree = spin.states_stored == 1 + ours.stable + ours.deadlocks
+            s += f" | {'yes' if agree else 'NO'}"
+        else:
+            s += " | –"
+    else:
+        s = " | ".join([spin] + [""] * 5)
+    return f"| {name} | {o} | {s} |"
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
+    ap.add_argument("--min-n", type=int, default=2)
+    ap.add_argument("--max-n", type=int, default=12)
+    ap.add_argument("--max-states", type=int, default=1_000_000, help="state limit of our explorer")
+    ap.add_argument("--spin-timeout", type=float, default=300.0, help="seconds per SPIN run (all phases)")
+    ap.add_argument("--spin-memory", type=int, default=8192, help="pan's memory bound in MB")
+    ap.add_argument("--no-spin", action="store_true", help="only our verifier")
+    ap.add_argument("--workdir", default=None, help="where SPIN compiles (default: a temporary directory)")
+    args = ap.parse_args(argv)
+
+    use_spin = not args.no_spin
+    version = "not run"
+    if use_spin:
+        try:
+            version = spin_version()
+        except SpinError as e:
+            print(f"SPIN skipped: {e}")
+            use_spin = False
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    print(
+        f"Machine: {os.cpu_count()} cores (`nproc`), {cpu}; "
+        f"{datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC; "
+        f"Python {platform.python_version()}; {version}.\n"
+    )
+    print(
+        "| spec | our states | stable | explore s | checks s | time to verdict s | states/s | our verdict "
+        "| SPIN states | SPIN compile s | SPIN verify s | SPIN states/s | SPIN verdict | = |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---|---|")
+
+    with tempfile.TemporaryDirectory(prefix="dca-bench-spin-") as tmp:
+        workdir = Path(args.workdir or tmp)
+        ours_on, spin_on = True, use_spin
+        cases: list[tuple[str, Model]] = []
+        door = ROOT / "examples" / "door_opening.dca"
+        if door.exists():
+            cases.append(("door opening", _model(None, door)))
+        cases += [(f"tidy-up N={n}", _model(tidy_up_spec(n))) for n in range(args.min_n, args.max_n + 1)]
+        for name, model in cases:
+            ours: Ours | str = "skipped (limit)"
+            if ours_on:
+                ours = run_ours(model, args.max_states)
+                if not ours.complete and name.startswith("tidy"):
+                    ours_on = False
+            spin: SpinResult | str = "skipped (limit)" if use_spin else "not run"
+            if spin_on:
+                try:
+                    spin = run_theirs(model, args.spin_timeout, args.spin_memory, workdir)
+                    if not spin.complete and name.startswith("tidy"):
+                        spin_on = False
+                except SpinError as e:
+                    spin = f"error: {str(e).splitlines()[0]}"
+                    spin_on = False
+            print(row(name, ours, spin), flush=True)
+    print(
+        "\nOur states include the states inside reaction chains; SPIN stores one state per stable "
+        "configuration (its atomic reaction is one transition). `=`: SPIN's stored states equal "
+        "1 + our stable configurations + our deadlocked states."
+    )
+
+
+if __name__ == "__main__":
+    main()

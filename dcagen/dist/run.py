@@ -1,0 +1,333 @@
+"""``dca run SPEC --deploy deploy.toml``: one run spread over the deployment's hosts.
+
+:func:`run_distributed` is the runner. It hosts the root's supervisor (and the
+runtime, the root's parent) in its own process on ``runner_host``, asks a
+:class:`Launcher` to start the other instances as node processes on their hosts
+(:class:`ExecuterLauncher`: signed requests to each host's executer;
+:class:`LocalLauncher`: subprocesses of this process, with the hosts' routers in this
+process, for loopback tests), and then runs the two phases of the start-up across
+the hosts: it waits until every instance's liveliness token is up (every node has
+created, wired and bound its part), sends ``Init`` down the tree (each controller's
+``init()``, confirmed up the tree), and only then ``Start``. Data flows from
+controller node to controller node; supervisors see only control messages.
+
+When the root ends (or ``until`` passes, or a start-up step fails) the runner stops
+what still runs, tells every node to exit, and the launcher makes sure that every
+process it started is gone (waiting, then ``SIGKILL``): no orphans.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import secrets
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import zenoh
+
+from dcagen.dist.deploy import DeployConfig, DeployError, load_deploy
+from dcagen.dist.node import build_deployment, controller_table, open_checked
+from dcagen.dist.zenoh_transport import ZenohTransport
+from dcagen.runtime import Deployment, RunResult, RunStatus, Runtime, TraceEvent, WallClock
+
+
+@dataclass(frozen=True)
+class NodePlan:
+    """One node process: its id, its deployment host, the instances it binds."""
+
+    node: str
+    host: str
+    instances: tuple[str, ...]
+
+
+def plan_nodes(dep: Deployment, cfg: DeployConfig) -> tuple[NodePlan, ...]:
+    """The node processes of a run (the root stays with the runner).
+
+    ``placement = "instance"``: one process per instance (a crash fails exactly that
+    instance); ``"host"``: one process per host for all its instances."""
+    plans: list[NodePlan] = []
+    by_host: dict[str, list[str]] = {}
+    for inst in dep.instances:
+        if inst.path == dep.root:
+            continue
+        host = cfg.host_of(inst.host)
+        if cfg.placement == "instance":
+            plans.append(NodePlan(inst.path, host, (inst.path,)))
+        else:
+            by_host.setdefault(host, []).append(inst.path)
+    for host, paths in by_host.items():
+        plans.append(NodePlan(f"host-{host}", host, tuple(paths)))
+    return tuple(plans)
+
+
+@dataclass(frozen=True)
+class NodeCommand:
+    """What a launcher needs to start one node (an argv list: nothing goes through a shell)."""
+
+    plan: NodePlan
+    run_id: str
+    deploy: str
+    spec: str
+    controllers: str
+    root: str
+    epoch: float
+    cwd: str
+
+    def argv(self, parent_pid: int) -> list[str]:
+        return [
+            sys.executable,
+            "-m",
+            "dcagen.dist.node",
+            "--deploy", self.deploy,
+            "--host", self.plan.host,
+            "--run", self.run_id,
+            "--node", self.plan.node,
+            "--spec", self.spec,
+            "--controllers", self.controllers,
+            "--root", self.root,
+            "--instances", ",".join(self.plan.instances),
+            "--epoch", repr(self.epoch),
+            "--parent-pid", str(parent_pid),
+        ]  # fmt: skip
+
+
+class Launcher(Protocol):
+    """Starts node processes on their hosts and makes sure they are gone afterwards."""
+
+    def prepare(self, cfg: DeployConfig) -> None: ...
+
+    def start(self, commands: Sequence[NodeCommand]) -> None: ...
+
+    def failures(self) -> list[str]:
+        """Nodes that already exited, with what they said (for start-up errors)."""
+        ...
+
+    def finish(self, timeout: float) -> None: ...
+
+
+class LocalLauncher:
+    """Every host's router in this process, every node a subprocess of it (loopback tests)."""
+
+    def __init__(self) -> None:
+        self.routers: dict[str, zenoh.Session] = {}
+        self.procs: dict[str, tuple[subprocess.Popen[bytes], Path]] = {}
+        self._tmp = tempfile.TemporaryDirectory(prefix="dca-nodes-")
+
+    def prepare(self, cfg: DeployConfig) -> None:
+        for host in cfg.hosts:
+            if host not in self.routers:
+                self.routers[host] = zenoh.open(cfg.router_config(host))
+
+    def start(self, commands: Sequence[NodeCommand]) -> None:
+        for c in commands:
+            errf = Path(self._tmp.name) / f"{c.plan.node}.err"
+            with open(errf, "wb") as err:
+                p = subprocess.Popen(
+                    c.argv(os.getpid()), cwd=c.cwd, stdin=subprocess.DEVNULL,
+                    stdout=subprocess.DEVNULL, stderr=err, start_new_session=True,
+                )  # fmt: skip
+            self.procs[c.plan.node] = (p, errf)
+
+    def failures(self) -> list[str]:
+        out = []
+        for node, (p, errf) in self.procs.items():
+            if p.poll() is not None:
+                out.append(f"node {node} exited with {p.returncode}: {errf.read_text().strip()[-500:]}")
+        return out
+
+    def pids(self) -> list[int]:
+        return [p.pid for p, _ in self.procs.values()]
+
+    def finish(self, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        for p, _ in self.procs.values():
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                p.wait(timeout=max(0.0, deadline - time.monotonic()))
+        for p, _ in self.procs.values():
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+
+    def close(self) -> None:
+        for s in self.routers.values():
+            s.close()
+        self.routers.clear()
+        self._tmp.cleanup()
+
+
+@dataclass(frozen=True)
+class DistResult:
+    """How a distributed run ended, with the merged trace of every node."""
+
+    result: RunResult
+    trace: tuple[TraceEvent, ...]
+    run_id: str
+    epoch: float = 0.0  #: wall-clock time (``time.time()``) that trace times count from
+    control_messages: int = 0
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def labels(self) -> list[str]:
+        return [e.label for e in self.trace]
+
+
+def run_distributed(
+    spec: str,
+    deploy: str,
+    controllers: str,
+    *,
+    launcher: Launcher,
+    root: str | None = None,
+    until: float | None = None,
+    startup_timeout: float = 30.0,
+    on_started: Callable[[ZenohTransport], None] | None = None,
+    trace_grace: float = 0.3,
+) -> DistResult:
+    """Run ``spec`` over the hosts of ``deploy`` (see the module docs).
+
+    ``on_started(transport)`` is called once the run signal was given (tests inject faults)."""
+    cfg = load_deploy(deploy)
+    dep = build_deployment(spec, root)
+    classes = controller_table(controllers, dep)
+    plans = plan_nodes(dep, cfg)
+    for inst in dep.instances:  # every host must be mapped before anything starts
+        cfg.host_of(inst.host)
+    run_id = "r" + secrets.token_hex(4)
+    epoch = time.time()
+    launcher.prepare(cfg)
+    session = open_checked(cfg.client_config(cfg.runner_host), f"runner on {cfg.runner_host}")
+    clock = WallClock(keep_alive=True)
+    transport = ZenohTransport(
+        session,
+        f"{cfg.system}/{run_id}",
+        "runner",
+        clock,
+        local={"", dep.root},
+        parents={i.path: i.parent for i in dep.instances},
+        groups=[i.path for i in dep.groups()],
+        collect=True,
+        epoch=epoch,
+    )
+    notes: list[str] = []
+    try:
+        rt = Runtime(dep, classes, clock=clock, transport=transport)
+        cwd = os.getcwd()
+        dpath, spath = str(Path(deploy).resolve()), str(Path(spec).resolve())
+        commands = [NodeCommand(p, run_id, dpath, spath, controllers, dep.root, epoch, cwd) for p in plans]
+        launcher.start(commands)
+        want = [p for plan in plans for p in plan.instances]
+        missing = transport.wait_alive(want, startup_timeout)
+        if missing:
+            why = launcher.failures()
+            result = RunResult(
+                RunStatus.INIT_FAILED,
+                reason=f"these instances never came up within {startup_timeout:g} s: "
+                + ", ".join(sorted(missing))
+                + (" — " + " | ".join(why) if why else ""),
+            )
+        else:
+            if on_started is not None:
+                hook = on_started
+                clock.post(lambda: hook(transport))
+            result = rt.run(until=until)
+        time.sleep(trace_grace)  # the last trace samples of other nodes are in flight
+    finally:
+        transport.request_shutdown()
+        launcher.finish(timeout=5.0)
+        transport.close()
+        session.close()
+    trace = tuple(transport.merged_trace())
+    return DistResult(
+        RunResult(result.status, result.value, result.reason, trace),
+        trace,
+        run_id,
+        epoch,
+        transport.messages,
+        tuple(notes),
+    )
+
+
+def run_distributed_cli(
+    spec: str, deploy: str, controllers: str, *, root: str | None, until: float | None,
+    live: Callable[[TraceEvent], None] | None = None,
+    on_started: Callable[[ZenohTransport], None] | None = None,
+) -> DistResult:  # fmt: skip
+    """What ``dca run SPEC --deploy FILE`` calls: the executers of the deployment start the nodes."""
+    from dcagen.dist.executer import ExecuterLauncher
+
+    cfg = load_deploy(deploy)
+    launcher = ExecuterLauncher(cfg)
+    try:
+        res = run_distributed(
+            spec, deploy, controllers, launcher=launcher, root=root, until=until, on_started=on_started
+        )
+    finally:
+        launcher.close()
+    if live is not None:
+        for ev in res.trace:
+            live(ev)
+    return res
+
+
+__all__ = [
+    "DeployError",
+    "DistResult",
+    "Launcher",
+    "LocalLauncher",
+    "NodeCommand",
+    "NodePlan",
+    "plan_nodes",
+    "run_distributed",
+    "run_distributed_cli",
+]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m dcagen.dist.run SPEC --deploy FILE --controllers MODULE [--json OUT]``:
+    a distributed run through the deployment's executers; prints the trace, exit code as
+    ``dca run`` (0 done, 1 fail, 3 did not end)."""
+    import argparse
+    import json
+
+    p = argparse.ArgumentParser(prog="python -m dcagen.dist.run")
+    p.add_argument("spec")
+    p.add_argument("--deploy", required=True)
+    p.add_argument("--controllers", required=True)
+    p.add_argument("--root", default=None)
+    p.add_argument("--until", type=float, default=None)
+    p.add_argument("--json", default=None, help="write the result (status, trace, run id) as JSON here")
+    p.add_argument("--started-file", default=None, help="touch this file once the run signal is given")
+    args = p.parse_args(argv)
+    started: Callable[[ZenohTransport], None] | None = None
+    if args.started_file:
+        marker = Path(args.started_file)
+
+        def started(_t: ZenohTransport) -> None:
+            marker.write_text(repr(time.time()))
+
+    res = run_distributed_cli(
+        args.spec, args.deploy, args.controllers, root=args.root, until=args.until, on_started=started
+    )
+    for ev in res.trace:
+        print(f"{ev.time:10.4f}  {ev.label}" + (f"  reason={ev.reason!r}" if ev.reason else ""))
+    if args.json:
+        out = {
+            "status": res.result.status.value,
+            "reason": res.result.reason,
+            "run_id": res.run_id,
+            "epoch": res.epoch,
+            "trace": [json.loads(e.to_json()) for e in res.trace],
+        }
+        Path(args.json).write_text(json.dumps(out))
+    return res.result.exit_code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,201 @@
+"""The loop: owns the rates, steps physics, advances the runtime's simulated clock.
+
+Physics runs at ``physics_dt`` (1 kHz); controllers run on the runtime's
+:class:`~dcagen.runtime.SimClock` at their own periods, each of which must be a whole
+multiple of the physics step (checked at build time: :class:`RateError` names the
+controller). Each physics step the clock is run up to half a step past the current
+physics time, so every ``calc()`` due at that time runs on the state of that time, and
+then physics advances one step. The supervisors come from the spec through dcagen's
+in-process path (front end -> :func:`dcagen.build.deployment_of` -> runtime): what runs
+is what ``dca-check`` verified.
+
+The spec's task runs for ever by design (motion control runs throughout), so the loop
+ends the episode when the task says so (success, time limit) or when the root ended
+by itself (a failure the spec handles), and then stops the root: every controller
+still running has its ``stop()`` called, in the order an abort of the root gives.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from dcagen.build import deployment_of
+from dcagen.runtime import Deployment, Runtime, RunStatus, SimClock, TraceEvent
+from dcagen.runtime.controller import LifeCycle
+from examples.door.controllers import RedundancyResolution, Tuning, TUNING, controller_table
+from examples.door.task import RUNNABLE_SPEC, DoorTask
+from examples.door.world import Recorder, World
+from semantics.frontend import load_file
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class RateError(ValueError):
+    """A controller's period is not a whole multiple of the physics step."""
+
+
+class SpecError(ValueError):
+    """The spec does not load (its diagnostics are in the message)."""
+
+
+def load_deployment(spec: Path | str) -> Deployment:
+    """The spec's deployment through dcagen's in-process path; :class:`SpecError` on errors."""
+    res = load_file(str(spec))
+    if not res.ok or res.model is None:
+        msgs = "; ".join(d.message for d in res.errors) or "it does not load"
+        raise SpecError(f"{spec}: {msgs}")
+    return deployment_of(res.model, spec=str(spec))
+
+
+@dataclass
+class EpisodeResult:
+    """What an episode did (see :mod:`examples.door.report` for the derived metrics)."""
+
+    success: bool
+    ended_by: str  #: "success", "time limit", or "root ended: <status>: <reason>"
+    door_angle: float  #: final (rad)
+    max_door_angle: float
+    time_to_open: float | None  #: simulated s until the success angle; None if never
+    sim_time: float
+    wall_time: float
+    trace: tuple[TraceEvent, ...]
+    recorder: Recorder
+    peak_force: float  #: N, |F| at the wrist, sampled at 500 Hz after the first 0.5 s
+    peak_force_time: float
+    stops_called: int  #: controllers whose stop() ran
+    still_running: list[str]  #: controllers still running after the shutdown (should be empty)
+    tick_times: list[float] = field(default_factory=list)  #: wall s per control tick (all calcs)
+    qp_times: list[float] = field(default_factory=list)
+    qp_failures: int = 0
+    frames: list[npt.NDArray[np.uint8]] = field(default_factory=list)
+
+
+class DoorLoop:
+    """One episode of the door task under the DCA runtime."""
+
+    def __init__(
+        self,
+        task: DoorTask,
+        spec: Path | str = RUNNABLE_SPEC,
+        *,
+        physics_dt: float = 0.001,
+        tuning: Tuning = TUNING,
+        record_every: float = 0.02,
+        frame_every: float | None = None,
+        observer: Callable[[World], None] | None = None,
+    ) -> None:
+        self.task = task
+        model = task.build()
+        if abs(model.opt.timestep - physics_dt) > 1e-12:
+            model.opt.timestep = physics_dt
+        self.physics_dt = physics_dt
+        self.world = World(model)
+        self.deployment = load_deployment(spec)
+        table = controller_table(self.world, tuning)
+        self.clock = SimClock()
+        self.runtime = Runtime(self.deployment, table, clock=self.clock)
+        self._check_rates()
+        self.record_every = record_every
+        self.frame_every = frame_every
+        self.observer = observer
+
+    def _check_rates(self) -> None:
+        for path, proc in self.runtime.controllers.items():
+            period = type(proc.impl).period
+            if period is None:
+                continue
+            ratio = period / self.physics_dt
+            if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+                raise RateError(
+                    f"{path} ({type(proc.impl).__name__}): period {period} s is not a whole multiple of "
+                    f"the physics step {self.physics_dt} s; make it k * {self.physics_dt}"
+                )
+
+    def run(self) -> EpisodeResult:
+        w, rt, task = self.world, self.runtime, self.task
+        rec = w.recorder = Recorder()
+        steps = round(task.time_limit / self.physics_dt)
+        rec_stride = max(1, round(self.record_every / self.physics_dt))
+        frame_stride = None if self.frame_every is None else max(1, round(self.frame_every / self.physics_dt))
+        frames: list[npt.NDArray[np.uint8]] = []
+        tick_times: list[float] = []
+        ready = rt.init()
+        if not ready.ok:
+            raise RuntimeError(f"init failed: {ready.reason}")
+        t_wall = time.perf_counter()
+        rt.start()
+        ended_by = "time limit"
+        time_to_open: float | None = None
+        max_angle = 0.0
+        peak, peak_time = 0.0, 0.0
+        for i in range(steps):
+            t = i * self.physics_dt
+            t0 = time.perf_counter()
+            calls_before = rt.transport.messages + rt.transport.data_messages
+            self.clock.run(until=t + 0.5 * self.physics_dt, stop=lambda: rt.ended)
+            if rt.transport.messages + rt.transport.data_messages != calls_before:
+                tick_times.append(time.perf_counter() - t0)
+            if rt.ended:
+                res = rt._result
+                status = res.status.value if res is not None else RunStatus.HALTED.value
+                reason = res.reason if res is not None else ""
+                ended_by = f"root ended: {status}" + (f": {reason}" if reason else "")
+                break
+            mujoco.mj_step(w.model, w.data)
+            angle = w.door_angle()
+            max_angle = max(max_angle, angle)
+            if i % rec_stride == 0:
+                f = float(np.linalg.norm(w.wrench()[:3]))
+                rec.t.append(w.data.time)
+                rec.door_angle.append(angle)
+                rec.handle_angle.append(w.handle_angle())
+                rec.force.append(f)
+                rec.base_vel.append(np.array(w.data.qvel[w.ix.base_qvel]))
+                rec.arm_vel.append(np.array(w.data.qvel[w.ix.arm_qvel]))
+                if self.observer is not None:
+                    self.observer(w)
+            if w.data.time > 0.5 and i % 2 == 0:  # sampled at the control rate, like the F/T
+                f_now = float(np.linalg.norm(w.wrench()[:3]))
+                if f_now > peak:
+                    peak, peak_time = f_now, float(w.data.time)
+            if frame_stride is not None and i % frame_stride == 0:
+                frames.append(w.render_view())
+            if task.succeeded(angle) and time_to_open is None:
+                time_to_open = float(w.data.time)
+                ended_by = "success"
+                break
+        wall = time.perf_counter() - t_wall
+        before = {p for p, c in rt.controllers.items() if c.state is LifeCycle.RUNNING}
+        rt.shutdown()
+        after = [p for p, c in rt.controllers.items() if c.state is LifeCycle.RUNNING]
+        stopped = [p for p in before if rt.controllers[p].state is LifeCycle.STOPPED]
+        rr = [c.impl for c in rt.controllers.values() if isinstance(c.impl, RedundancyResolution)]
+        qp_times = rr[0].qp.stats.solve_times if rr and hasattr(rr[0], "qp") else []
+        qp_fail = rr[0].qp.stats.failures if rr and hasattr(rr[0], "qp") else 0
+        w.close()
+        return EpisodeResult(
+            success=time_to_open is not None,
+            ended_by=ended_by,
+            door_angle=w.door_angle(),
+            max_door_angle=max_angle,
+            time_to_open=time_to_open,
+            sim_time=float(w.data.time),
+            wall_time=wall,
+            trace=tuple(rt.recorder.events),
+            recorder=rec,
+            peak_force=peak,
+            peak_force_time=peak_time,
+            stops_called=len(stopped),
+            still_running=after,
+            tick_times=tick_times,
+            qp_times=list(qp_times),
+            qp_failures=qp_fail,
+            frames=frames,
+        )

@@ -1,0 +1,103 @@
+"""Shared helpers of the distributed tests: loopback deployment files, embedded reference runs."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+CHAIN = str(HERE / "chain.dca")
+CONTROLLERS = str(HERE / "dist_controllers.py")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def loopback_deploy(
+    tmp: Path,
+    *,
+    system: str = "t",
+    placement: str = "instance",
+    hosts: tuple[str, ...] = ("hostA", "hostB", "hostC"),
+    lease_ms: int = 1000,
+    key: str = "",
+    extra: str = "",
+) -> Path:
+    """A deploy.toml with one router per host on 127.0.0.1 (free ports)."""
+    lines = [
+        f'system = "{system}"',
+        f'runner_host = "{hosts[0]}"',
+        f'placement = "{placement}"',
+        f"lease_ms = {lease_ms}",
+    ]
+    if key:
+        lines.append(f'key = "{key}"')
+    lines.append(extra)
+    for h in hosts:
+        lines.append(f'[hosts.{h}]\nlisten = ["tcp/127.0.0.1:{free_port()}"]')
+    p = tmp / "deploy.toml"
+    p.write_text("\n".join(lines) + "\n")
+    return p
+
+
+def embedded_labels(spec: str = CHAIN, controllers: str = CONTROLLERS) -> list[str]:
+    """The labels of the same spec on the embedded transport (simulated time)."""
+    from dcagen.dist.node import build_deployment, controller_table
+    from dcagen.runtime import Runtime
+
+    dep = build_deployment(spec, None)
+    rt = Runtime(dep, controller_table(controllers, dep))
+    res = rt.run(until=60.0)
+    return [e.label for e in res.trace]
+
+
+def node_stats(err_dir: Path) -> list[dict[str, object]]:
+    out = []
+    for f in sorted(err_dir.glob("*.err")):
+        for line in f.read_text().splitlines():
+            if line.startswith("dca-node-stats "):
+                out.append(json.loads(line.split(" ", 1)[1]))
+    return out
+
+
+def descendants(pid: int) -> set[int]:
+    """Every live process whose ancestry reaches ``pid`` (from /proc)."""
+    parent: dict[int, int] = {}
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as fh:
+                    fields = fh.read().rsplit(")", 1)[1].split()
+                if fields[0] != "Z":
+                    parent[int(d)] = int(fields[1])
+            except (OSError, IndexError):
+                continue
+    out: set[int] = set()
+    frontier = {pid}
+    while frontier:
+        nxt = {c for c, p in parent.items() if p in frontier and c not in out}
+        out |= nxt
+        frontier = nxt
+    return out
+
+
+def processes_with_arg(token: str) -> list[int]:
+    """Live processes whose command line holds ``token`` (e.g. a run id)."""
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/cmdline", "rb") as fh:
+                    argv = fh.read().split(b"\0")
+                with open(f"/proc/{d}/stat") as fh:
+                    state = fh.read().rsplit(")", 1)[1].split()[0]
+            except OSError:
+                continue
+            if state != "Z" and token.encode() in argv:
+                out.append(int(d))
+    return out

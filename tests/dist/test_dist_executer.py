@@ -1,0 +1,277 @@
+"""Executers on loopback: signed requests only, runs across three hosts, crashes and lost hosts."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from dcagen.dist.auth import sign_request
+from dcagen.dist.deploy import load_deploy
+from dcagen.dist.executer import ExecuterClient, ExecuterError, ExecuterLauncher
+from dcagen.dist.run import run_distributed
+from dcagen.runtime import RunStatus
+from tests.dist.dist_helpers import (
+    CHAIN,
+    CONTROLLERS,
+    HERE,
+    embedded_labels,
+    loopback_deploy,
+    processes_with_arg,
+)
+
+KEY = "5f" * 32
+FAULT = str(HERE / "fault.dca")
+
+
+class Cluster:
+    def __init__(self, deploy: Path, env: dict[str, str]) -> None:
+        self.deploy = deploy
+        self.cfg = load_deploy(deploy)
+        self.procs: dict[str, subprocess.Popen[str]] = {}
+        for host in self.cfg.hosts:
+            self.procs[host] = subprocess.Popen(
+                [sys.executable, "-m", "dcagen.dist.executer", "--host", host, "--deploy", str(deploy), "-v"],
+                stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=env,
+            )  # fmt: skip
+        for host, p in self.procs.items():
+            assert p.stderr is not None
+            line = p.stderr.readline()
+            assert "ready" in line, f"executer {host} did not come up: {line}"
+
+    def close(self) -> str:
+        logs = []
+        for p in self.procs.values():
+            if p.poll() is None:
+                os.kill(p.pid, signal.SIGCONT)
+                p.terminate()
+            try:
+                _, err = p.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                _, err = p.communicate()
+            logs.append(err)
+        return "\n".join(logs)
+
+
+@pytest.fixture
+def cluster(tmp_path: Path, request: pytest.FixtureRequest) -> Iterator[Cluster]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.getcwd()
+    env.update(getattr(request, "param", {}))
+    env["DCA_TEST_CRASH_FILE"] = str(tmp_path / "crash-time")
+    c = Cluster(loopback_deploy(tmp_path, key=KEY), env)
+    yield c
+    c.logs = c.close()  # type: ignore[attr-defined]
+
+
+def _run(cluster: Cluster, spec: str, **kw: object):  # type: ignore[no-untyped-def]
+    launcher = ExecuterLauncher(cluster.cfg)
+    try:
+        return run_distributed(spec, str(cluster.deploy), CONTROLLERS, launcher=launcher, **kw)  # type: ignore[arg-type]
+    finally:
+        launcher.close()
+
+
+def test_run_across_three_executers(cluster: Cluster) -> None:
+    res = _run(cluster, CHAIN, until=30.0)
+    assert res.result.status is RunStatus.DONE, res.result.reason
+    assert res.labels == embedded_labels()
+    time.sleep(0.3)
+    assert processes_with_arg(res.run_id) == []
+
+
+def test_unauthenticated_forged_replayed_and_stale_requests_are_refused(cluster: Cluster) -> None:
+    client = ExecuterClient(cluster.cfg)
+    try:
+        good = sign_request(bytes.fromhex(KEY), "ping", {})
+        assert client.send_raw("hostB", good)["ok"] is True
+        cases = {
+            "unauthenticated": json.dumps({"op": "start", "body": {}}).encode(),
+            "forged": sign_request(b"\x01" * 32, "ping", {}),
+            "replayed": good,
+            "stale": sign_request(bytes.fromhex(KEY), "ping", {}, ts=time.time() - 3600),
+            "malformed": b"rm -rf /",
+        }
+        for why, payload in cases.items():
+            with pytest.raises(ExecuterError, match=f"refused: {why}"):
+                client.send_raw("hostB", payload)
+        # altering a signed request's body breaks its signature
+        obj = json.loads(sign_request(bytes.fromhex(KEY), "stop_run", {"run": "r1"}))
+        obj["body"] = {"run": "r2"}
+        with pytest.raises(ExecuterError, match="refused: forged"):
+            client.send_raw("hostB", json.dumps(obj).encode())
+        # an authentic request for something unsafe is refused too, and nothing is started
+        with pytest.raises(ExecuterError, match="not a valid name"):
+            client.request("hostB", "start", {"run": "r1;reboot", "node": "n", "root": "main",
+                                              "instances": ["main.a"], "spec": CHAIN, "cwd": "/",
+                                              "controllers": "m", "epoch": 0.0})  # fmt: skip
+    finally:
+        client.close()
+    logs = cluster.close()
+    for why in ("unauthenticated", "forged", "replayed", "stale", "malformed", "not a valid name"):
+        assert f"refused: {why}" in logs or why in logs, why
+
+
+@pytest.mark.parametrize("cluster", [{"DCA_TEST_CRASH": "main.c"}], indirect=True)
+def test_controller_crash_is_fail_within_100ms(cluster: Cluster, tmp_path: Path) -> None:
+    res = _run(cluster, FAULT, until=20.0)
+    assert res.result.status is RunStatus.FAILED, res.result.reason
+    assert res.labels == ["start(main)", "start(main.a)", "start(main.c)", "fail(main.c)", "stop(main.a)",
+                          "fail(main)"]  # fmt: skip
+    crashed = float((tmp_path / "crash-time").read_text())
+    fail = next(e for e in res.trace if e.label == "fail(main.c)")
+    assert "lost" in fail.reason
+    delay = _wall(res, fail) - crashed
+    assert 0 <= delay < 0.1, f"fail(main.c) came {delay * 1000:.0f} ms after the crash"
+    time.sleep(0.3)
+    assert processes_with_arg(res.run_id) == []
+
+
+def _wall(res, ev) -> float:  # type: ignore[no-untyped-def]
+    return float(res.epoch) + float(ev.time)
+
+
+@pytest.mark.parametrize("how", ["kill", "freeze"])
+def test_lost_host_fails_everything_on_it_within_the_lease(cluster: Cluster, how: str) -> None:
+    victim = cluster.procs["hostC"]
+    t_fault: list[float] = []
+
+    def fault(_t: object) -> None:
+        def later() -> None:
+            time.sleep(0.4)
+            t_fault.append(time.time())
+            os.kill(victim.pid, signal.SIGKILL if how == "kill" else signal.SIGSTOP)
+
+        import threading
+
+        threading.Thread(target=later, daemon=True).start()
+
+    res = _run(cluster, FAULT, until=20.0, on_started=fault)
+    assert res.result.status is RunStatus.FAILED, res.result.reason
+    assert res.labels[-3:] == ["fail(main.c)", "stop(main.a)", "fail(main)"]
+    fail = next(e for e in res.trace if e.label == "fail(main.c)")
+    delay = _wall(res, fail) - t_fault[0]
+    lease = cluster.cfg.lease_ms / 1000
+    assert 0 <= delay < (0.2 if how == "kill" else lease + 0.3), f"{how}: fail after {delay:.3f} s"
+    if how == "freeze":
+        os.kill(victim.pid, signal.SIGCONT)
+    # the frozen host's nodes noticed they were cut off and ended; a killed host's died with it
+    deadline = time.monotonic() + 5
+    while processes_with_arg(res.run_id) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert processes_with_arg(res.run_id) == []
+
+
+def _node_pids(token: str, node: str) -> list[int]:
+    out = []
+    for pid in processes_with_arg(token):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as fh:
+                argv = fh.read().split(b"\0")
+        except OSError:
+            continue
+        if b"--node" in argv and argv[argv.index(b"--node") + 1] == node.encode():
+            out.append(pid)
+    return out
+
+
+def test_a_dead_group_supervisor_is_fail_of_its_group_and_its_controllers_end(cluster: Cluster) -> None:
+    def fault(t: object) -> None:
+        import threading
+
+        run = str(getattr(t, "system", "")).split("/")[-1]
+
+        def later() -> None:
+            time.sleep(0.3)
+            for pid in _node_pids(run, "main.g"):
+                os.kill(pid, signal.SIGKILL)
+
+        threading.Thread(target=later, daemon=True).start()
+
+    res = _run(cluster, str(HERE / "group.dca"), until=20.0, on_started=fault)
+    assert res.result.status is RunStatus.FAILED, res.result.reason
+    assert res.labels == ["start(main)", "start(main.a)", "start(main.g)", "start(main.g.x)",
+                          "start(main.g.y)", "fail(main.g)", "stop(main.a)", "fail(main)"]  # fmt: skip
+    # x and y lost their supervisor: they stop themselves and their processes end
+    deadline = time.monotonic() + 5
+    while processes_with_arg(res.run_id) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert processes_with_arg(res.run_id) == []
+
+
+def test_nodes_of_a_killed_runner_end_themselves(cluster: Cluster, tmp_path: Path) -> None:
+    env = {**os.environ, "PYTHONPATH": os.getcwd()}
+    runner = subprocess.Popen(
+        [sys.executable, "-m", "dcagen.dist.run", str(HERE / "group.dca"), "--deploy", str(cluster.deploy),
+         "--controllers", CONTROLLERS, "--until", "60"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+    )  # fmt: skip
+    deploy = str(cluster.deploy.resolve())
+
+    def node_processes() -> list[int]:
+        return sorted(set(processes_with_arg(deploy)) & set(processes_with_arg("dcagen.dist.node")))
+
+    deadline = time.monotonic() + 30
+    while len(node_processes()) < 4 and time.monotonic() < deadline:
+        time.sleep(0.1)  # the nodes of a, g, g.x, g.y
+    nodes = node_processes()
+    assert len(nodes) == 4, nodes
+    # wait until the run is up (every instance's token), then kill the runner mid-run
+    import zenoh
+
+    watcher = zenoh.open(cluster.cfg.client_config("hostA"))
+    seen: set[str] = set()
+    sub = watcher.liveliness().declare_subscriber(
+        "dca/t/**", lambda s: seen.add(str(s.key_expr).split("/alive/")[-1]), history=True
+    )
+    want = {"main/a", "main/g", "main/g/x", "main/g/y"}
+    while not want <= seen and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert want <= seen, seen
+    sub.undeclare()
+    watcher.close()
+    time.sleep(0.3)
+    runner.kill()
+    runner.wait()
+    deadline = time.monotonic() + 5
+    while [p for p in nodes if _state(p) != "Z"] and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert [p for p in nodes if _state(p) != "Z"] == []
+
+
+def _state(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return "Z"
+
+
+def test_zenoh_password_is_checked_and_a_wrong_one_is_reported(tmp_path: Path) -> None:
+    from dcagen.dist.deploy import parse_deploy, zenoh_config
+    from dcagen.dist.node import open_checked
+    from tests.dist.dist_helpers import free_port
+
+    port = free_port()
+    text = f"""[auth]\nuser = "dca"\npassword = "s3cret"\n[hosts.h]\nlisten = ["tcp/127.0.0.1:{port}"]\n"""
+    cfg = parse_deploy(text)
+    import zenoh
+
+    router = zenoh.open(cfg.router_config("h"))
+    try:
+        ok = open_checked(cfg.client_config("h"), "right password", timeout=3)
+        ok.close()
+        for mode in ("client", "peer"):
+            bad = zenoh_config(mode, [], [f"tcp/127.0.0.1:{port}"], user="dca", password="wrong")
+            with pytest.raises(ConnectionError, match="user/password"):
+                open_checked(bad, f"wrong password ({mode})", timeout=1.0)
+    finally:
+        router.close()

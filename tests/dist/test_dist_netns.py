@@ -1,0 +1,164 @@
+"""Three hosts as Linux network namespaces (10.213.0.0/24 on veths joined by a bridge in a
+fourth namespace), created and removed here; a partition cuts one host off.
+
+Needs root and `ip netns` (CI runs as root). Where they are not available the tests are
+skipped, and the skip says exactly why."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from tests.dist.dist_helpers import CHAIN, CONTROLLERS, HERE, embedded_labels, processes_with_arg
+
+KEY = "a7" * 32
+HOSTS = ("hostA", "hostB", "hostC")
+
+
+def _ip(*args: str, ns: str | None = None) -> None:
+    cmd = ["ip", *args] if ns is None else ["ip", "netns", "exec", ns, "ip", *args]
+    subprocess.run(cmd, check=True, capture_output=True, timeout=10)
+
+
+def _netns_unavailable() -> str:
+    if shutil.which("ip") is None:
+        return "the `ip` command (iproute2) is not installed"
+    if os.geteuid() != 0:
+        return "network namespaces need root (CI runs these tests as root)"
+    probe = f"dcaprobe{os.getpid()}"
+    r = subprocess.run(["ip", "netns", "add", probe], capture_output=True, text=True)
+    if r.returncode != 0:
+        return f"`ip netns add` is not permitted here: {r.stderr.strip()}"
+    subprocess.run(["ip", "netns", "del", probe], capture_output=True)
+    return ""
+
+
+WHY = _netns_unavailable()
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(bool(WHY), reason=WHY or "ok")]
+
+
+class Net:
+    """The namespaces ``<tag>h1..h3`` (10.213.0.1-3) and the switch ``<tag>sw``."""
+
+    def __init__(self, tmp: Path) -> None:
+        self.tag = f"dca{os.getpid() % 100000}"
+        self.sw = f"{self.tag}sw"
+        self.ns = {h: f"{self.tag}h{i + 1}" for i, h in enumerate(HOSTS)}
+        self.made: list[str] = []
+        _ip("netns", "add", self.sw)
+        self.made.append(self.sw)
+        _ip("link", "add", "br0", "type", "bridge", ns=self.sw)
+        _ip("link", "set", "br0", "up", ns=self.sw)
+        for i, h in enumerate(HOSTS):
+            ns = self.ns[h]
+            _ip("netns", "add", ns)
+            self.made.append(ns)
+            a, b = f"{self.tag}a{i}", f"{self.tag}b{i}"
+            _ip("link", "add", a, "type", "veth", "peer", "name", b)
+            _ip("link", "set", a, "netns", ns)
+            _ip("link", "set", b, "netns", self.sw)
+            _ip("link", "set", b, "master", "br0", ns=self.sw)
+            _ip("link", "set", b, "up", ns=self.sw)
+            _ip("addr", "add", f"10.213.0.{i + 1}/24", "dev", a, ns=ns)
+            _ip("link", "set", a, "up", ns=ns)
+            _ip("link", "set", "lo", "up", ns=ns)
+        lines = [
+            'system = "netns"', 'runner_host = "hostA"', 'placement = "instance"', "lease_ms = 1000",
+            f'key = "{KEY}"',
+        ]  # fmt: skip
+        for i, h in enumerate(HOSTS):
+            lines.append(f'[hosts.{h}]\nlisten = ["tcp/10.213.0.{i + 1}:7447"]')
+        self.deploy = tmp / "deploy.toml"
+        self.deploy.write_text("\n".join(lines) + "\n")
+        self.env = {**os.environ, "PYTHONPATH": os.getcwd(), "DCA_TEST_CRASH_FILE": str(tmp / "crash")}
+        self.executers: dict[str, subprocess.Popen[str]] = {}
+        for h in HOSTS:
+            self.executers[h] = subprocess.Popen(
+                ["ip", "netns", "exec", self.ns[h], sys.executable, "-m", "dcagen.dist.executer",
+                 "--host", h, "--deploy", str(self.deploy)],
+                stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=self.env,
+            )  # fmt: skip
+        for h, p in self.executers.items():
+            assert p.stderr is not None
+            line = p.stderr.readline()
+            assert "ready" in line, f"executer {h}: {line}"
+
+    def cut(self, host: str) -> None:
+        """Partition: ``host``'s link to the switch goes down."""
+        i = HOSTS.index(host)
+        _ip("link", "set", f"{self.tag}b{i}", "down", ns=self.sw)
+
+    def run(self, spec: str, out: Path, until: float = 20.0) -> subprocess.Popen[str]:
+        return subprocess.Popen(
+            ["ip", "netns", "exec", self.ns["hostA"], sys.executable, "-m", "dcagen.dist.run", spec,
+             "--deploy", str(self.deploy), "--controllers", CONTROLLERS, "--until", str(until),
+             "--json", str(out), "--started-file", str(out) + ".started"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=self.env,
+        )  # fmt: skip
+
+    def close(self) -> None:
+        for p in self.executers.values():
+            if p.poll() is None:
+                p.terminate()
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        for ns in reversed(self.made):
+            subprocess.run(["ip", "netns", "del", ns], capture_output=True)
+
+
+@pytest.fixture
+def net(tmp_path: Path) -> Iterator[Net]:
+    n = Net(tmp_path)
+    try:
+        yield n
+    finally:
+        n.close()
+
+
+def test_three_namespaces_run_the_chain(net: Net, tmp_path: Path) -> None:
+    out = tmp_path / "res.json"
+    p = net.run(CHAIN, out)
+    _, stderr = p.communicate(timeout=90)
+    assert p.returncode == 0, stderr[-2000:]
+    res = json.loads(out.read_text())
+    assert [e["label"] for e in res["trace"]] == embedded_labels()
+    time.sleep(0.3)
+    assert processes_with_arg(res["run_id"]) == []
+
+
+def test_partition_fails_everything_on_the_cut_host(net: Net, tmp_path: Path) -> None:
+    out = tmp_path / "res.json"
+    p = net.run(str(HERE / "fault.dca"), out)
+    started = Path(str(out) + ".started")
+    deadline = time.monotonic() + 60
+    while not started.exists() and p.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert started.exists(), "the run never started"
+    time.sleep(0.3)
+    t_cut = time.time()
+    net.cut("hostC")
+    stdout, stderr = p.communicate(timeout=90)
+    assert p.returncode == 1, stdout + stderr[-2000:]
+    res = json.loads(out.read_text())
+    labels = [e["label"] for e in res["trace"]]
+    assert labels[-3:] == ["fail(main.c)", "stop(main.a)", "fail(main)"], labels
+    fail = next(e for e in res["trace"] if e["label"] == "fail(main.c)")
+    delay = res["epoch"] + fail["t"] - t_cut
+    assert 0 <= delay < 1.5, f"fail(main.c) {delay:.3f} s after the cut (lease 1 s): {res['trace']}"
+    deadline = time.monotonic() + 5
+    while processes_with_arg(res["run_id"]) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    left = processes_with_arg(res["run_id"])
+    logs = [f.read_text()[-800:] for f in Path("/tmp").glob(f"dca-executer-*/{res['run_id']}-*.log")]
+    assert left == [], [open(f"/proc/{p}/cmdline").read().replace("\0", " ") for p in left] + logs

@@ -1,0 +1,215 @@
+"""Unit behaviour of the door controllers and control laws (no full episode)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, ClassVar
+
+import numpy as np
+import pytest
+
+from dcagen.build import deployment_of
+from dcagen.runtime import Controller, Input, InstanceDecl, Output, Runtime, SimClock
+from examples.door.control.compliant import Admittance, AdmittanceParams
+from examples.door.control.door_model import DoorModel, fit_circle
+from examples.door.controllers import (
+    AddVelocity,
+    DistanceThreshold,
+    ForceLimit,
+    ForceThreshold,
+    GripperControl,
+    Tuning,
+    VelocityCommand,
+    door_plane_from_laser,
+)
+from examples.door.loop import DoorLoop, RateError, SpecError, load_deployment
+from examples.door.task import RUNNABLE_SPEC, SAFE_SPEC, DoorTask
+from models.params import LASER
+from semantics.frontend import load_text
+
+
+# ---------------------------------------------------------------- a tiny harness
+class Script(Controller):
+    """Writes ``values[k]`` on ``Out`` at its k-th calc (then the last one forever)."""
+
+    Out = Output()
+    period = 0.002
+    values: ClassVar[list[Any]] = []
+
+    def run(self) -> None:
+        self.k = 0
+
+    def calc(self) -> None:
+        self.Out.write(self.values[min(self.k, len(self.values) - 1)])
+        self.k += 1
+
+
+class Sink(Controller):
+    In = Input()
+    period = 0.002
+    seen: ClassVar[list[Any]] = []
+
+    def calc(self) -> None:
+        v = self.In.read()
+        if v is not None:
+            Sink.seen.append(v)
+
+
+def _run(text: str, table: dict[str, Callable[[InstanceDecl], Controller]], until: float) -> Runtime:
+    res = load_text(text)
+    assert res.ok and res.model is not None, [d.message for d in res.diagnostics]
+    rt = Runtime(deployment_of(res.model), table, clock=SimClock())
+    rt.run(until=until)
+    return rt
+
+
+def _detector_spec(kind: str, inport: str = "In") -> str:
+    return f"""
+controller Script(host) {{ outputs Out; runs forever; }}
+controller {kind}(host) {{ inputs {inport}; may terminate; may fail; }}
+process main() {{
+    instantiated_processes {{ src instof Script("h"); det instof {kind}("h"); }}
+    internal_connections(src, lbl1) {{ src, Out -> det, {inport}; }}
+    internal_event_actions {{ src[lbl1] # det }}
+}}
+"""
+
+
+def _world_free(cls: type[Any]) -> Callable[[InstanceDecl], Controller]:
+    return lambda _i: cls(None, Tuning())
+
+
+def test_force_threshold_ignores_a_short_spike_and_trips_on_sustained_contact() -> None:
+    spike = [np.r_[0.0, 0.0, 25.0, 0, 0, 0]] * 3 + [np.zeros(6)] * 40
+    Script.values = spike
+    rt = _run(_detector_spec("ForceThreshold"), {"Script": Script, "ForceThreshold": _world_free(ForceThreshold)}, 0.2)
+    assert not any(e.label == "done(main.det)" for e in rt.recorder.events)
+    Script.values = [np.zeros(6)] * 10 + [np.r_[8.0, 0.0, 0.0, 0, 0, 0]] * 40
+    rt = _run(_detector_spec("ForceThreshold"), {"Script": Script, "ForceThreshold": _world_free(ForceThreshold)}, 0.2)
+    done = [e for e in rt.recorder.events if e.label == "done(main.det)"]
+    assert done and 0.02 < done[0].time < 0.06
+
+
+def test_force_limit_fails_with_the_force_in_the_reason() -> None:
+    Script.values = [np.r_[0.0, 70.0, 0.0, 0, 0, 0]]
+    rt = _run(_detector_spec("ForceLimit"), {"Script": Script, "ForceLimit": _world_free(ForceLimit)}, 0.1)
+    fails = [e for e in rt.recorder.events if e.label == "fail(main.det)"]
+    assert fails and "over the 60 N limit" in fails[0].reason
+
+
+def test_distance_threshold_uses_the_central_beams_and_skips_misses() -> None:
+    far = np.array([0.3, 2.0, -1.0, 2.0, 0.3])  # outer beams close (a door post), centre far / no hit
+    near = np.array([2.0, 0.6, 0.52, -1.0, 2.0])
+    Script.values = [far] * 10 + [near]
+    rt = _run(_detector_spec("DistanceThreshold"), {"Script": Script, "DistanceThreshold": _world_free(DistanceThreshold)}, 0.2)
+    done = [e for e in rt.recorder.events if e.label == "done(main.det)"]
+    assert done and done[0].value == "0.52" and done[0].time > 0.02
+
+
+def test_add_velocity_sums_the_fed_inputs_only() -> None:
+    text = """
+controller Script(host) { outputs Out; runs forever; }
+controller AddVelocity(host) { inputs In1, In2, In3; outputs Out; runs forever; }
+controller Sink(host) { inputs In; runs forever; }
+process main() {
+    instantiated_processes { a instof Script("h"); add instof AddVelocity("h"); s instof Sink("h"); }
+    internal_connections(a, lbl1) { a, Out -> add, In1; a, Out -> add, In3; }
+    internal_connections(add, lbl1) { add, Out -> s, In; }
+    internal_event_actions { a[lbl1], add[lbl1], s }
+}
+"""
+    Script.values = [VelocityCommand(np.arange(6.0), np.ones(9))]
+    Sink.seen = []
+    _run(text, {"Script": Script, "AddVelocity": _world_free(AddVelocity), "Sink": Sink}, 0.05)
+    last = Sink.seen[-1]
+    np.testing.assert_allclose(last.twist, 2 * np.arange(6.0))
+    np.testing.assert_allclose(last.posture, 2 * np.ones(9))
+
+
+def test_gripper_control_rejects_an_unknown_mode() -> None:
+    text = """
+controller GripperControl(host, mode) { terminates; may fail; }
+process main() { instantiated_processes { g instof GripperControl("h", "sideways"); } internal_event_actions { g } }
+"""
+    rt = _run(text, {"GripperControl": _world_free(GripperControl)}, 0.05)
+    fails = [e for e in rt.recorder.events if e.label == "fail(main.g)"]
+    assert fails and "sideways" in fails[0].reason
+
+
+# ---------------------------------------------------------------- control laws
+def test_admittance_yields_force_over_damping_beyond_the_deadband() -> None:
+    p = AdmittanceParams()
+    adm = Admittance(p)
+    w = np.array([22.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    for _ in range(500):
+        v = adm.step(w, 0.002)
+    assert v[0] == pytest.approx((22.0 - p.deadband[0]) / p.damping[0], rel=1e-6)
+    adm.reset()
+    assert np.allclose(adm.step(np.array([1.0, -1.5, 0.5, 1.0, 2.0, -2.0]), 0.002), 0.0)
+
+
+def test_fit_circle_recovers_an_exact_arc() -> None:
+    ang = np.linspace(0.1, 0.9, 12)
+    pts = np.column_stack([1.5 + 0.8 * np.cos(ang), -0.75 + 0.8 * np.sin(ang)])
+    c, r = fit_circle(pts)
+    np.testing.assert_allclose(c, [1.5, -0.75], atol=1e-9)
+    assert r == pytest.approx(0.8)
+
+
+def test_door_model_pulls_tangentially_towards_the_robot() -> None:
+    # Tool z into the door (+x), tool y up, tool x = +y (toward the free edge).
+    r_tool = np.column_stack([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+    p = np.array([1.44, 0.03, 1.0])
+    m = DoorModel.from_grasp(p, r_tool, np.array([0.055, 0.0, 0.0]))
+    assert m.hinge[1] < p[1] - 0.6  # the hinge is on the robot's right
+    tw = m.pull_twist(p, 0.3)
+    assert tw[0] < -0.1  # toward the robot
+    assert abs(np.dot(tw[:2], p[:2] - m.hinge)) < 1e-9  # tangential on the estimated circle
+    assert m.angle(p) == pytest.approx(0.0)
+
+
+def test_door_plane_from_a_synthetic_laser_fan() -> None:
+    yaw_door = np.deg2rad(8.0)
+    n = np.array([np.cos(yaw_door), np.sin(yaw_door)])
+    d0 = 0.9  # laser origin to the plane, along n
+    ranges = np.array([d0 / np.dot(n, [np.cos(a), np.sin(a)]) for a in LASER.angles])
+    plane = door_plane_from_laser(ranges, np.zeros(3))
+    assert plane is not None
+    centre, normal = plane
+    np.testing.assert_allclose(normal, n, atol=1e-9)
+    assert float(np.dot(centre - [0.315, 0.0], n)) == pytest.approx(d0)
+    assert door_plane_from_laser(np.array([-1.0, -1.0, 1.0, -1.0, -1.0]), np.zeros(3)) is None
+
+
+# ---------------------------------------------------------------- the loop's checks
+def test_the_loop_rejects_a_control_period_that_is_not_a_multiple_of_the_physics_step() -> None:
+    with pytest.raises(RateError, match="whole multiple"):
+        DoorLoop(DoorTask(), physics_dt=0.0015)
+
+
+def test_a_spec_with_errors_is_a_clear_error(tmp_path: Any) -> None:
+    bad = tmp_path / "bad.dca"
+    bad.write_text("process main() { internal_event_actions { nosuch } }\n")
+    with pytest.raises(SpecError, match="bad.dca"):
+        load_deployment(bad)
+
+
+def test_both_specs_load_and_every_controller_type_has_a_class() -> None:
+    from examples.door.controllers import ALL_TYPES
+
+    names = {c.__name__ for c in ALL_TYPES}
+    for spec in (RUNNABLE_SPEC, SAFE_SPEC):
+        dep = load_deployment(spec)
+        assert {c.name for c in dep.controller_types} <= names
+
+
+def test_a_short_episode_starts_the_tree_and_stops_every_controller_at_the_end() -> None:
+    loop = DoorLoop(DoorTask(time_limit=0.3))
+    res = loop.run()
+    assert res.ended_by == "time limit" and not res.success
+    assert res.still_running == []
+    started = {e.instance for e in res.trace if e.kind.value == "start"}
+    ended = {e.instance for e in res.trace if e.kind.value in ("stop", "done", "fail")}
+    assert started == ended
+    assert "main.dooropensyst.visualserv" in started
+    assert res.trace[-1].label == "stop(main)"

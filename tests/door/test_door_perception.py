@@ -1,0 +1,67 @@
+"""Handle detection on rendered images, checked against MuJoCo's ground-truth segmentation."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from examples.door.perception import depth_from_width, detect_handle, handle_mask, image_error
+from models.robot import CameraRenderer, SceneIndex, camera_intrinsics, reset_home
+from models.scene import SceneParams, build_scene, sample_scene
+
+
+def _render(params: SceneParams, size: tuple[int, int] = (160, 120)) -> tuple[np.ndarray, np.ndarray, float]:
+    model = build_scene(params)
+    data = mujoco.MjData(model)
+    ix = SceneIndex.from_model(model)
+    reset_home(model, data, ix)
+    with CameraRenderer(model, *size) as cam:
+        image = cam.render(data, ix.wrist_cam)
+        seg = cam.segmentation(data, ix.wrist_cam)
+    truth = np.isin(seg, np.asarray(ix.handle_geoms))
+    f = camera_intrinsics(model, ix.wrist_cam, *size)[0, 0]
+    depth = float(np.linalg.norm(data.site_xpos[ix.handle_grip_site] - data.cam_xpos[ix.wrist_cam]))
+    return image, truth, depth if f else 0.0
+
+
+@pytest.mark.parametrize("params", [SceneParams(), sample_scene(3), sample_scene(11)], ids=["nominal", "s3", "s11"])
+def test_detection_matches_the_ground_truth_segmentation(params: SceneParams) -> None:
+    image, truth, _ = _render(params)
+    det = detect_handle(image)
+    assert det is not None
+    mask = handle_mask(image)
+    iou = (mask & truth).sum() / max((mask | truth).sum(), 1)
+    assert iou > 0.7
+    vs, us = np.nonzero(truth)
+    assert abs(det.u - us.mean()) < 1.5 and abs(det.v - vs.mean()) < 1.5
+
+
+def test_depth_from_the_lever_width_is_roughly_right() -> None:
+    image, _, depth = _render(SceneParams())
+    det = detect_handle(image)
+    assert det is not None
+    f = 0.5 * 120 / np.tan(np.deg2rad(35.0))
+    est = depth_from_width(det, f, 0.13)
+    assert 0.6 * depth < est < 1.5 * depth
+
+
+def test_handle_out_of_view_gives_no_detection() -> None:
+    image, truth, _ = _render(SceneParams(door_dy=1.2))
+    assert truth.sum() == 0
+    assert detect_handle(image) is None
+
+
+def test_blank_and_bad_images() -> None:
+    assert detect_handle(np.zeros((120, 160, 3), dtype=np.uint8)) is None
+    with pytest.raises(ValueError, match="RGB image"):
+        handle_mask(np.zeros((120, 160), dtype=np.uint8))
+
+
+def test_image_error_is_centroid_minus_target() -> None:
+    img = np.zeros((120, 160, 3), dtype=np.uint8)
+    img[50:54, 70:90] = (255, 90, 0)
+    det = detect_handle(img)
+    assert det is not None
+    assert image_error(det, 80.0, 60.0) == pytest.approx((-0.5, -8.5))
+    assert det.blob_width == 20 and not det.touches_border
