@@ -36,7 +36,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, TextIO
 
-from semantics.diagnostics import Diagnostic, render
+from semantics.diagnostics import Diagnostic, render, sort_key
 from semantics.frontend import FrontendResult, load_file
 from semantics.model import Kind, Model
 
@@ -216,8 +216,18 @@ def run_check(args: argparse.Namespace, out: TextIO | None = None) -> int:
     out = out or sys.stdout
     result = load_file(args.spec)
     checks: list[dict[str, Any]] = []
+    extra: dict[str, Any] = {}
+    mod = _checks_module()
+    if result.model is not None and mod is not None and hasattr(mod, "model_diagnostics"):
+        more = mod.model_diagnostics(result.model)
+        if more:
+            diags = tuple(sorted((*result.diagnostics, *more), key=sort_key))
+            model = None if any(d.is_error for d in more) else result.model
+            result = FrontendResult(model=model, diagnostics=diags, sources=result.sources)
     if result.model is not None:
         checks = run_checks(result.model, args)
+        if mod is not None and hasattr(mod, "json_extra"):
+            extra = mod.json_extra(result.model)
     failed = any(c.get("status") == "fail" for c in checks)
     if args.json:
         obj: dict[str, Any] = {
@@ -226,6 +236,7 @@ def run_check(args: argparse.Namespace, out: TextIO | None = None) -> int:
             "ok": result.ok and not failed,
             "diagnostics": [d.to_json() for d in result.diagnostics],
             "checks": checks,
+            **extra,
         }
         out.write(json.dumps(obj, indent=2) + "\n")
     else:

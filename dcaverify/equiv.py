@@ -9,13 +9,17 @@ Each operand is one of:
   (the default), ``--may-terminate``, ``--forever`` and ``--may-fail``.
 
 Labels of instances are compared by their path below the root (``main.a`` is written
-``a``), so two terms over the same names compare naturally; the root's own
-``start(main)``/``done(main)``/``fail(main)`` stay as they are. The default equivalence
+``a``), so two terms over the same names compare naturally; the root itself is called
+``main`` in every operand (``start(main)``, ``done(main)``), whatever its name in a
+``.dca`` spec (its first root is used). The default equivalence
 is branching bisimulation (τ-steps aside, branching kept); ``--equivalence strong`` or
 ``divbranching`` (which also keeps divergence, i.e. non-termination) choose another.
 
 Exit status: 0 equivalent, 1 not equivalent (a distinguishing trace is printed), 2 bad
 input (located errors, no traceback).
+
+``dca minimise X [-o OUT.aut]`` (:func:`minimise_main`) takes the same operands and the
+same options and writes the quotient modulo the equivalence as an ``.aut`` file.
 """
 
 from __future__ import annotations
@@ -29,15 +33,15 @@ from dataclasses import dataclass
 from typing import TextIO
 
 from dcaverify.bisim.generic import GenericLts, from_lts
-from dcaverify.formats import AutError, read_aut
-from dcaverify.minimise import Equivalence, EquivResult, equivalent
+from dcaverify.formats import AutError, read_aut, write_aut
+from dcaverify.minimise import Equivalence, EquivResult, equivalent, minimise
 from semantics.diagnostics import Diagnostic, render
 from semantics.explore import explore
 from semantics.frontend import FrontendResult, load_file, load_text
 from semantics.parse import parse_term
 from semantics.syntax import BinOp, Ref, Term
 
-__all__ = ["Behaviours", "InputError", "equiv_main", "load_operand", "term_spec"]
+__all__ = ["Behaviours", "InputError", "equiv_main", "load_operand", "minimise_main", "term_spec"]
 
 ROOT = "main"
 
@@ -110,10 +114,17 @@ def _render_all(diags: Sequence[Diagnostic], result: FrontendResult | None, text
     return "\n".join(render(d, source) for d in diags if d.is_error)
 
 
-def _strip_root(label: str) -> str:
+def _strip_root(label: str, root: str = ROOT) -> str:
+    """``kind(root.x.y)`` -> ``kind(x.y)``; ``kind(root)`` -> ``kind(main)`` (every operand's
+    root is called ``main``, so that roots of different names compare)."""
     kind, paren, rest = label.partition("(")
-    if paren and rest.startswith(ROOT + "."):
-        return f"{kind}({rest[len(ROOT) + 1 :]}"
+    if not paren:
+        return label
+    path = rest[:-1]
+    if path == root:
+        return f"{kind}({ROOT})"
+    if path.startswith(root + "."):
+        return f"{kind}({path[len(root) + 1 :]})"
     return label
 
 
@@ -134,7 +145,8 @@ def load_operand(operand: str, tag: str, behaviours: Behaviours, max_states: int
         result = load_file(operand)
         if result.model is None:
             raise InputError(_render_all(result.diagnostics, result))
-        return _explored(result, operand, max_states).relabel(_strip_root)
+        root = result.model.roots[0]
+        return _explored(result, operand, max_states).relabel(lambda label: _strip_root(label, root))
     return _inline(operand, tag, behaviours, max_states)
 
 
@@ -174,14 +186,24 @@ def _name_list(value: str) -> frozenset[str]:
     return frozenset(n.strip() for n in value.split(",") if n.strip())
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="dca equiv",
-        description="Compare two behaviours (.aut files, .dca specs, or inline terms) modulo bisimulation.",
-        epilog='example: dca equiv "a, b" "b, a" --may-fail a',
-    )
-    p.add_argument("a", metavar="A", help='an .aut file, a .dca spec, or a term such as "a ; b"')
-    p.add_argument("b", metavar="B", help="the same, for the other side")
+def _parser(minimising: bool = False) -> argparse.ArgumentParser:
+    what = 'an .aut file, a .dca spec, or a term such as "a ; b"'
+    if minimising:
+        p = argparse.ArgumentParser(
+            prog="dca minimise",
+            description="Minimise a behaviour (.aut file, .dca spec, or inline term) modulo bisimulation.",
+            epilog="example: dca minimise door.dca -o door.min.aut",
+        )
+        p.add_argument("a", metavar="X", help=what)
+        p.add_argument("-o", "--output", metavar="FILE", help="write the .aut here (default: stdout)")
+    else:
+        p = argparse.ArgumentParser(
+            prog="dca equiv",
+            description="Compare two behaviours (.aut, .dca, or inline terms) modulo bisimulation.",
+            epilog='example: dca equiv "a, b" "b, a" --may-fail a',
+        )
+        p.add_argument("a", metavar="A", help=what)
+        p.add_argument("b", metavar="B", help="the same, for the other side")
     p.add_argument(
         "--equivalence",
         "-e",
@@ -280,6 +302,40 @@ def equiv_main(argv: list[str] | None = None, out: TextIO | None = None, err: Te
     result = equivalent(lts_a, lts_b, equivalence, names=("A", "B"))
     report(result, args.a, args.b, out)
     return 0 if result.equivalent else 1
+
+
+def minimise_main(argv: list[str] | None = None, out: TextIO | None = None, err: TextIO | None = None) -> int:
+    """The ``dca minimise`` command: 0 written, 2 bad input."""
+    out = out or sys.stdout
+    err = err or sys.stderr
+    try:
+        args = _parser(minimising=True).parse_args(argv)
+    except SystemExit as e:
+        return int(e.code) if isinstance(e.code, int) else 2
+    try:
+        equivalence = Equivalence.parse(args.equivalence)
+        if args.max_states < 1:
+            raise InputError("error: --max-states must be at least 1")
+        behaviours = _behaviours(args)
+        _check_names(behaviours, [args.a])
+        lts = load_operand(args.a, "X", behaviours, args.max_states)
+    except ValueError as e:
+        print(f"error: {e}", file=err)
+        return 2
+    except InputError as e:
+        print(str(e), file=err)
+        return 2
+    text = write_aut(minimise(lts, equivalence))
+    if args.output:
+        try:
+            with open(args.output, "w", encoding="utf-8") as f:
+                f.write(text)
+        except OSError as e:
+            print(f"{args.output}: error: cannot write: {e}", file=err)
+            return 2
+    else:
+        out.write(text)
+    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -16,7 +16,7 @@ import enum
 from dataclasses import dataclass
 
 from dcaverify.bisim.branching import BranchingRefiner
-from dcaverify.bisim.explain import FormulaBuilder, has_trace, trace_difference
+from dcaverify.bisim.explain import FormulaBuilder, has_trace, trace_search
 from dcaverify.bisim.formula import Checker, Formula, distinguishes, leading_trace, show, simplify
 from dcaverify.bisim.generic import TAU, GenericLts, disjoint_union, from_lts
 from dcaverify.bisim.refine import refine, refine_incremental
@@ -144,7 +144,7 @@ def equivalent(
         return EquivResult(True, equivalence)
 
     weak = equivalence.weak
-    tw = trace_difference(a, b, weak)
+    tw, complete = trace_search(a, b, weak, 20000)
     if tw is not None:
         lts_yes, lts_no = (a, b) if tw.side == 0 else (b, a)
         # Re-check the claim on both sides: the can-side has the trace, the other not.
@@ -165,11 +165,12 @@ def equivalent(
     if not distinguishes(f, ca, cb):  # pragma: no cover - would be a bug in the construction
         raise AssertionError("internal error: the distinguishing formula does not distinguish")
     f = simplify(f, lambda g: distinguishes(g, ca, cb))
-    explanation = (
-        f"both have the same traces, but {names[0]} satisfies {show(f)} and {names[1]} does not "
-        f"(<<x>>φ: can do x, after internal steps, and reach φ; <<diverge>>: can run internally for ever)"
+    same = "both have the same traces, but " if complete else ""
+    legend = (
+        "<<x>>φ: can do x, after internal steps, and reach φ; (ψ)<<x>>φ: the same, passing only "
+        "through states satisfying ψ; <<diverge>>: can run internally for ever"
         if weak
-        else f"both have the same traces, but {names[0]} satisfies {show(f)} and {names[1]} does not "
-        f"(<x>φ: can do x and reach φ)"
+        else "<x>φ: can do x and reach φ"
     )
+    explanation = f"{same}{names[0]} satisfies {show(f)} and {names[1]} does not ({legend})"
     return EquivResult(False, equivalence, leading_trace(f), explanation, f, 0)

@@ -19,11 +19,13 @@ The translation compiles ``shared/dca-language.md`` §4 into one Promela process
 * **Run to completion.** The main ``do`` loop offers each controller event of §4.3 (the
   controller runs; its termination clause allows ``done`` and every input it ``needs``
   is fed, §4.4; ``may fail`` allows ``fail``) and the first reaction. One ``atomic``
-  block picks an enabled event and then runs, in one ``d_step``, the complete §4.2
-  reaction: the leaves the event ends are marked dirty up to the root and ``react`` walks
-  the dirty part from the root until nothing is pending (one rule per operator, aborts
-  as post-order ``stop`` s). SPIN stores no state inside an atomic block, so each
-  controller event with its whole reaction is one SPIN transition.
+  block picks an enabled event and then runs the complete §4.2 reaction in one
+  ``d_step`` (in several inside the same block when it has more branches than SPIN
+  allows in one, :data:`MAX_BRANCHES`): the leaves the event ends are marked dirty up
+  to the root and ``react`` walks the dirty part from the root until nothing is pending
+  (one rule per operator, aborts as post-order ``stop`` s). SPIN stores no state inside
+  an atomic block, so each controller event with its whole reaction is one SPIN
+  transition.
 * **Deadlock = invalid end state.** The loop head carries an ``end`` label, so a stable
   configuration with no enabled event is a *valid* end state: the root has ended, or
   no running controller waits on an unfed input (only ``runs forever`` controllers are
@@ -41,8 +43,10 @@ Points that §4 leaves open are decided as :mod:`semantics.rules` decides them:
 is bound to it (a group's term is not restarted), and every event of the process
 (``done``, ``fail``, ``stop``) ends every leaf bound to it; ``P # Q`` whose two sides end
 in one reaction is won by ``P``. A ``P :; Q`` whose sides both end as soon as they start
-reacts for ever: :func:`export` rejects it, and a reaction that still loops more than a
-bound trips an ``assert`` (SPIN reports an assertion violation, not a hang).
+reacts for ever (:mod:`semantics.rules` makes it a cycle of non-stable states): the
+export says so in a comment and in :attr:`PromelaExport.divergent`, and the reaction
+trips an ``assert`` after a bound on restarts (SPIN reports an assertion violation, not
+a hang).
 """
 
 from __future__ import annotations
@@ -64,7 +68,7 @@ _STATUS = {OK: "OK", KO: "KO", RUN: "RUN", IDLE: "0"}
 
 
 class PromelaError(ValueError):
-    """The model cannot be translated (an unknown root, a reaction that never ends)."""
+    """The model cannot be translated (an unknown root)."""
 
 
 # ------------------------------------------------------------ static structure
@@ -118,6 +122,7 @@ class _Layout:
                         nxt.append(n.instance)
             todo = nxt
         self.instant: dict[int, bool] = {}
+        self.divergent: list[str] = []
         for g in reversed(list(self.term_root)):  # children's regions were laid out after parents'
             r = self.term_root[g]
             if r is not None:
@@ -186,9 +191,9 @@ class _Layout:
         else:
             p, q = (self._instant(c) for c in n.children)
             if n.op is Op.REC and p and q:
-                raise PromelaError(
+                self.divergent.append(
                     f"the `:;` at term position {n.pos} in {n.region} reacts for ever: both of its "
-                    "sides end as soon as they start (put a controller in one of them)"
+                    "sides end as soon as they start"
                 )
             out = (p or q) if n.op is Op.DIS else (p and q and n.op is not Op.REC)
         self.instant[n.id] = out
@@ -197,7 +202,7 @@ class _Layout:
 
 #: Branches (``::`` options) allowed in one ``d_step``: SPIN's ``MAXDSTEP`` bounds its jump
 #: labels (2048 in SPIN 6); a bigger reaction is split into several ``d_step`` s.
-MAX_BRANCHES = 400
+MAX_BRANCHES = 450
 
 
 def _branches(lines: list[str]) -> int:
@@ -462,7 +467,7 @@ class PromelaExport:
     ``n_nodes``: status variables (2 bits each); ``events``: the controller events the
     loop offers (``done(x)`` / ``fail(x)`` for every controller some term can start);
     ``can_deadlock``: whether the deadlock option exists at all (some controller that
-    blocks has a needed input)."""
+    blocks has a needed input); ``divergent``: the ``:;`` whose reaction never ends."""
 
     text: str
     root: str
@@ -470,6 +475,7 @@ class PromelaExport:
     events: tuple[str, ...]
     can_deadlock: bool
     may_terminate_blocks: bool
+    divergent: tuple[str, ...] = ()
 
 
 def export(model: Model, root: str | None = None, *, may_terminate_blocks: bool = True) -> PromelaExport:
@@ -481,7 +487,7 @@ def export(model: Model, root: str | None = None, *, may_terminate_blocks: bool 
     blocked controller is one whose type could end, :class:`semantics.lts.StateInfo`);
     with ``False`` it is non-termination, the literal reading of §4.6's "only ``runs
     forever`` or ``may terminate`` controllers are running, and none can end". Raises
-    :class:`PromelaError` for an unknown root or a reaction that never ends.
+    :class:`PromelaError` for an unknown root.
     """
     if root is None:
         if not model.roots:
@@ -505,6 +511,7 @@ def export(model: Model, root: str | None = None, *, may_terminate_blocks: bool 
         "#define RUN 1",
         "#define OK 2",
         "#define KO 3",
+        *[f"/* WARNING: {_comment(w)}; SPIN will report an assertion violation. */" for w in lay.divergent],
         f"#define LOOPS {4 * len(lay.nodes) + 8}  /* bound on :; restarts in one reaction */",
         "",
         "/* ---- configuration: one 2-bit status per node */",
@@ -630,6 +637,7 @@ def export(model: Model, root: str | None = None, *, may_terminate_blocks: bool 
         events=tuple(e[0] for e in events),
         can_deadlock=bool(blockers),
         may_terminate_blocks=may_terminate_blocks,
+        divergent=tuple(lay.divergent),
     )
 
 

@@ -42,7 +42,8 @@ class SpinResult:
 
     ``complete`` is False when the search was cut short (``stopped`` says why:
     ``"timeout"``, ``"memory"`` or ``"depth"``); the counts are then those reached so far.
-    ``trail``: the labels of the first error's trail (``spin -t`` replay), or None.
+    ``trail``: the labels of the first error's trail (``spin -t`` replay) when SPIN found an
+    invalid end state, else None.
     ``compile_s``: ``spin -a`` plus gcc; ``verify_s``: the wall time of ``./pan``;
     ``pan_s``: the time ``pan`` itself reports.
     """
@@ -235,8 +236,10 @@ def _run_in(
     errors = _int(r"errors: (\d+)", raw)
     invalid_end = re.search(r"^pan:\d+: invalid end state", raw, re.M) is not None
     trail: list[str] | None = None
-    if errors and want_trail:
-        trail = _replay(wd, spin, min(left(), 60.0))
+    if invalid_end and want_trail:
+        # (Only deadlock trails are replayed: a trail into a divergent reaction would make
+        # the simulator loop until its timeout.)
+        trail = _replay(wd, spin, min(left(), 30.0))
     pan_s = 0.0
     m = re.search(r"pan: elapsed time ([\d.e+-]+) seconds", raw)
     if m:

@@ -85,6 +85,12 @@ class Executer:
         self._spawn_thread = threading.Thread(target=self._spawner, daemon=True)
         self._spawn_thread.start()
         self.session = zenoh.open(cfg.router_config(host))
+        if host != cfg.runner_host:  # the hub of the star: be connected before saying "ready"
+            deadline = time.monotonic() + 10.0
+            while not list(self.session.info.routers_zid()) and time.monotonic() < deadline:
+                time.sleep(0.02)
+            if not list(self.session.info.routers_zid()):
+                log.warning("executer %s: the router of %s is not reachable yet", host, cfg.runner_host)
         P = cfg.prefix
         self._q = self.session.declare_queryable(f"{P}/exec/{host}", self._on_query)
         self._token = self.session.liveliness().declare_token(f"{P}/executer/{host}")
@@ -262,7 +268,10 @@ class ExecuterClient:
         t = self.timeout if timeout is None else timeout
         replies = list(self.session.get(f"{self.cfg.prefix}/exec/{host}", payload=payload, timeout=t))
         if not replies:
-            raise ExecuterError(f"executer {host}: no answer within {t:g} s (is it running?)")
+            raise ExecuterError(
+                f"executer {host}: no answer (none is reachable, or it did not reply within {t:g} s; "
+                "is `dca executer` running there?)"
+            )
         r = replies[0]
         if r.ok is None:
             raise ExecuterError(

@@ -181,7 +181,11 @@ def node_main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.write("dca-node-stats " + json.dumps(stats) + "\n")
         sys.stderr.flush()
         # Leaving the network can block while a link to a partitioned host times out: bound it.
-        closer = threading.Thread(target=lambda: (transport.close(), session.close()), daemon=True)
+        def leave() -> None:
+            transport.close()
+            session.close()
+
+        closer = threading.Thread(target=leave, daemon=True)
         closer.start()
         closer.join(timeout=2.0)
     return code

@@ -28,14 +28,14 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
+from typing import Protocol, TextIO
 
 import zenoh
 
 from dcagen.dist.deploy import DeployConfig, DeployError, load_deploy
 from dcagen.dist.node import build_deployment, controller_table, open_checked
 from dcagen.dist.zenoh_transport import ZenohTransport
-from dcagen.runtime import Deployment, RunResult, RunStatus, Runtime, TraceEvent, WallClock
+from dcagen.runtime import Deployment, RunResult, RunStatus, Runtime, TraceEvent, WallClock, format_event
 
 
 @dataclass(frozen=True)
@@ -192,7 +192,8 @@ def run_distributed(
 ) -> DistResult:
     """Run ``spec`` over the hosts of ``deploy`` (see the module docs).
 
-    ``on_started(transport)`` is called once the run signal was given (tests inject faults)."""
+    ``until`` is in seconds from the run signal (phase two). ``on_started(transport)`` is
+    called once the run signal was given (tests inject faults)."""
     cfg = load_deploy(deploy)
     dep = build_deployment(spec, root)
     classes = controller_table(controllers, dep)
@@ -236,7 +237,8 @@ def run_distributed(
             if on_started is not None:
                 hook = on_started
                 clock.post(lambda: hook(transport))
-            result = rt.run(until=until)
+            # ``until`` counts from the run signal, not from the start of the processes.
+            result = rt.run(until=None if until is None else clock.now() + until)
         time.sleep(trace_grace)  # the last trace samples of other nodes are in flight
     finally:
         transport.request_shutdown()
@@ -284,9 +286,48 @@ __all__ = [
     "NodeCommand",
     "NodePlan",
     "plan_nodes",
+    "run_deployed",
     "run_distributed",
     "run_distributed_cli",
 ]
+
+
+def run_deployed(
+    spec: str,
+    deploy: str,
+    controllers: str,
+    *,
+    root: str | None = None,
+    until: float | None = None,
+    trace: str | None = None,
+    quiet: bool = False,
+    out: TextIO | None = None,
+    err: TextIO | None = None,
+) -> int:
+    """``dca run SPEC --deploy FILE``, for the CLI: prints the merged trace (unless
+    ``quiet``), writes it as JSON lines to ``trace``, and returns ``dca run``'s exit code:
+    0 the root ended done, 1 it failed (or the start-up failed), 2 bad input (deployment
+    file, spec, controllers, an executer that refuses or is not there), 3 it did not end."""
+    from dcagen.dist.executer import ExecuterError
+
+    out = out if out is not None else sys.stdout
+    err = err if err is not None else sys.stderr
+    try:
+        res = run_distributed_cli(spec, deploy, controllers, root=root, until=until)
+    except (DeployError, ExecuterError, ConnectionError, LookupError, ValueError) as e:
+        err.write(f"dca run --deploy {deploy}: {e}\n")
+        return 2
+    if not quiet:
+        for ev in res.trace:
+            out.write(format_event(ev) + "\n")
+    if trace:
+        with open(trace, "w", encoding="utf-8") as fh:
+            for ev in res.trace:
+                fh.write(ev.to_json() + "\n")
+    r = res.result
+    why = f": {r.reason}" if r.reason else ""
+    err.write(f"{res.trace[0].instance if res.trace else 'root'}: {r.status.value}{why}\n")
+    return r.exit_code if r.status is not RunStatus.HALTED else 3
 
 
 def main(argv: Sequence[str] | None = None) -> int:

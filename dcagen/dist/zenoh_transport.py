@@ -43,6 +43,7 @@ runs the clock, as in the embedded run.
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import queue
@@ -597,9 +598,18 @@ class ZenohTransport(Transport):
             self._fail_child(path, self._started[path], reason)
         for mine in self._endpoints:
             if mine and self.parents.get(mine) == path and not self.orphaned:
-                self.orphaned = f"the supervisor {path} of {mine} is gone"
-                log.warning("%s: %s", self.node, self.orphaned)
-                self.clock.halt()
+                why = f"the supervisor {path} of {mine} is gone"
+                # At the end of a run the parent may exit (on shutdown) before the shutdown
+                # reaches this node by another route: give it a moment to arrive.
+                self.clock.call_later(0.2, functools.partial(self._orphan, why))
+                return
+
+    def _orphan(self, why: str) -> None:
+        if self.shutdown_requested or self.orphaned:
+            return
+        self.orphaned = why
+        log.warning("%s: %s", self.node, why)
+        self.clock.halt()
 
     def check_parents(self, *, since: float, grace: float) -> None:
         """Orphan this node if a local endpoint's parent has not been seen ``grace`` seconds
@@ -612,9 +622,7 @@ class ZenohTransport(Transport):
         for mine in self._endpoints:
             parent = self.parents.get(mine)
             if mine and parent is not None and parent not in alive:
-                self.orphaned = f"the supervisor {parent or 'runner'} of {mine} never appeared"
-                log.warning("%s: %s", self.node, self.orphaned)
-                self.clock.halt()
+                self._orphan(f"the supervisor {parent or 'runner'} of {mine} never appeared")
                 return
 
     def _fail_child(self, path: str, activation: int, reason: str) -> None:

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
-from dcaverify.bisim.formula import TRUE, BDia, Conj, Dia, Div, Formula, Neg, conj
+from dcaverify.bisim.formula import TRUE, BDia, Dia, Div, Formula, Neg, conj
 from dcaverify.bisim.generic import TAU, GenericLts
 from dcaverify.bisim.refine import SigEntry, Signature
 
@@ -76,7 +76,23 @@ class _Runs:
 def trace_difference(a: GenericLts, b: GenericLts, weak: bool, max_pairs: int = 20000) -> TraceWitness | None:
     """A shortest trace that one LTS has and the other has not (visible labels only when
     ``weak``), or ``None`` when their trace sets agree (or ``max_pairs`` subset pairs were
-    explored without finding one)."""
+    explored without finding one: see :func:`traces_agree`)."""
+    return trace_search(a, b, weak, max_pairs)[0]
+
+
+def traces_agree(a: GenericLts, b: GenericLts, weak: bool, max_pairs: int = 20000) -> bool | None:
+    """Whether the trace sets agree; ``None`` when ``max_pairs`` did not suffice to decide."""
+    witness, complete = trace_search(a, b, weak, max_pairs)
+    if witness is not None:
+        return False
+    return True if complete else None
+
+
+def trace_search(
+    a: GenericLts, b: GenericLts, weak: bool, max_pairs: int = 20000
+) -> tuple[TraceWitness | None, bool]:
+    """:func:`trace_difference`, and whether the search was complete (explored every
+    reachable pair of state sets)."""
     ra, rb = _Runs(a, weak), _Runs(b, weak)
     start = (ra.start(), rb.start())
     parent: dict[_Pair, tuple[_Pair, str] | None] = {start: None}
@@ -97,12 +113,12 @@ def trace_difference(a: GenericLts, b: GenericLts, weak: bool, max_pairs: int = 
         for label in sorted(ra.labels(sa) | rb.labels(sb)):
             na, nb = ra.step(sa, label), rb.step(sb, label)
             if bool(na) != bool(nb):
-                return TraceWitness(tuple([*path_to(node), label]), 0 if na else 1)
+                return TraceWitness(tuple([*path_to(node), label]), 0 if na else 1), True
             nxt = (na, nb)
             if nxt not in parent:
                 parent[nxt] = (node, label)
                 queue.append(nxt)
-    return None
+    return None, not queue
 
 
 def has_trace(lts: GenericLts, trace: Sequence[str], weak: bool) -> bool:
@@ -198,4 +214,11 @@ def _entry_key(e: SigEntry) -> tuple[int, str, int]:
     return (rank, label or "", block)
 
 
-__all__ = ["Conj", "FormulaBuilder", "TraceWitness", "has_trace", "trace_difference"]
+__all__ = [
+    "FormulaBuilder",
+    "TraceWitness",
+    "has_trace",
+    "trace_difference",
+    "trace_search",
+    "traces_agree",
+]

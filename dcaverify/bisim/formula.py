@@ -262,17 +262,16 @@ def _atom(f: Formula) -> str:
 
 
 def leading_trace(f: Formula) -> list[str]:
-    """The labels of the first chain of diamonds in ``f``: the run it talks about."""
+    """The labels of the first chain of diamonds in ``f`` that the satisfying side can
+    actually do (it stops at a negation): the run the formula talks about."""
     out: list[str] = []
     g: Formula | None = f
     while g is not None:
         if isinstance(g, Dia | BDia):
             out.append(g.label)
             g = g.post
-        elif isinstance(g, Neg):
-            g = g.f
         elif isinstance(g, Conj):
-            g = next((h for h in g.fs if isinstance(h, Dia | BDia | Neg | Conj)), None)
+            g = next((h for h in g.fs if isinstance(h, Dia | BDia | Conj)), None)
         else:
             g = None
     return out

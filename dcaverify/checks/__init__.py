@@ -14,11 +14,13 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from semantics.model import Model
 
-__all__ = ["add_arguments", "last_report", "render_checks", "run_checks"]
+__all__ = ["add_arguments", "json_extra", "last_report", "model_diagnostics", "render_checks", "run_checks"]
 
 # The report of the latest run per model, so that `render_checks` prints the witnesses with
 # their source lines (the JSON entries do not carry the steps). Explicit mutable state.
@@ -66,6 +68,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "preemption, concurrent-use, resource-conflict, dead-code, property",
     )
     parser.add_argument("--progress", action="store_true", help="show exploration progress on stderr")
+    exports = parser.add_argument_group(
+        "exports (with several roots, FILE gets the root's name before its suffix)"
+    )
+    exports.add_argument("--aut", metavar="FILE", help="write the LTS in Aldebaran .aut format")
+    exports.add_argument("--dot", metavar="FILE", help="write the LTS as a Graphviz graph")
+    exports.add_argument(
+        "--json-lts", metavar="FILE", help="write the LTS as JSON (states, labels, positions)"
+    )
+    exports.add_argument("--promela", metavar="FILE", help="write a Promela model of the spec (for SPIN)")
 
 
 def _only(args: argparse.Namespace) -> set[Any] | None:
@@ -94,8 +105,59 @@ def run_checks(model: Model, args: argparse.Namespace) -> list[dict[str, Any]]:
     )
     _LAST.clear()
     _LAST[id(model)] = report
+    _write_exports(model, report, args)
     checks: list[dict[str, Any]] = report_json(report)["checks"]  # type: ignore[assignment]
     return checks
+
+
+def _export_path(path: str, root: str, several: bool) -> Path:
+    p = Path(path)
+    return p.with_name(f"{p.stem}.{root}{p.suffix}") if several else p
+
+
+def _write_exports(model: Model, report: Any, args: argparse.Namespace) -> None:
+    """Write the ``--aut/--dot/--json-lts/--promela`` files of every root.
+    Raises ``ValueError`` naming the file when one cannot be written."""
+    from dcaverify.formats import write_aut, write_dot, write_json_lts
+    from dcaverify.promela import to_promela
+
+    writers: dict[str, Callable[[str], str]] = {
+        "aut": lambda root: write_aut(report.ltss[root]),
+        "dot": lambda root: write_dot(report.ltss[root], model),
+        "json_lts": lambda root: write_json_lts(report.ltss[root], model),
+        "promela": lambda root: to_promela(model, root),
+    }
+    several = len(model.roots) > 1
+    for key, write in writers.items():
+        target = getattr(args, key, None)
+        if not target:
+            continue
+        for root in model.roots:
+            if key != "promela" and root not in report.ltss:
+                continue
+            path = _export_path(target, root, several)
+            try:
+                path.write_text(write(root), encoding="utf-8")
+            except OSError as e:
+                raise ValueError(f"cannot write {path}: {e.strerror or e}; choose a writable path") from None
+
+
+def json_extra(model: Model) -> dict[str, Any]:
+    """Top-level keys that ``dca-check --json`` adds beside ``"checks"`` (``"lts"``)."""
+    from dcaverify.report import report_json
+
+    report = last_report(model)
+    if report is None:
+        return {}
+    return {"lts": report_json(report)["lts"]}
+
+
+def model_diagnostics(model: Model) -> list[Any]:
+    """Diagnostics the verifier finds in an elaborated model before exploring it
+    (property formulas that do not parse, or name no instance)."""
+    from dcaverify.checks.properties import formula_diagnostics
+
+    return list(formula_diagnostics(model))
 
 
 def last_report(model: Model) -> Any:

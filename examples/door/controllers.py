@@ -125,9 +125,9 @@ class RedundancyResolution(WorldController):
             self.last_cmd = VelocityCommand()
             return
         t = self.tuning
-        twist = np.r_[_sat(cmd.twist[:3], t.twist_lin_max), _sat(cmd.twist[3:], t.twist_ang_max)]
+        twist = np.concatenate((_sat(cmd.twist[:3], t.twist_lin_max), _sat(cmd.twist[3:], t.twist_ang_max)))
         self.last_cmd = cmd
-        qd = self.qp.solve(np.r_[base, arm], twist, cmd.posture)
+        qd = self.qp.solve(np.concatenate((base, arm)), twist, cmd.posture)
         self.BaseVel.write(qd[:3])
         self.ArmVel.write(qd[3:])
 
@@ -475,7 +475,7 @@ class GripperControl(WorldController):
     def run(self) -> None:
         mode = self.params.get("mode", "").strip('"')
         if mode not in ("open", "close"):
-            self.fail(f"GripperControl: mode must be \"open\" or \"close\", got {mode!r}")
+            self.fail(f'GripperControl: mode must be "open" or "close", got {mode!r}')
             return
         self.mode = mode
         self.t0 = self.now()
@@ -512,7 +512,7 @@ class CompliantCtrl(WorldController):
 
 
 def _tool_pose_from(world: World, joints: FloatArray, pose: FloatArray) -> pin.SE3:
-    return world.kin.fk(np.r_[pose, joints], "tcp")
+    return world.kin.fk(np.concatenate((pose, joints)), "tcp")
 
 
 class ModelBasedCtrl(WorldController):
@@ -534,8 +534,9 @@ class ModelBasedCtrl(WorldController):
             return
         tool = _tool_pose_from(self.world, j, p)
         if self.model is None:
-            self.model = DoorModel.from_grasp(tool.translation, tool.rotation,
-                                              np.array([GRIP_TO_SPINDLE, 0.0, 0.0]))
+            self.model = DoorModel.from_grasp(
+                tool.translation, tool.rotation, np.array([GRIP_TO_SPINDLE, 0.0, 0.0])
+            )
             self.r_start = tool.rotation.copy()
         m = self.model
         m.observe(tool.translation)
@@ -568,7 +569,7 @@ class ConfigCtrl(WorldController):
             return
         pref = np.zeros(9)
         pref[3:] = self.tuning.posture_gain * (np.asarray(HOME_ARM_Q) - j)
-        pref[3 + 3:] = 0.0  # the wrist follows the task (the press, the door's turn)
+        pref[3 + 3 :] = 0.0  # the wrist follows the task (the press, the door's turn)
         self.Vel.write(VelocityCommand(posture=pref))
 
 
@@ -592,13 +593,30 @@ class AddVelocity(WorldController):
 
 # ====================================================================== the table
 ALL_TYPES: tuple[type[WorldController], ...] = (
-    RedundancyResolution, XR4000Ctrl, Puma560Ctrl, ForceTorque, LaserSensor, XR4000Odometry,
-    Puma560Joints, ForceThreshold, ForceLimit, DistanceThreshold, VisualServoing, LinearTrajectory,
-    PressHandle, GripperControl, CompliantCtrl, ModelBasedCtrl, ConfigCtrl, AddVelocity,
+    RedundancyResolution,
+    XR4000Ctrl,
+    Puma560Ctrl,
+    ForceTorque,
+    LaserSensor,
+    XR4000Odometry,
+    Puma560Joints,
+    ForceThreshold,
+    ForceLimit,
+    DistanceThreshold,
+    VisualServoing,
+    LinearTrajectory,
+    PressHandle,
+    GripperControl,
+    CompliantCtrl,
+    ModelBasedCtrl,
+    ConfigCtrl,
+    AddVelocity,
 )
 
 
-def controller_table(world: World, tuning: Tuning = TUNING) -> Mapping[str, Callable[[InstanceDecl], Controller]]:
+def controller_table(
+    world: World, tuning: Tuning = TUNING
+) -> Mapping[str, Callable[[InstanceDecl], Controller]]:
     """Spec type name -> factory ``f(instance) -> Controller`` bound to ``world``."""
 
     def factory(cls: type[WorldController]) -> Callable[[InstanceDecl], Controller]:

@@ -27,9 +27,9 @@ import numpy as np
 import numpy.typing as npt
 
 from dcagen.build import deployment_of
-from dcagen.runtime import Deployment, Runtime, RunStatus, SimClock, TraceEvent
+from dcagen.runtime import Deployment, RunStatus, Runtime, SimClock, TraceEvent
 from dcagen.runtime.controller import LifeCycle
-from examples.door.controllers import RedundancyResolution, Tuning, TUNING, controller_table
+from examples.door.controllers import FAST, TUNING, RedundancyResolution, Tuning, controller_table
 from examples.door.task import RUNNABLE_SPEC, DoorTask
 from examples.door.world import Recorder, World
 from semantics.frontend import load_file
@@ -65,6 +65,7 @@ class EpisodeResult:
     time_to_open: float | None  #: simulated s until the success angle; None if never
     sim_time: float
     wall_time: float
+    cpu_time: float  #: process CPU seconds (robust to other load on the machine)
     trace: tuple[TraceEvent, ...]
     recorder: Recorder
     peak_force: float  #: N, |F| at the wrist, sampled at 500 Hz after the first 0.5 s
@@ -126,10 +127,12 @@ class DoorLoop:
         frame_stride = None if self.frame_every is None else max(1, round(self.frame_every / self.physics_dt))
         frames: list[npt.NDArray[np.uint8]] = []
         tick_times: list[float] = []
+        tick_stride = max(1, round(FAST / self.physics_dt))
         ready = rt.init()
         if not ready.ok:
             raise RuntimeError(f"init failed: {ready.reason}")
         t_wall = time.perf_counter()
+        t_cpu = time.process_time()
         rt.start()
         ended_by = "time limit"
         time_to_open: float | None = None
@@ -138,14 +141,14 @@ class DoorLoop:
         for i in range(steps):
             t = i * self.physics_dt
             t0 = time.perf_counter()
-            calls_before = rt.transport.messages + rt.transport.data_messages
             self.clock.run(until=t + 0.5 * self.physics_dt, stop=lambda: rt.ended)
-            if rt.transport.messages + rt.transport.data_messages != calls_before:
+            if i % tick_stride == 0:  # a control tick: every 500 Hz calc ran just now
                 tick_times.append(time.perf_counter() - t0)
             if rt.ended:
-                res = rt._result
-                status = res.status.value if res is not None else RunStatus.HALTED.value
-                reason = res.reason if res is not None else ""
+                root = self.deployment.root
+                end = next((e for e in reversed(rt.recorder.events) if e.instance == root), None)
+                status = end.kind.value if end is not None else RunStatus.HALTED.value
+                reason = end.reason if end is not None else ""
                 ended_by = f"root ended: {status}" + (f": {reason}" if reason else "")
                 break
             mujoco.mj_step(w.model, w.data)
@@ -172,6 +175,7 @@ class DoorLoop:
                 ended_by = "success"
                 break
         wall = time.perf_counter() - t_wall
+        cpu = time.process_time() - t_cpu
         before = {p for p, c in rt.controllers.items() if c.state is LifeCycle.RUNNING}
         rt.shutdown()
         after = [p for p, c in rt.controllers.items() if c.state is LifeCycle.RUNNING]
@@ -188,6 +192,7 @@ class DoorLoop:
             time_to_open=time_to_open,
             sim_time=float(w.data.time),
             wall_time=wall,
+            cpu_time=cpu,
             trace=tuple(rt.recorder.events),
             recorder=rec,
             peak_force=peak,

@@ -42,7 +42,12 @@ class HandleDetection:
 
     @property
     def touches_border(self) -> bool:
-        return self.u_min == 0 or self.v_min == 0 or self.u_max == self.width - 1 or self.v_max == self.height - 1
+        return (
+            self.u_min == 0
+            or self.v_min == 0
+            or self.u_max == self.width - 1
+            or self.v_max == self.height - 1
+        )
 
 
 def handle_mask(image: ImageArray) -> npt.NDArray[np.bool_]:
@@ -62,8 +67,15 @@ def detect_handle(image: ImageArray, min_pixels: int = MIN_PIXELS) -> HandleDete
         return None
     h, w = mask.shape
     return HandleDetection(
-        float(us.mean()), float(vs.mean()), int(us.size),
-        int(us.min()), int(us.max()), int(vs.min()), int(vs.max()), w, h,
+        float(us.mean()),
+        float(vs.mean()),
+        int(us.size),
+        int(us.min()),
+        int(us.max()),
+        int(vs.min()),
+        int(vs.max()),
+        w,
+        h,
     )
 
 

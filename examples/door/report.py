@@ -39,7 +39,9 @@ PHASES: tuple[tuple[str, str], ...] = (
 TASK_GROUP = "main.dooropensyst"
 
 
-def lifetimes(trace: tuple[TraceEvent, ...] | list[TraceEvent], end_time: float) -> list[tuple[str, float, float, str]]:
+def lifetimes(
+    trace: tuple[TraceEvent, ...] | list[TraceEvent], end_time: float
+) -> list[tuple[str, float, float, str]]:
     """Every activation of every instance: (path, start, end, how it ended:
     ``done``/``fail``/``stop``/``running``)."""
     open_: dict[str, float] = {}
@@ -63,7 +65,12 @@ def phase_durations(trace: tuple[TraceEvent, ...], end_time: float) -> dict[str,
         life = lives.get(f"{TASK_GROUP}.{inst}")
         if life is not None:
             t0, t1, how = life
-            out[label] = {"start": round(t0, 4), "end": round(t1, 4), "duration": round(t1 - t0, 4), "ended": how}
+            out[label] = {
+                "start": round(t0, 4),
+                "end": round(t1, 4),
+                "duration": round(t1 - t0, 4),
+                "ended": how,
+            }
     return out
 
 
@@ -80,7 +87,9 @@ def episode_metrics(result: EpisodeResult, task: DoorTask) -> dict[str, Any]:
     press_done = times.get(f"done({TASK_GROUP}.presshandle)")
     pull_start = times.get(f"start({TASK_GROUP}.dooropen)")
     pressed_first = (
-        press_done is not None and pull_start is not None and press_done <= pull_start
+        press_done is not None
+        and pull_start is not None
+        and press_done <= pull_start
         and (handle_at_motion is None or handle_at_motion >= DOOR.latch_release_angle)
     )
     lives = lifetimes(result.trace, result.sim_time)
@@ -95,7 +104,9 @@ def episode_metrics(result: EpisodeResult, task: DoorTask) -> dict[str, Any]:
         "peak_wrist_force_n": round(result.peak_force, 2),
         "force_limit_n": task.force_limit,
         "handle_pressed_before_pull": bool(pressed_first),
-        "handle_max_angle_before_door_moved_rad": None if handle_at_motion is None else round(handle_at_motion, 4),
+        "handle_max_angle_before_door_moved_rad": None
+        if handle_at_motion is None
+        else round(handle_at_motion, 4),
         "phases": phase_durations(result.trace, result.sim_time),
         "sim_time_s": round(result.sim_time, 3),
         "wall_time_s": round(result.wall_time, 3),
@@ -113,8 +124,17 @@ def _phase_lines(ax: Any, trace: tuple[TraceEvent, ...]) -> None:
         for ev in trace:
             if ev.kind is EventKind.START and ev.instance == f"{TASK_GROUP}.{inst}":
                 ax.axvline(ev.time, color="0.5", lw=0.8, ls="--")
-                ax.text(ev.time, 1.0, " " + label, rotation=90, va="top", ha="left", fontsize=6,
-                        transform=ax.get_xaxis_transform(), color="0.3")
+                ax.text(
+                    ev.time,
+                    1.0,
+                    " " + label,
+                    rotation=90,
+                    va="top",
+                    ha="left",
+                    fontsize=6,
+                    transform=ax.get_xaxis_transform(),
+                    color="0.3",
+                )
 
 
 def plot_signals(result: EpisodeResult, task: DoorTask, path: Path) -> None:
@@ -174,8 +194,14 @@ def plot_timeline(result: EpisodeResult, path: Path) -> None:
     ax.invert_yaxis()
     ax.set_xlabel("simulated time (s)")
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in colours.values()]
-    ax.legend(handles, [f"ended: {k}" if k != "running" else "stopped at episode end" for k in colours],
-              fontsize=6, loc="lower right")
+    ax.legend(
+        handles,
+        [f"ended: {k}" if k != "running" else "stopped at episode end" for k in colours],
+        fontsize=6,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.08),
+        ncol=4,
+    )
     ax.set_title("process lifetimes (start to done / fail / stop)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -196,12 +222,19 @@ def write_report(result: EpisodeResult, task: DoorTask, out_dir: Path | str) -> 
     if result.frames:
         import imageio.v2 as imageio
 
-        imageio.mimsave(out / "episode.gif", result.frames, duration=0.15, loop=0)
+        frames: list[Any] = list(result.frames)
+        imageio.mimsave(out / "episode.gif", frames, duration=0.15, loop=0)
     return metrics
 
 
-def run_demo(out_dir: Path | str, seed: int = 0, *, spec: Path | str = RUNNABLE_SPEC,
-             jammed_latch: bool = False, gif: bool = True) -> dict[str, Any]:
+def run_demo(
+    out_dir: Path | str,
+    seed: int = 0,
+    *,
+    spec: Path | str = RUNNABLE_SPEC,
+    jammed_latch: bool = False,
+    gif: bool = True,
+) -> dict[str, Any]:
     """Run one randomised episode (``sample_scene(seed)``) from the spec and write its report."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     task = DoorTask.from_seed(seed, jammed_latch=jammed_latch)
@@ -220,10 +253,28 @@ def main() -> None:
     args = ap.parse_args()
     from examples.door.task import SAFE_SPEC
 
-    m = run_demo(args.out_dir, args.seed, spec=SAFE_SPEC if args.safe else RUNNABLE_SPEC,
-                 jammed_latch=args.jammed_latch)
-    print(json.dumps({k: m[k] for k in ("success", "ended_by", "door_angle_deg", "time_to_open_s",
-                                        "peak_wrist_force_n", "handle_pressed_before_pull")}, indent=2))
+    m = run_demo(
+        args.out_dir,
+        args.seed,
+        spec=SAFE_SPEC if args.safe else RUNNABLE_SPEC,
+        jammed_latch=args.jammed_latch,
+    )
+    print(
+        json.dumps(
+            {
+                k: m[k]
+                for k in (
+                    "success",
+                    "ended_by",
+                    "door_angle_deg",
+                    "time_to_open_s",
+                    "peak_wrist_force_n",
+                    "handle_pressed_before_pull",
+                )
+            },
+            indent=2,
+        )
+    )
     print(f"report: {args.out_dir}")
 
 

@@ -55,6 +55,7 @@ class World:
         self._renderer: CameraRenderer | None = None
         self._view: mujoco.Renderer | None = None
         self._view_cam: mujoco.MjvCamera | None = None
+        self._view_opt: mujoco.MjvOption | None = None
         self.recorder = Recorder()
         self._wrench = np.zeros(6)
         self._wrench_time = -1.0
@@ -102,13 +103,17 @@ class World:
     def render_view(self, size: tuple[int, int] = (200, 150)) -> npt.NDArray[np.uint8]:
         """A third-person view of robot and door (for the report's GIF, not for control)."""
         if self._view is None:
+            if self._renderer is None:  # it sets up the headless OpenGL platform first
+                self._renderer = CameraRenderer(self.model, *self.render_size)
             self._view = mujoco.Renderer(self.model, size[1], size[0])
             cam = mujoco.MjvCamera()
             cam.type = mujoco.mjtCamera.mjCAMERA_FREE
             cam.lookat[:] = (0.9, -0.1, 0.8)
-            cam.distance, cam.azimuth, cam.elevation = 3.6, -135.0, -22.0
+            cam.distance, cam.azimuth, cam.elevation = 3.4, 35.0, -20.0
             self._view_cam = cam
-        self._view.update_scene(self.data, camera=self._view_cam)
+            self._view_opt = mujoco.MjvOption()
+            self._view_opt.flags[mujoco.mjtVisFlag.mjVIS_RANGEFINDER] = 0
+        self._view.update_scene(self.data, camera=self._view_cam, scene_option=self._view_opt)
         return np.array(self._view.render())
 
     def camera_matrix(self, camera: str = "wrist_cam") -> FloatArray:

@@ -91,6 +91,7 @@ def test_run_across_three_executers(cluster: Cluster) -> None:
 def test_unauthenticated_forged_replayed_and_stale_requests_are_refused(cluster: Cluster) -> None:
     client = ExecuterClient(cluster.cfg)
     try:
+        client.wait_executers(["hostB"])
         good = sign_request(bytes.fromhex(KEY), "ping", {})
         assert client.send_raw("hostB", good)["ok"] is True
         cases = {
@@ -275,3 +276,30 @@ def test_zenoh_password_is_checked_and_a_wrong_one_is_reported(tmp_path: Path) -
                 open_checked(bad, f"wrong password ({mode})", timeout=1.0)
     finally:
         router.close()
+
+
+def test_run_deployed_prints_the_trace_and_returns_the_exit_code(cluster: Cluster, tmp_path: Path) -> None:
+    import io
+
+    from dcagen.dist.run import run_deployed
+
+    out, err = io.StringIO(), io.StringIO()
+    trace = tmp_path / "trace.jsonl"
+    code = run_deployed(
+        CHAIN, str(cluster.deploy), CONTROLLERS, until=30.0, trace=str(trace), out=out, err=err
+    )
+    assert code == 0, err.getvalue()
+    assert [ln.split()[1] for ln in out.getvalue().splitlines()] == embedded_labels()
+    assert [json.loads(ln)["label"] for ln in trace.read_text().splitlines()] == embedded_labels()
+
+
+def test_run_deployed_without_executers_is_bad_input(tmp_path: Path) -> None:
+    import io
+
+    from dcagen.dist.run import run_deployed
+
+    deploy = loopback_deploy(tmp_path, key=KEY)
+    err = io.StringIO()
+    code = run_deployed(CHAIN, str(deploy), CONTROLLERS, until=5.0, err=err, out=io.StringIO())
+    assert code == 2
+    assert "cannot connect" in err.getvalue() and "router is down" in err.getvalue()

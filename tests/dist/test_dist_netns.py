@@ -48,16 +48,18 @@ pytestmark = [pytest.mark.slow, pytest.mark.skipif(bool(WHY), reason=WHY or "ok"
 class Net:
     """The namespaces ``<tag>h1..h3`` (10.213.0.1-3) and the switch ``<tag>sw``."""
 
-    def __init__(self, tmp: Path) -> None:
+    def __init__(self, tmp: Path, hosts: tuple[str, ...] = HOSTS, runner: str = "hostA") -> None:
+        self.hosts = hosts
+        self.runner = runner
         self.tag = f"dca{os.getpid() % 100000}"
         self.sw = f"{self.tag}sw"
-        self.ns = {h: f"{self.tag}h{i + 1}" for i, h in enumerate(HOSTS)}
+        self.ns = {h: f"{self.tag}h{i + 1}" for i, h in enumerate(hosts)}
         self.made: list[str] = []
         _ip("netns", "add", self.sw)
         self.made.append(self.sw)
         _ip("link", "add", "br0", "type", "bridge", ns=self.sw)
         _ip("link", "set", "br0", "up", ns=self.sw)
-        for i, h in enumerate(HOSTS):
+        for i, h in enumerate(hosts):
             ns = self.ns[h]
             _ip("netns", "add", ns)
             self.made.append(ns)
@@ -71,16 +73,16 @@ class Net:
             _ip("link", "set", a, "up", ns=ns)
             _ip("link", "set", "lo", "up", ns=ns)
         lines = [
-            'system = "netns"', 'runner_host = "hostA"', 'placement = "instance"', "lease_ms = 1000",
+            'system = "netns"', f'runner_host = "{runner}"', 'placement = "instance"', "lease_ms = 1000",
             f'key = "{KEY}"',
         ]  # fmt: skip
-        for i, h in enumerate(HOSTS):
-            lines.append(f'[hosts.{h}]\nlisten = ["tcp/10.213.0.{i + 1}:7447"]')
+        for i, h in enumerate(hosts):
+            lines.append(f'[hosts."{h}"]\nlisten = ["tcp/10.213.0.{i + 1}:7447"]')
         self.deploy = tmp / "deploy.toml"
         self.deploy.write_text("\n".join(lines) + "\n")
         self.env = {**os.environ, "PYTHONPATH": os.getcwd(), "DCA_TEST_CRASH_FILE": str(tmp / "crash")}
         self.executers: dict[str, subprocess.Popen[str]] = {}
-        for h in HOSTS:
+        for h in hosts:
             self.executers[h] = subprocess.Popen(
                 ["ip", "netns", "exec", self.ns[h], sys.executable, "-m", "dcagen.dist.executer",
                  "--host", h, "--deploy", str(self.deploy)],
@@ -93,13 +95,15 @@ class Net:
 
     def cut(self, host: str) -> None:
         """Partition: ``host``'s link to the switch goes down."""
-        i = HOSTS.index(host)
+        i = self.hosts.index(host)
         _ip("link", "set", f"{self.tag}b{i}", "down", ns=self.sw)
 
-    def run(self, spec: str, out: Path, until: float = 20.0) -> subprocess.Popen[str]:
+    def run(
+        self, spec: str, out: Path, until: float = 20.0, controllers: str = CONTROLLERS
+    ) -> subprocess.Popen[str]:
         return subprocess.Popen(
-            ["ip", "netns", "exec", self.ns["hostA"], sys.executable, "-m", "dcagen.dist.run", spec,
-             "--deploy", str(self.deploy), "--controllers", CONTROLLERS, "--until", str(until),
+            ["ip", "netns", "exec", self.ns[self.runner], sys.executable, "-m", "dcagen.dist.run", spec,
+             "--deploy", str(self.deploy), "--controllers", controllers, "--until", str(until),
              "--json", str(out), "--started-file", str(out) + ".started"],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=self.env,
         )  # fmt: skip
@@ -162,3 +166,33 @@ def test_partition_fails_everything_on_the_cut_host(net: Net, tmp_path: Path) ->
     left = processes_with_arg(res["run_id"])
     logs = [f.read_text()[-800:] for f in Path("/tmp").glob(f"dca-executer-*/{res['run_id']}-*.log")]
     assert left == [], [open(f"/proc/{p}/cmdline").read().replace("\0", " ") for p in left] + logs
+
+
+DOOR = str(HERE.parents[1] / "examples" / "door" / "door_opening_runnable.dca")
+DOOR_HOSTS = ("c1.nada.kth.se", "c2.nada.kth.se", "c3.nada.kth.se")
+
+
+def test_the_door_spec_runs_on_its_three_hosts(tmp_path: Path) -> None:
+    """The door-opening spec's supervisors and controllers on the three hosts its text names
+    (stand-in controllers: the example's physics shares one in-process world)."""
+    from dcagen.dist.node import build_deployment, controller_table
+    from dcagen.runtime import Runtime
+
+    stubs = str(HERE / "door_stubs.py")
+    dep = build_deployment(DOOR, None)
+    want = [e.label for e in Runtime(dep, controller_table(stubs, dep)).run(until=7.0).trace]
+    net = Net(tmp_path, DOOR_HOSTS, runner="c3.nada.kth.se")
+    try:
+        out = tmp_path / "door.json"
+        p = net.run(DOOR, out, until=7.0, controllers=stubs)
+        _, stderr = p.communicate(timeout=120)
+        assert p.returncode == 3, stderr[-2000:]  # the motion controller runs for ever: time limit
+        res = json.loads(out.read_text())
+        assert [e["label"] for e in res["trace"]] == want
+        hosts = {h: sum(1 for f in Path("/tmp").glob(f"dca-executer-{h}-*/{res['run_id']}-*.log"))
+                 for h in DOOR_HOSTS}  # fmt: skip
+        assert all(n > 0 for n in hosts.values()), hosts  # every host ran some of it
+        time.sleep(0.3)
+        assert processes_with_arg(res["run_id"]) == []
+    finally:
+        net.close()

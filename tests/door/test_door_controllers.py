@@ -82,10 +82,18 @@ def _world_free(cls: type[Any]) -> Callable[[InstanceDecl], Controller]:
 def test_force_threshold_ignores_a_short_spike_and_trips_on_sustained_contact() -> None:
     spike = [np.r_[0.0, 0.0, 25.0, 0, 0, 0]] * 3 + [np.zeros(6)] * 40
     Script.values = spike
-    rt = _run(_detector_spec("ForceThreshold"), {"Script": Script, "ForceThreshold": _world_free(ForceThreshold)}, 0.2)
+    rt = _run(
+        _detector_spec("ForceThreshold"),
+        {"Script": Script, "ForceThreshold": _world_free(ForceThreshold)},
+        0.2,
+    )
     assert not any(e.label == "done(main.det)" for e in rt.recorder.events)
     Script.values = [np.zeros(6)] * 10 + [np.r_[8.0, 0.0, 0.0, 0, 0, 0]] * 40
-    rt = _run(_detector_spec("ForceThreshold"), {"Script": Script, "ForceThreshold": _world_free(ForceThreshold)}, 0.2)
+    rt = _run(
+        _detector_spec("ForceThreshold"),
+        {"Script": Script, "ForceThreshold": _world_free(ForceThreshold)},
+        0.2,
+    )
     done = [e for e in rt.recorder.events if e.label == "done(main.det)"]
     assert done and 0.02 < done[0].time < 0.06
 
@@ -101,7 +109,11 @@ def test_distance_threshold_uses_the_central_beams_and_skips_misses() -> None:
     far = np.array([0.3, 2.0, -1.0, 2.0, 0.3])  # outer beams close (a door post), centre far / no hit
     near = np.array([2.0, 0.6, 0.52, -1.0, 2.0])
     Script.values = [far] * 10 + [near]
-    rt = _run(_detector_spec("DistanceThreshold"), {"Script": Script, "DistanceThreshold": _world_free(DistanceThreshold)}, 0.2)
+    rt = _run(
+        _detector_spec("DistanceThreshold"),
+        {"Script": Script, "DistanceThreshold": _world_free(DistanceThreshold)},
+        0.2,
+    )
     done = [e for e in rt.recorder.events if e.label == "done(main.det)"]
     assert done and done[0].value == "0.52" and done[0].time > 0.02
 
@@ -129,7 +141,10 @@ process main() {
 def test_gripper_control_rejects_an_unknown_mode() -> None:
     text = """
 controller GripperControl(host, mode) { terminates; may fail; }
-process main() { instantiated_processes { g instof GripperControl("h", "sideways"); } internal_event_actions { g } }
+process main() {
+    instantiated_processes { g instof GripperControl("h", "sideways"); }
+    internal_event_actions { g }
+}
 """
     rt = _run(text, {"GripperControl": _world_free(GripperControl)}, 0.05)
     fails = [e for e in rt.recorder.events if e.label == "fail(main.g)"]
@@ -190,7 +205,7 @@ def test_the_loop_rejects_a_control_period_that_is_not_a_multiple_of_the_physics
 def test_a_spec_with_errors_is_a_clear_error(tmp_path: Any) -> None:
     bad = tmp_path / "bad.dca"
     bad.write_text("process main() { internal_event_actions { nosuch } }\n")
-    with pytest.raises(SpecError, match="bad.dca"):
+    with pytest.raises(SpecError, match=r"bad\.dca"):
         load_deployment(bad)
 
 

@@ -48,7 +48,13 @@ def test_randomised_scenarios_open_the_door(seed: int, tmp_path: Path) -> None:
     if seed == 0:
         m = write_report(res, task, tmp_path)
         assert m["handle_pressed_before_pull"] is True
-        assert set(m["phases"]) == {"visual servoing", "approach", "close gripper", "press handle", "door opening"}
+        assert set(m["phases"]) == {
+            "visual servoing",
+            "approach",
+            "close gripper",
+            "press handle",
+            "door opening",
+        }
         assert json.loads((tmp_path / "metrics.json").read_text())["success"] is True
         for name in ("signals.png", "timeline.png", "trace.jsonl", "episode.gif"):
             assert (tmp_path / name).stat().st_size > 0

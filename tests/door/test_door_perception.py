@@ -25,7 +25,9 @@ def _render(params: SceneParams, size: tuple[int, int] = (160, 120)) -> tuple[np
     return image, truth, depth if f else 0.0
 
 
-@pytest.mark.parametrize("params", [SceneParams(), sample_scene(3), sample_scene(11)], ids=["nominal", "s3", "s11"])
+@pytest.mark.parametrize(
+    "params", [SceneParams(), sample_scene(3), sample_scene(11)], ids=["nominal", "s3", "s11"]
+)
 def test_detection_matches_the_ground_truth_segmentation(params: SceneParams) -> None:
     image, truth, _ = _render(params)
     det = detect_handle(image)

@@ -53,7 +53,9 @@ def test_validated_solvers_match_least_squares_when_no_bound_is_active(name: str
         lam = 1e-2
         h = 2.0 * (jac.T @ jac + lam * np.eye(9))
         g = -2.0 * jac.T @ v
-        ref = np.linalg.lstsq(np.vstack([jac, np.sqrt(lam) * np.eye(9)]), np.r_[v, np.zeros(9)], rcond=None)[0]
+        ref = np.linalg.lstsq(np.vstack([jac, np.sqrt(lam) * np.eye(9)]), np.r_[v, np.zeros(9)], rcond=None)[
+            0
+        ]
         res = solver(h=h, g=g, lbx=-1e3 * np.ones(9), ubx=1e3 * np.ones(9), a=ca.DM(0, 9))
         np.testing.assert_allclose(np.asarray(res["x"]).ravel(), ref, atol=1e-8)
 
@@ -92,3 +94,29 @@ def test_redundancy_qp_realises_a_feasible_twist_and_respects_joint_limit_bounds
 def test_unknown_solver_is_a_clear_error() -> None:
     with pytest.raises(ValueError, match="no conic plugin 'nosuch'"):
         box_qp_solver("nosuch", 9)
+
+
+def test_the_fused_hot_path_gives_the_checked_answer_on_random_configurations() -> None:
+    qp = RedundancyQP()
+    kin = Kinematics()
+    rng = np.random.default_rng(5)
+    lo, hi = kin.model.lowerPositionLimit.copy(), kin.model.upperPositionLimit.copy()
+    lo[:3], hi[:3] = -2.0, 2.0
+    for _ in range(30):
+        q = rng.uniform(lo, hi)
+        v = rng.normal(size=6) * 0.3
+        pref = rng.normal(size=9) * 0.1
+        x_checked, ok = qp.solve_checked(q, v, pref)
+        assert ok
+        np.testing.assert_allclose(qp.solve(q, v, pref), x_checked, atol=1e-9)
+        h, g, lb, ub = (np.asarray(a, dtype=float).ravel() for a in qp.matrices(q, v, pref))
+        assert box_qp_kkt_error(h.reshape(9, 9), g, lb, ub, x_checked) < 1e-6
+    assert qp.stats.failures == 0
+
+
+def test_a_failed_solve_commands_zero_velocity_and_is_counted() -> None:
+    qp = RedundancyQP()
+    q = np.full(9, np.nan)
+    qd = qp.solve(q, np.ones(6))
+    assert np.array_equal(qd, np.zeros(9))
+    assert qp.stats.failures == 1

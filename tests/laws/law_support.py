@@ -77,10 +77,15 @@ def linear_terms(draw: st.DrawFn, names: list[str], ops: tuple[str, ...] = OPS) 
 
 @st.composite
 def operands(
-    draw: st.DrawFn, k: int, max_leaves: int = 2, may_fail: bool = True, allow_instant: bool = False
+    draw: st.DrawFn,
+    k: int,
+    max_leaves: int = 2,
+    may_fail: bool = True,
+    allow_instant: bool = False,
+    ops: tuple[str, ...] = OPS,
 ) -> tuple[list[str], dict[str, Behaviour]]:
-    """``k`` terms P, Q, … over disjoint instance names (1..``max_leaves`` leaves each) and a
-    behaviour for every name (none may fail unless ``may_fail``)."""
+    """``k`` terms P, Q, … over disjoint instance names (1..``max_leaves`` leaves each, built
+    with ``ops``) and a behaviour for every name (none may fail unless ``may_fail``)."""
     pool = list(NAMES)
     terms: list[str] = []
     used: list[str] = []
@@ -88,7 +93,7 @@ def operands(
         n = draw(st.integers(1, max_leaves))
         mine, pool = pool[:n], pool[n:]
         used += mine
-        terms.append(draw(linear_terms(mine)))
+        terms.append(draw(linear_terms(mine, ops)))
     beh = {name: draw(behaviours(allow_instant=allow_instant)) for name in used}
     if not may_fail:
         beh = {n: Behaviour(b.termination, False) for n, b in beh.items()}

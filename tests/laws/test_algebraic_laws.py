@@ -23,7 +23,8 @@ in the same reaction (§4.2: "react P; if P has ended, abort Q"); with controlle
 cannot happen (one controller event ends one side), but an empty group ends as soon as it
 starts, and then ``P # Q`` and ``Q # P`` differ in what starts at all. (**) except
 around an instantaneous loop (``e :; f`` over empty groups, a reaction that never ends):
-what comes after it in the reaction never happens.
+what comes after it in the reaction never happens, so with such loops ``,`` and ``#``
+do not commute even in the events view.
 
 Terms are random and *linear* (P, Q, R use disjoint instances), as the laws are meant:
 with a shared instance, ``,`` would also be concurrent use.
@@ -93,6 +94,7 @@ def seq_cond(p: str, q: str) -> tuple[str, str]:
 T = Behaviour("terminates")
 F = Behaviour("terminates", may_fail=True)
 E = Behaviour("instant")
+NO_REC = (",", ";", "#", ":")  # with empty groups, `:;` can loop instantaneously
 
 
 # ------------------------------------------------------------------ laws that hold
@@ -133,7 +135,7 @@ def test_concurrent_composition_commutes_up_to_reaction_order(ops) -> None:
 
 
 @SETTINGS
-@given(operands(2, allow_instant=True))
+@given(operands(2, allow_instant=True, ops=NO_REC))
 def test_concurrent_composition_commutes_in_what_the_world_sees(ops) -> None:
     assert_law(par, *ops, views=("events",))
 
@@ -145,7 +147,7 @@ def test_disabling_commutes_up_to_reaction_order_without_instant_ends(ops) -> No
 
 
 @SETTINGS
-@given(operands(2, allow_instant=True))
+@given(operands(2, allow_instant=True, ops=NO_REC))
 def test_disabling_commutes_in_what_the_world_sees(ops) -> None:
     assert_law(dis, *ops, views=("events",))
 
@@ -186,6 +188,12 @@ def test_an_instantaneous_loop_starves_what_comes_after_it_in_the_reaction() -> 
             "start(main.e), start(main.f)}"
         ],
     )
+
+
+def test_an_instantaneous_loop_makes_disabling_one_sided_even_for_the_world() -> None:
+    # (e :; f) # c never gets to c; c # (e :; f) ends at once, c having won.
+    beh = {"c": E, "e": E, "f": E}
+    assert_fails("((e :; f) # c)", "(c # (e :; f))", beh, "events", ["done(main)"])
 
 
 def test_disabling_is_not_associative_exactly() -> None:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
-from dcaverify.equiv import equiv_main
-from dcaverify.formats import write_aut
+from dcaverify.equiv import equiv_main, minimise_main
+from dcaverify.formats import read_aut, write_aut
 from tests.lts.lts_helpers import lts
 
 
@@ -109,3 +109,32 @@ def test_bad_input_exits_2_with_located_errors(tmp_path: Path) -> None:
 def test_state_limit_is_an_input_error() -> None:
     code, _, err = run("a , b , c , d", "a", "--max-states", "3")
     assert code == 2 and "more than 3 states" in err
+
+
+def test_minimise_writes_the_quotient_as_aut(tmp_path: Path) -> None:
+    out, err = io.StringIO(), io.StringIO()
+    assert minimise_main(["a ; b", "--may-fail", "a"], out=out, err=err) == 0
+    m = read_aut(out.getvalue())
+    # done(a) and fail(a) lead to the same class: a ; b goes on with b either way
+    assert m.n_states == 7 and (2, "done(a)", 3) in m.transitions and (2, "fail(a)", 3) in m.transitions
+    target = tmp_path / "m.aut"
+    assert minimise_main(["a ; b", "-o", str(target)], out=out, err=err) == 0
+    assert len(read_aut(target.read_text()).transitions) == 6  # no fail(a) without --may-fail
+    assert minimise_main(["a ;"], out=out, err=err) == 2
+    assert minimise_main(["a", "-o", str(tmp_path / "no" / "dir.aut")], out=out, err=err) == 2
+    assert "cannot write" in err.getvalue()
+
+
+def test_a_spec_whose_root_is_not_main_compares_by_leaf_names(tmp_path: Path) -> None:
+    spec = tmp_path / "cm.dca"
+    spec.write_text(
+        "controller S(h) { outputs Out; runs forever; }\n"
+        "controller H(h) { inputs In; terminates; needs In; }\n"
+        "process Compliant(h1) {\n"
+        "  instantiated_processes { force instof S(h1); hit instof H(h1); }\n"
+        "  internal_connections(force, l1) { force, Out -> hit, In; }\n"
+        "  internal_event_actions { hit # force[l1] } }\n"
+    )
+    assert run(str(spec), "hit # force", "--forever", "force")[0] == 0
+    code, out, _ = run(str(spec), "force # hit", "--forever", "force")
+    assert code == 1 and "    2. start(force)" in out and "B can do start(force) and A cannot" in out

@@ -13,11 +13,14 @@ differently (see ``reference_semantics``); the checker reports such specs as def
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import pytest
 from hypothesis import HealthCheck, event, given, settings
 
 from dcaverify.minimise import Equivalence, equivalent, from_lts
 from semantics.explore import explore
-from semantics.frontend import load_text
+from semantics.frontend import load_file, load_text
 from tests.reference.reference_semantics import Reference
 from tests.support.strategies import GeneratedSpec, specs
 
@@ -74,3 +77,26 @@ process main() {
 def test_nested_groups_recurrence_data_flow_and_empty_groups_agree() -> None:
     for eq in (Equivalence.STRONG, Equivalence.BRANCHING):
         compare(GROUPS, eq)
+
+
+ROOT_DIR = Path(__file__).resolve().parents[2]
+SPEC_FILES = sorted(
+    str(p.relative_to(ROOT_DIR))
+    for pattern in ("examples/**/*.dca", "tests/corpus/verify/*.dca", "tests/corpus/*/should_pass/*.dca")
+    for p in ROOT_DIR.glob(pattern)
+)
+
+
+@pytest.mark.parametrize("path", SPEC_FILES)
+def test_the_examples_and_the_corpus_agree_strongly(path: str) -> None:
+    result = load_file(str(ROOT_DIR / path))
+    if result.model is None:  # specs written to show errors have no LTS to compare
+        assert result.errors
+        return
+    for root in result.model.roots:
+        ours = explore(result.model, root, max_states=200_000)
+        assert ours.complete
+        reference = Reference(result.model, root)
+        names = ("the reference", "explore")
+        r = equivalent(reference.lts(), from_lts(ours), Equivalence.STRONG, names=names)
+        assert r.equivalent or reference.concurrent_use, f"{path} ({root}): {r.trace}\n{r.explanation}"

@@ -132,14 +132,17 @@ def test_groups_exports_and_recursion(tmp_path: Path) -> None:
     assert lts.n_states > 5
 
 
-def test_empty_recursion_is_rejected() -> None:
+def test_a_reaction_that_never_ends_is_an_assertion_not_a_hang(tmp_path: Path) -> None:
     text = (
         "process E() { instantiated_processes { } internal_event_actions { } }\n"
         "process main() { instantiated_processes { a instof E(); b instof E(); } "
         "internal_event_actions { a :; b } }\n"
     )
-    with pytest.raises(PromelaError, match=r":;.*reacts for ever"):
-        export(model_of(text))
+    exp = export(model_of(text))
+    assert exp.divergent and "reacts for ever" in exp.divergent[0]
+    assert "WARNING" in exp.text
+    res = run_spin(exp.text, workdir=tmp_path, timeout_s=60)
+    assert res.assertion_violated and res.complete
 
 
 def test_unknown_root_is_rejected() -> None:
@@ -187,3 +190,23 @@ def test_timeout_stops_pan_and_keeps_its_counts(tmp_path: Path) -> None:
     assert time.perf_counter() - t0 < 40
     assert not res.complete and res.stopped in ("timeout", "memory")
     assert res.states_stored > 1000
+
+
+def test_big_reactions_split_into_several_d_steps(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # SPIN bounds the size of one d_step; a big reaction runs as several inside one atomic
+    # block, which must not change a single state or verdict. Force the split on small specs.
+    import dcaverify.promela as promela
+
+    monkeypatch.setattr(promela, "MAX_BRANCHES", 8)
+    texts = [
+        (EXAMPLES / "tidy_up.dca").read_text(),
+        spec("(a # (b , a)) :; (c ; (a # c))", a="terminates; may fail;", b="runs forever; may fail;",
+             c="inputs In; terminates; needs In;"),
+    ]
+    for i, text in enumerate(texts):
+        model = model_of(text)
+        pml = export(model).text
+        assert pml.count("d_step") > 3
+        res = run_spin(pml, workdir=tmp_path / str(i), max_errors=0)
+        problems = compare(text, res, model, explore(model))
+        assert not problems, "\n\n".join(problems)

@@ -71,8 +71,14 @@ def symbolic_chain(model: pin.Model, frame: str, q: ca.SX) -> tuple[ca.SX, ca.SX
     for jid in range(1, model.njoints):
         jm = model.joints[jid]
         short = jm.shortname()
-        if jm.nq != 1 or jm.nv != 1 or not (short.startswith("JointModelP") or short.startswith("JointModelR")):
-            raise ValueError(f"joint {model.names[jid]!r} ({short}) is not a 1-DOF prismatic or revolute joint")
+        if (
+            jm.nq != 1
+            or jm.nv != 1
+            or not (short.startswith("JointModelP") or short.startswith("JointModelR"))
+        ):
+            raise ValueError(
+                f"joint {model.names[jid]!r} ({short}) is not a 1-DOF prismatic or revolute joint"
+            )
         kind, axis_name = short[len("JointModel")], short[-1]
         if axis_name not in _AXES:
             raise ValueError(f"joint {model.names[jid]!r} ({short}): unsupported axis")

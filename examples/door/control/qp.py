@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -37,9 +38,9 @@ VALIDATED_SOLVERS: tuple[str, ...] = ("daqp", "qpoases")
 DEFAULT_SOLVER = "daqp"
 
 
-def solver_options(name: str) -> dict[str, object]:
+def solver_options(name: str) -> dict[str, Any]:
     """Quiet options for a conic plugin; ``error_on_fail`` off so we read ``success`` ourselves."""
-    opts: dict[str, object] = {"error_on_fail": False}
+    opts: dict[str, Any] = {"error_on_fail": False}
     if name == "qpoases":
         opts["printLevel"] = "none"
     elif name == "osqp":
@@ -54,12 +55,17 @@ def solver_options(name: str) -> dict[str, object]:
 def box_qp_solver(name: str, n: int) -> ca.Function:
     """A conic solver for ``min ½xᵀHx + gᵀx, lb <= x <= ub`` with dense H (n x n), no A rows."""
     if not ca.has_conic(name):
-        raise ValueError(f"CasADi has no conic plugin {name!r} here; validated ones: {', '.join(VALIDATED_SOLVERS)}")
-    return ca.conic(f"qp_{name}", name, {"h": ca.Sparsity.dense(n, n), "a": ca.Sparsity(0, n)}, solver_options(name))
+        raise ValueError(
+            f"CasADi has no conic plugin {name!r} here; validated ones: {', '.join(VALIDATED_SOLVERS)}"
+        )
+    return ca.conic(
+        f"qp_{name}", name, {"h": ca.Sparsity.dense(n, n), "a": ca.Sparsity(0, n)}, solver_options(name)
+    )
 
 
-def box_qp_kkt_error(h: FloatArray, g: FloatArray, lb: FloatArray, ub: FloatArray, x: FloatArray,
-                     active_tol: float = 1e-7) -> float:
+def box_qp_kkt_error(
+    h: FloatArray, g: FloatArray, lb: FloatArray, ub: FloatArray, x: FloatArray, active_tol: float = 1e-7
+) -> float:
     """Largest violation of the box-QP optimality conditions at ``x`` (0 at the exact optimum).
 
     Feasibility (lb <= x <= ub) and stationarity of the projected gradient: the gradient
@@ -105,8 +111,9 @@ class QPStats:
 class RedundancyQP:
     """The redundancy-resolution QP for the TCP (see the module docs). Not thread-safe."""
 
-    def __init__(self, weights: QPWeights | None = None, solver: str = DEFAULT_SOLVER,
-                 frame: str = "tcp") -> None:
+    def __init__(
+        self, weights: QPWeights | None = None, solver: str = DEFAULT_SOLVER, frame: str = "tcp"
+    ) -> None:
         self.weights = weights or QPWeights()
         model = build_model()
         self.nq = model.nq
@@ -125,8 +132,9 @@ class RedundancyQP:
         lb = ca.fmax(-vmax, w.limit_gain * (qmin - q))
         ub = ca.fmin(vmax, w.limit_gain * (qmax - q))
         ub = ca.fmax(ub, lb)  # outside a limit: the bound pair still admits a point
-        self.matrices = ca.Function("rr_qp", [q, v, qd_pref], [h, g, lb, ub],
-                                    ["q", "v", "qd_pref"], ["h", "g", "lbx", "ubx"])
+        self.matrices = ca.Function(
+            "rr_qp", [q, v, qd_pref], [h, g, lb, ub], ["q", "v", "qd_pref"], ["h", "g", "lbx", "ubx"]
+        )
         self.solver_name = solver
         self.solver = box_qp_solver(solver, self.nq)
         self.stats = QPStats()
@@ -136,8 +144,9 @@ class RedundancyQP:
         qm, vm, pm = ca.MX.sym("q", self.nq), ca.MX.sym("v", 6), ca.MX.sym("qd_pref", self.nq)
         hm, gm, lbm, ubm = self.matrices(qm, vm, pm)
         sol = self.solver(h=hm, g=gm, lbx=lbm, ubx=ubm, a=ca.MX(0, self.nq))
-        self.fused = ca.Function("rr_solve", [qm, vm, pm], [ca.vertcat(sol["x"], lbm, ubm)],
-                                 ["q", "v", "qd_pref"], ["qd_lbx_ubx"])
+        self.fused = ca.Function(
+            "rr_solve", [qm, vm, pm], [ca.vertcat(sol["x"], lbm, ubm)], ["q", "v", "qd_pref"], ["qd_lbx_ubx"]
+        )
 
     def solve(self, q: FloatArray, v: FloatArray, qd_pref: FloatArray | None = None) -> FloatArray:
         """Joint-space velocity ``qd`` (9) realising the tool twist ``v`` as well as the bounds allow.
@@ -150,7 +159,7 @@ class RedundancyQP:
         self.stats.solve_times.append(time.perf_counter() - t0)
         self.stats.solves += 1
         n = self.nq
-        x, lb, ub = out[:n], out[n:2 * n], out[2 * n:]
+        x, lb, ub = out[:n], out[n : 2 * n], out[2 * n :]
         # The fused call hides the plugin's success flag; a failed solve shows as a
         # non-finite or out-of-bounds answer, and is replaced by the safe zero.
         if not np.all(np.isfinite(x)) or np.any(x < lb - 1e-6) or np.any(x > ub + 1e-6):
@@ -158,7 +167,9 @@ class RedundancyQP:
             return np.zeros(self.nq)
         return np.clip(x, lb, ub)
 
-    def solve_checked(self, q: FloatArray, v: FloatArray, qd_pref: FloatArray | None = None) -> tuple[FloatArray, bool]:
+    def solve_checked(
+        self, q: FloatArray, v: FloatArray, qd_pref: FloatArray | None = None
+    ) -> tuple[FloatArray, bool]:
         """The unfused path (matrices, then the plugin), with the plugin's own success flag."""
         pref = np.zeros(self.nq) if qd_pref is None else qd_pref
         h, g, lb, ub = self.matrices(q, v, pref)
