@@ -111,6 +111,7 @@ def episode_metrics(result: EpisodeResult, task: DoorTask) -> dict[str, Any]:
         "sim_time_s": round(result.sim_time, 3),
         "wall_time_s": round(result.wall_time, 3),
         "real_time_factor": round(result.sim_time / result.wall_time, 3) if result.wall_time > 0 else None,
+        "real_time_factor_cpu": round(result.sim_time / result.cpu_time, 3) if result.cpu_time > 0 else None,
         "events": len(result.trace),
         "instances_not_ended": controllers_unended,
         "qp_solves": len(result.qp_times),
