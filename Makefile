@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test lint unit slow fmt-check bench deps clean
+.PHONY: demo test lint bench deps clean
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Python >= 3.11 is needed"'
@@ -41,9 +41,6 @@ lint: $(STAMP)
 
 test: deps lint
 	$(BIN)/python -m pytest -q -n 2 tests
-
-fmt-check: $(STAMP)
-	$(BIN)/dca fmt --check examples/*.dca
 
 bench: deps
 	$(BIN)/python -m benchmarks.run_all
