@@ -1,22 +1,26 @@
-"""The main job (`make demo`): the paper's door-opening system, from text to verdicts and beyond.
+"""The main job (`make demo`): the paper's door-opening system, from text to a door opened in MuJoCo.
 
-1. Check the listing *as printed* in the paper: the checker reports its mistakes (type
-   names where instance names belong, a misspelt group type) with located hints.
-2. Check the corrected, complete spec: elaboration, the LTS, and every verdict with its
-   witness trace mapped to the source.
-3. When the generator and the simulation are installed, generate the supervisors and
-   run the door-opening task in MuJoCo, writing a report folder.
+1. The listing *as printed* in the paper is rejected, with located hints (type names where
+   instance names belong, a misspelt group type).
+2. The corrected spec (the paper's own terms, every controller declared) is verified: the
+   verifier finds that the task gets stuck after visual servoing, with the witness.
+3. The runnable spec (the detector groups fixed: `laser[lbl1] # threshold`) and the safe
+   spec (plus a force-limit preemption) verify; `dca-gen` compiles the runnable one into a
+   supervisor package.
+4. Supervisors built from the runnable spec drive the mobile manipulator in MuJoCo: the door
+   is opened; a report folder gets metrics, plots, an event timeline and a GIF.
+5. A fault: with a jammed latch, the safe spec's force limit preempts the pull and every
+   controller is stopped cleanly.
 
-Each stage prints a heading; the exit code is 0 when every stage behaved as expected
-(the as-printed listing *must* be rejected; the corrected one must elaborate).
+The exit code is 0 when every stage behaved as expected.
 """
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
 import os
 import sys
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 from dcaverify.cli import check_main
@@ -25,6 +29,10 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 AS_PRINTED = HERE / "door_opening_as_printed.dca"
 CORRECTED = HERE / "door_opening.dca"
+RUNNABLE = HERE / "door" / "door_opening_runnable.dca"
+SAFE = HERE / "door" / "door_opening_safe.dca"
+REPORT = ROOT / "report"
+GENERATED = ROOT / "build" / "door_supervisors"
 
 
 def _heading(text: str) -> None:
@@ -36,38 +44,86 @@ def _rel(p: Path) -> str:
     return os.path.relpath(p, Path.cwd())
 
 
-def main() -> int:
-    ok = True
-    _heading("1. The door-opening system as printed in the paper")
-    code = check_main([_rel(AS_PRINTED), "--no-checks"]) if _supports_no_checks() else check_main(
-        [_rel(AS_PRINTED)]
-    )
-    if code != 2:
-        print(f"expected the as-printed listing to be rejected (exit 2), got exit {code}")
-        ok = False
+def _expect(what: str, got: int, wanted: set[int]) -> bool:
+    if got in wanted:
+        return True
+    print(f"!! {what}: expected exit {sorted(wanted)}, got {got}", flush=True)
+    return False
 
-    _heading("2. The corrected door-opening system: model, LTS, verdicts")
-    code = check_main([_rel(CORRECTED)])
-    if code == 2:
-        print("the corrected spec must elaborate without errors")
-        ok = False
 
-    stage3 = importlib.util.find_spec("examples.door.report") is not None
-    if stage3:
-        _heading("3. Generated supervisors drive the door-opening task in MuJoCo")
-        report = importlib.import_module("examples.door.report")
-        out = ROOT / "report"
-        metrics = report.run_demo(out, seed=0)
-        for key, value in metrics.items():
+def _stage(title: str, body: Callable[[], bool]) -> bool:
+    _heading(title)
+    t0 = time.perf_counter()
+    ok = body()
+    print(f"-- {'ok' if ok else 'UNEXPECTED'} ({time.perf_counter() - t0:.1f} s)", flush=True)
+    return ok
+
+
+def _as_printed() -> bool:
+    return _expect("the as-printed listing must be rejected", check_main([_rel(AS_PRINTED)]), {2})
+
+
+def _corrected() -> bool:
+    return _expect("the paper's terms get stuck: a failing verdict", check_main([_rel(CORRECTED)]), {1})
+
+
+def _runnable() -> bool:
+    from dcagen.cli import gen_main
+
+    ok = _expect("the runnable spec verifies", check_main([_rel(RUNNABLE)]), {0})
+    ok &= _expect("the safe spec verifies", check_main([_rel(SAFE)]), {0})
+    print(f"\n$ dca-gen {_rel(RUNNABLE)} -o {_rel(GENERATED)}", flush=True)
+    ok &= _expect("dca-gen writes the package", gen_main([_rel(RUNNABLE), "-o", _rel(GENERATED)]), {0})
+    check_only = gen_main([_rel(RUNNABLE), "-o", _rel(GENERATED), "--check-only"])
+    ok &= _expect("the package matches its spec", check_only, {0})
+    return ok
+
+
+def _simulate() -> bool:
+    from examples.door.report import run_demo
+
+    metrics = run_demo(REPORT, seed=0, spec=RUNNABLE)
+    _print_metrics(metrics)
+    print(f"report written to {_rel(REPORT)}/", flush=True)
+    return bool(metrics.get("success"))
+
+
+def _fault() -> bool:
+    from examples.door.report import run_demo
+
+    out = REPORT / "jammed-latch"
+    metrics = run_demo(out, seed=0, spec=SAFE, jammed_latch=True, gif=False)
+    _print_metrics(metrics)
+    print(f"report written to {_rel(out)}/", flush=True)
+    # The pull must be preempted (not succeed), and every process must have ended: nothing
+    # left running, nothing crashed.
+    return not metrics.get("success") and metrics.get("instances_not_ended") == []
+
+
+def _print_metrics(metrics: dict[str, object]) -> None:
+    for key, value in metrics.items():
+        if isinstance(value, dict | list) and len(str(value)) > 100:
+            print(f"  {key}:")
+            items = value.items() if isinstance(value, dict) else enumerate(value)
+            for k, v in items:
+                print(f"      {k}: {v}")
+        else:
             print(f"  {key}: {value}")
-        print(f"report written to {_rel(out)}/")
-    return 0 if ok else 1
 
 
-def _supports_no_checks() -> bool:
-    from dcaverify import cli
-
-    return "--no-checks" in (cli.__doc__ or "") or hasattr(cli, "NO_CHECKS_FLAG")
+def main() -> int:
+    stages = [
+        ("1. The door-opening system as printed in the paper", _as_printed),
+        ("2. The corrected spec, with the paper's own terms: what the verifier finds", _corrected),
+        ("3. The runnable and safe specs verify; dca-gen compiles the supervisors", _runnable),
+        ("4. The supervisors open the door in MuJoCo (seed 0)", _simulate),
+        ("5. Fault: a jammed latch ends through the spec's force-limit preemption", _fault),
+    ]
+    results = [_stage(title, body) for title, body in stages]
+    _heading("Summary")
+    for (title, _), ok in zip(stages, results, strict=True):
+        print(f"  {'ok ' if ok else 'BAD'}  {title}")
+    return 0 if all(results) else 1
 
 
 if __name__ == "__main__":

@@ -28,6 +28,8 @@ from typing import Union
 from semantics.span import Span
 from semantics.syntax import NamedProperty, Op, Termination
 
+_NOWHERE = Span.unknown()
+
 
 class Kind(enum.Enum):
     """What an instance is: a leaf controller or a process group with a supervisor."""
@@ -49,7 +51,7 @@ class ControllerType:
     may_fail: bool = False
     uses: tuple[str, ...] = ()
     declared: bool = True
-    span: Span = field(default=Span.unknown(), compare=False)
+    span: Span = field(default=_NOWHERE, compare=False)
 
     @property
     def can_terminate(self) -> bool:
@@ -76,7 +78,7 @@ class Bin:
     right: TermNode
 
 
-TermNode = Union[Leaf, Bin]
+TermNode = Union[Leaf, Bin]  # noqa: UP007 (a runtime alias, usable with isinstance)
 
 
 @dataclass(frozen=True)
@@ -96,7 +98,7 @@ class Alias:
     name: str
     instance: str
     port: str
-    span: Span = field(default=Span.unknown(), compare=False)
+    span: Span = field(default=_NOWHERE, compare=False)
 
 
 @dataclass(frozen=True)
@@ -109,7 +111,7 @@ class GroupType:
     aliases: tuple[Alias, ...]
     term: TermNode | None
     host: str | None  # as written: a parameter name or a literal; None = inherit
-    span: Span = field(default=Span.unknown(), compare=False)
+    span: Span = field(default=_NOWHERE, compare=False)
 
 
 @dataclass(frozen=True)
@@ -124,7 +126,7 @@ class Instance:
     args: tuple[str, ...]  # resolved argument values
     parent: str | None
     children: tuple[str, ...] = ()  # child paths in declaration order (groups only)
-    span: Span = field(default=Span.unknown(), compare=False)  # the `instof` (root: the process)
+    span: Span = field(default=_NOWHERE, compare=False)  # the `instof` (root: the process)
 
 
 @dataclass(frozen=True, order=True)
@@ -144,7 +146,7 @@ class Connection:
 
     src: PortRef
     dst: PortRef
-    span: Span = field(default=Span.unknown(), compare=False)
+    span: Span = field(default=_NOWHERE, compare=False)
 
 
 @dataclass(frozen=True)
@@ -159,7 +161,7 @@ class ConnectionSet:
     owner: str
     label: str
     connections: tuple[Connection, ...]
-    span: Span = field(default=Span.unknown(), compare=False)
+    span: Span = field(default=_NOWHERE, compare=False)
 
 
 @dataclass(frozen=True)

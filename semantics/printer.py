@@ -183,10 +183,14 @@ def _operands(t: BinOp) -> list[tuple[Term, bool, str]]:
             out.append((r, _term_paren(t.op, r, right=True), _SUFFIX[t.op]))
     else:
         node = t
+        parent = t.op
         while isinstance(node, BinOp) and _RIGHT[node.op]:
             out.append((node.left, _term_paren(node.op, node.left, right=False), _SUFFIX[node.op]))
+            parent = node.op
             node = node.right
-        out.append((node, False, ""))
+        # The spine ends in an operand of a looser operator (``a : (b, c)``): it keeps its
+        # parentheses, exactly as on one line, or the broken layout would parse as another tree.
+        out.append((node, _term_paren(parent, node, right=True), ""))
     last, paren, _ = out[-1]
     out[-1] = (last, paren, "")
     return out

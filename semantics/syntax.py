@@ -16,9 +16,12 @@ from typing import Union
 
 from semantics.span import Span
 
+_NOWHERE = Span.unknown()
+
 
 def _span() -> Span:
-    return field(default=Span.unknown(), compare=False, hash=False, repr=False)  # type: ignore[no-any-return]
+    """A span field: excluded from equality, hashing and repr (see the module docs)."""
+    return field(default=_NOWHERE, compare=False, hash=False, repr=False)  # type: ignore[no-any-return]
 
 
 class Op(enum.Enum):
@@ -76,7 +79,7 @@ class NumberLit:
     span: Span = _span()
 
 
-Arg = Union[Ident, StringLit, NumberLit]
+Arg = Union[Ident, StringLit, NumberLit]  # noqa: UP007 (a runtime alias, usable with isinstance)
 
 
 # ---------------------------------------------------------------- terms
@@ -99,7 +102,7 @@ class BinOp:
     span: Span = _span()
 
 
-Term = Union[Ref, BinOp]
+Term = Union[Ref, BinOp]  # noqa: UP007 (a runtime alias, usable with isinstance)
 
 
 # ---------------------------------------------------------------- sections
@@ -231,7 +234,7 @@ class BoolBin:
     span: Span = _span()
 
 
-StateFormula = Union[Running, Not, BoolBin]
+StateFormula = Union[Running, Not, BoolBin]  # noqa: UP007 (a runtime alias, usable with isinstance)
 
 
 @dataclass(frozen=True)
@@ -283,7 +286,7 @@ class Formula:
     span: Span = _span()
 
 
-Property = Union[RunsForever, Never, Always, Response, Precedence, Formula]
+Property = Union[RunsForever, Never, Always, Response, Precedence, Formula]  # noqa: UP007 (a runtime alias, usable with isinstance)
 
 
 @dataclass(frozen=True)
@@ -303,7 +306,7 @@ class PropertiesSection:
     span: Span = _span()
 
 
-Section = Union[
+Section = Union[  # noqa: UP007 (a runtime alias, usable with isinstance)
     HostSection,
     InstancesSection,
     ExternalIoSection,
@@ -356,7 +359,7 @@ class MayFailClause:
     span: Span = _span()
 
 
-ControllerClause = Union[PortsClause, TerminationClause, MayFailClause]
+ControllerClause = Union[PortsClause, TerminationClause, MayFailClause]  # noqa: UP007 (a runtime alias, usable with isinstance)
 
 
 @dataclass(frozen=True)
@@ -370,7 +373,7 @@ class ControllerDecl:
     span: Span = _span()
 
 
-Item = Union[Import, ProcessDecl, ControllerDecl]
+Item = Union[Import, ProcessDecl, ControllerDecl]  # noqa: UP007 (a runtime alias, usable with isinstance)
 
 
 @dataclass(frozen=True)

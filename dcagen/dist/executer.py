@@ -45,7 +45,7 @@ import zenoh
 
 from dcagen.dist.auth import AuthError, Verifier, sign_request
 from dcagen.dist.deploy import NAME_RE, PATH_RE, DeployConfig, DeployError, load_deploy
-from dcagen.dist.node import open_checked
+from dcagen.dist.node import is_package, open_checked
 from dcagen.dist.run import NodeCommand, NodePlan
 
 log = logging.getLogger("dca.executer")
@@ -139,8 +139,10 @@ class Executer:
         if not ok or not inst:
             raise RequestRefused("start: instances must be a non-empty list of instance paths")
         spec, cwd = b.get("spec"), b.get("cwd")
-        if not isinstance(spec, str) or not Path(spec).is_file() or not spec.endswith(".dca"):
-            raise RequestRefused(f"start: spec {spec!r} is no .dca file on this host")
+        if not isinstance(spec, str) or not (
+            (Path(spec).is_file() and spec.endswith(".dca")) or is_package(spec)
+        ):
+            raise RequestRefused(f"start: spec {spec!r} is neither a .dca file nor a generated package here")
         if not isinstance(cwd, str) or not Path(cwd).is_dir():
             raise RequestRefused(f"start: cwd {cwd!r} is no directory on this host")
         ctl = b.get("controllers")

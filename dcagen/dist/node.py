@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import importlib.util
 import json
 import logging
 import os
@@ -23,6 +24,7 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
+from pathlib import Path
 
 import zenoh
 
@@ -73,8 +75,43 @@ def open_checked(config: zenoh.Config, what: str, timeout: float = 5.0) -> zenoh
     raise ConnectionError(f"{what}: no Zenoh router or peer answered within {timeout:g} s: {hint}")
 
 
+def is_package(path: str) -> bool:
+    """Whether ``path`` is a package written by ``dca-gen`` (it holds ``manifest.json``)."""
+    p = Path(path)
+    return p.is_dir() and (p / "__init__.py").is_file() and (p / "manifest.json").is_file()
+
+
+def load_package_deployment(path: str, root: str | None) -> Deployment:
+    """``DEPLOYMENTS[root]`` (default ``DEPLOYMENT``) of a generated package directory."""
+    p = Path(path).resolve()
+    name = f"_dca_pkg_{abs(hash(str(p)))}"
+    spec = importlib.util.spec_from_file_location(
+        name, p / "__init__.py", submodule_search_locations=[str(p)]
+    )
+    if spec is None or spec.loader is None:
+        raise DeployError(f"{path}: cannot load it as a generated package")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    deps = getattr(mod, "DEPLOYMENTS", None)
+    if not isinstance(deps, dict) or not deps:
+        raise DeployError(f"{path}: no DEPLOYMENTS in the package; regenerate it with dca-gen")
+    if root is None:
+        dep = getattr(mod, "DEPLOYMENT", None)
+    elif root in deps:
+        dep = deps[root]
+    else:
+        raise DeployError(f"{path}: no root {root!r} in the package (roots: {', '.join(deps)})")
+    if not isinstance(dep, Deployment):
+        raise DeployError(f"{path}: DEPLOYMENT is no Deployment; regenerate it with dca-gen")
+    return dep
+
+
 def build_deployment(spec: str, root: str | None) -> Deployment:
-    """The spec's deployment (the node and the runner build the same one from the same file)."""
+    """The deployment of a ``.dca`` spec or of a package ``dca-gen`` wrote (the node and the
+    runner build the same one from the same file)."""
+    if is_package(spec):
+        return load_package_deployment(spec, root)
     from dcagen.build import deployment_of
     from semantics.frontend import load_file
 
@@ -180,6 +217,7 @@ def node_main(argv: Sequence[str] | None = None) -> int:
         }
         sys.stderr.write("dca-node-stats " + json.dumps(stats) + "\n")
         sys.stderr.flush()
+
         # Leaving the network can block while a link to a partitioned host times out: bound it.
         def leave() -> None:
             transport.close()

@@ -414,6 +414,9 @@ class ZenohTransport(Transport):
         except WireError as e:
             log.warning("%s: refused a message to %s: %s", self.node, target, e)
             query.reply_err(str(e).encode())
+        except Exception as e:  # the endpoint raised (e.g. ConcurrentUse): the caller gets the reason
+            log.exception("%s: %s raised while handling a message", self.node, target)
+            query.reply_err(f"{target} raised {type(e).__name__}: {e}".encode())
         finally:
             query.drop()
 

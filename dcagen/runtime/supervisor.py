@@ -16,6 +16,7 @@ ends.
 from __future__ import annotations
 
 import enum
+import heapq
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -80,7 +81,13 @@ class Supervisor:
         self._st: TermState | None = None
         # child path -> (leaves bound to it, activation) for every running child
         self._running: dict[str, tuple[list[int], int]] = {}
-        self._pending: list[int] = []  # leaves ended by another leaf's stop, to react to
+        # Leaves that ended but have not been reacted to (more than one only under concurrent
+        # use), split the way §4.2's repeated walk from the root meets them: ``_pass`` holds
+        # those ahead of the walk's position ``_at`` (this walk reaches them, in term order),
+        # ``_later`` those behind it (only the next walk from the root reaches them).
+        self._pass: list[int] = []  # a heap of leaf nodes
+        self._later: list[int] = []
+        self._at = -1
         self._activations: dict[str, int] = {}
         self.events_handled = 0
 
@@ -109,10 +116,11 @@ class Supervisor:
         outcome = Outcome(bool(msg.ok), msg.value, msg.reason)
         # Every leaf bound to the instance ends with it (more than one only under concurrent
         # use); they react in term order, as the walk from the root meets them.
+        self._clear_pending()
         for node in nodes:
             self._deactivate(node)
             self._interp.mark_ended(self._st, node, outcome)
-        self._pending[:0] = sorted(nodes)
+            heapq.heappush(self._pass, node)
         out = self._react_pending()
         if out is not None:
             self._end(out)
@@ -120,17 +128,45 @@ class Supervisor:
             self.transport.report(self.parent, rep)
 
     def _react_pending(self) -> Outcome | None:
-        """Walk up from every leaf that ended but has not been reacted to, in order."""
+        """React to every leaf that ended but has not been reacted to, as §4.2's walks meet them.
+
+        One walk from the root meets the ended leaves in term order; a leaf ended (by a stop
+        reaching another leaf bound to the same instance) behind the walk's position is met
+        only by the next walk, which repeats until nothing is pending. Walking up from each
+        leaf in that order decides every operator as the walk from the root does: in
+        particular a ``#`` whose sides both end in one reaction is won by its left side."""
         assert self._interp is not None and self._st is not None
-        while self._pending:
-            node = self._pending.pop(0)
-            if self._st.status[node] not in (Status.OK, Status.FAIL):
-                continue  # restarted meanwhile (a `:;` went round): its old end is void
-            out = self._interp.walk_up(self._st, node)
-            if out is not None:
-                self._pending.clear()
-                return out
+        while True:
+            while self._pass:
+                node = heapq.heappop(self._pass)
+                self._at = max(self._at, node)
+                if self._st.status[node] not in (Status.OK, Status.FAIL):
+                    continue  # restarted meanwhile (a `:;` went round): its old end is void
+                out = self._interp.walk_up(self._st, node)
+                if out is not None:
+                    self._clear_pending()
+                    return out
+            if not self._later:
+                break
+            # The next walk from the root.
+            self._pass = sorted(set(self._later))
+            self._later = []
+            self._at = -1
+        self._at = -1
         return None
+
+    def _defer(self, node: int) -> None:
+        """Leaf ``node`` ended by a stop elsewhere: react to it in this walk or the next one."""
+        if node > self._at:
+            if node not in self._pass:
+                heapq.heappush(self._pass, node)
+        elif node not in self._later:
+            self._later.append(node)
+
+    def _clear_pending(self) -> None:
+        self._pass = []
+        self._later = []
+        self._at = -1
 
     # ------------------------------------------------------------ requests
     def _init(self) -> Ready:
@@ -148,7 +184,7 @@ class Supervisor:
         self.activation = msg.activation
         self.state = SupervisorState.RUNNING
         self._running.clear()
-        self._pending.clear()
+        self._clear_pending()
         if self._interp is None:
             out: Outcome | None = Outcome(True)
         else:
@@ -174,6 +210,8 @@ class Supervisor:
         return self.term.leaf_child[node]
 
     def _start_leaf(self, node: int, value: str) -> Outcome | None:
+        # A fresh start moves the walk forward: leaves ended behind it wait for the next walk.
+        self._at = max(self._at, node)
         child = self.children[self._local(node)]
         bound = self._running.get(child.path)
         if bound is not None:
@@ -207,9 +245,9 @@ class Supervisor:
         for other in entry[0]:
             self._activate(other, False)
             if other != node:
-                # The other leaves bound to it end ✗ too; they react after the current walk.
+                # The other leaves bound to it end ✗ too; a walk from the root meets them.
                 self._interp.mark_ended(self._st, other, stopped)
-                self._pending.append(other)
+                self._defer(other)
 
     def _deactivate(self, node: int) -> None:
         self._activate(node, False)

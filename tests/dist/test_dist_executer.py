@@ -121,6 +121,7 @@ def test_unauthenticated_forged_replayed_and_stale_requests_are_refused(cluster:
         assert f"refused: {why}" in logs or why in logs, why
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cluster", [{"DCA_TEST_CRASH": "main.c"}], indirect=True)
 def test_controller_crash_is_fail_within_100ms(cluster: Cluster, tmp_path: Path) -> None:
     res = _run(cluster, FAULT, until=20.0)
@@ -140,6 +141,7 @@ def _wall(res, ev) -> float:  # type: ignore[no-untyped-def]
     return float(res.epoch) + float(ev.time)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", ["kill", "freeze"])
 def test_lost_host_fails_everything_on_it_within_the_lease(cluster: Cluster, how: str) -> None:
     victim = cluster.procs["hostC"]
@@ -184,6 +186,7 @@ def _node_pids(token: str, node: str) -> list[int]:
     return out
 
 
+@pytest.mark.slow
 def test_a_dead_group_supervisor_is_fail_of_its_group_and_its_controllers_end(cluster: Cluster) -> None:
     def fault(t: object) -> None:
         import threading
@@ -208,6 +211,7 @@ def test_a_dead_group_supervisor_is_fail_of_its_group_and_its_controllers_end(cl
     assert processes_with_arg(res.run_id) == []
 
 
+@pytest.mark.slow
 def test_nodes_of_a_killed_runner_end_themselves(cluster: Cluster, tmp_path: Path) -> None:
     env = {**os.environ, "PYTHONPATH": os.getcwd()}
     runner = subprocess.Popen(

@@ -89,3 +89,23 @@ def test_nodes_die_with_the_launcher_process(tmp_path: Path) -> None:
         with open(f"/proc/{child}/stat") as fh:
             alive = fh.read().rsplit(")", 1)[1].split()[0] != "Z"
     assert not alive
+
+
+def test_the_same_generated_package_runs_embedded_and_on_zenoh(tmp_path: Path) -> None:
+    from dcagen.cli import gen_main
+    from dcagen.dist.node import build_deployment, controller_table
+    from dcagen.runtime import Runtime
+
+    pkg = tmp_path / "chain_pkg"
+    assert gen_main([CHAIN, "-o", str(pkg), "--accept", "non-termination:main"]) == 0
+    dep = build_deployment(str(pkg), None)
+    embedded = Runtime(dep, controller_table(CONTROLLERS, dep)).run(until=60.0)
+    assert [e.label for e in embedded.trace] == embedded_labels()
+    deploy = loopback_deploy(tmp_path, placement="host")
+    launcher = LocalLauncher()
+    try:
+        res = run_distributed(str(pkg), str(deploy), CONTROLLERS, launcher=launcher, until=30.0)
+    finally:
+        launcher.close()
+    assert res.result.status is RunStatus.DONE, res.result.reason
+    assert res.labels == [e.label for e in embedded.trace]

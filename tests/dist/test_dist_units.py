@@ -160,3 +160,19 @@ def test_placement_and_argv(tmp_path: Path) -> None:
     }
     argv = NodeCommand(per_host[0], "r1", "d.toml", CHAIN, "m", "main", 1.5, "/").argv(7)
     assert argv[1:3] == ["-m", "dcagen.dist.node"] and all(isinstance(a, str) for a in argv)
+
+
+def test_executer_refuses_to_start_without_a_key_or_with_an_unknown_host(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from dcagen.dist.executer import executer_main
+
+    d = tmp_path / "deploy.toml"
+    d.write_text("[hosts.h]\nlisten = ['tcp/127.0.0.1:1']\n")
+    assert executer_main(["--host", "h", "--deploy", str(d)]) == 2
+    assert "needs the deployment key" in capsys.readouterr().err
+    d.write_text(f"key = '{'ab' * 16}'\n[hosts.h]\nlisten = ['tcp/127.0.0.1:1']\n")
+    assert executer_main(["--host", "other", "--deploy", str(d)]) == 2
+    assert 'no [hosts."other"]' in capsys.readouterr().err
+    assert executer_main(["--host", "h", "--deploy", str(tmp_path / "missing.toml")]) == 2
+    assert "cannot read the deployment file" in capsys.readouterr().err

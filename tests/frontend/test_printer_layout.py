@@ -6,7 +6,7 @@ import pytest
 
 from semantics.parse import parse, parse_term
 from semantics.printer import format_formula, format_spec, format_string, format_term
-from semantics.syntax import BinOp, Ident, Op, Ref, Spec, StringLit, Term
+from semantics.syntax import BinOp, EventActionsSection, Ident, Op, ProcessDecl, Ref, Spec, StringLit, Term
 
 
 def canon(text: str) -> str:
@@ -218,3 +218,52 @@ def test_broken_chains_keep_their_tree(op: str) -> None:
         again, diags = parse(out)
         assert diags == [] and again == spec
         assert again is not None and format_spec(again) == out
+
+
+def test_a_broken_conditional_keeps_the_parentheses_of_its_last_operand() -> None:
+    # Regression (found by hypothesis): when `a : (b, (c, d))` was broken at the `:`, the
+    # last operand lost its parentheses, so the output parsed as `(a : b), (c, d)` and a
+    # second formatting laid that other tree out differently.
+    def ref(name: str, *labels: str) -> Ref:
+        return Ref(Ident(name), tuple(Ident(x) for x in labels))
+
+    term = BinOp(
+        Op.COND,
+        ref("controller", "A00000000", "import"),
+        BinOp(
+            Op.PAR,
+            ref("A0000000", "A", "A00000", "controller"),
+            BinOp(Op.PAR, ref("import", "A", "A"), ref("import", "A", "A", "A")),
+        ),
+    )
+    spec = Spec((ProcessDecl(Ident("import"), (), (EventActionsSection(term),)),))
+    out = format_spec(spec)
+    assert out == (
+        "process import() {\n"
+        "    internal_event_actions {\n"
+        "        controller[A00000000, import] :\n"
+        "        (A0000000[A, A00000, controller], (import[A, A], import[A, A, A]))\n"
+        "    }\n"
+        "}\n"
+    )
+    again, diags = parse(out)
+    assert diags == [] and again == spec
+    assert format_spec(again) == out
+
+
+@pytest.mark.parametrize("outer", [":", ":;"])
+@pytest.mark.parametrize("inner", [",", ";", "#"])
+@pytest.mark.parametrize("count", [3, 12])
+def test_a_looser_chain_ending_a_broken_conditional_keeps_its_tree(
+    outer: str, inner: str, count: int
+) -> None:
+    # `count` 3: the last operand fits on its line, in parentheses; 12: it is broken too.
+    names = [f"instance_with_a_long_name_{i}" for i in range(count)]
+    written = f"head_with_a_long_name_a {outer} head_with_a_long_name_b {outer} ({f' {inner} '.join(names)})"
+    spec, _ = parse(f"process P() {{ internal_event_actions {{ {written} }} }}")
+    assert spec is not None
+    out = format_spec(spec)
+    assert max(len(line) for line in out.splitlines()) <= 100
+    again, diags = parse(out)
+    assert diags == [] and again == spec, out
+    assert again is not None and format_spec(again) == out

@@ -86,6 +86,18 @@ terms: st.SearchStrategy[Term] = st.recursive(
     max_leaves=12,
 )
 
+#: Terms long enough to be broken over lines (long names, many leaves), so that the line
+#: breaking of ``term_lines`` is exercised, not only the one-line form.
+long_names = st.one_of(
+    st.from_regex(r"[A-Za-z_][A-Za-z0-9_]{8,24}", fullmatch=True), st.sampled_from(KEYWORDS)
+)
+long_refs = st.builds(Ref, long_names.map(Ident), st.lists(long_names.map(Ident), **small).map(tuple))
+long_terms: st.SearchStrategy[Term] = st.recursive(
+    long_refs,
+    lambda inner: st.builds(BinOp, st.sampled_from(list(Op)), inner, inner),
+    max_leaves=24,
+)
+
 paths = st.lists(idents, min_size=1, max_size=3).map(lambda xs: PathRef(tuple(xs)))
 formulas: st.SearchStrategy[StateFormula] = st.recursive(
     st.builds(Running, paths),
@@ -187,3 +199,13 @@ def test_printed_spans_point_at_the_printed_text(term: Term) -> None:
         shown = text[t.span.column - 1 : t.span.end_column - 1]
         assert shown.startswith(t.name.name)
         assert shown.endswith("]" if t.labels else t.name.name)
+
+
+@SETTINGS
+@given(long_terms)
+def test_broken_terms_round_trip_and_are_stable(term: Term) -> None:
+    spec = Spec((ProcessDecl(Ident("P"), (), (EventActionsSection(term),)),))
+    text = format_spec(spec)
+    again, diags = parse(text)
+    assert diags == [] and again == spec, text
+    assert format_spec(again) == text

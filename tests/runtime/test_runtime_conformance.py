@@ -14,6 +14,7 @@ LTS shows diverging must make the runtime report a livelock, not hang.
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import pytest
 from hypothesis import HealthCheck, assume, settings
@@ -181,7 +182,8 @@ class RuntimeFollowsLts(RuleBasedStateMachine):
 
 
 RuntimeFollowsLts.TestCase.settings = settings(
-    max_examples=120,
+    # DCA_CONFORMANCE_EXAMPLES=1000 for a longer hunt for divergences.
+    max_examples=int(os.environ.get("DCA_CONFORMANCE_EXAMPLES", "120")),
     stateful_step_count=25,
     deadline=None,
     suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow],
