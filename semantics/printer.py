@@ -218,8 +218,10 @@ def term_lines(term: Term, indent: int = 0) -> list[str]:
     """The term laid out in lines: on one line when it fits in :data:`WIDTH` (counting
     ``indent``), else one operand of its top-level chain a line; an operand that does not
     fit either goes between a `(` and a `)` on lines of their own, indented by four, and
-    is laid out the same way. (Those parentheses may be more than the fewest, which the
-    one-line form keeps to; the tree is the same.)"""
+    is laid out the same way. An operand that needs parentheses on one line keeps them
+    on its own line, so the broken text parses back to the same tree and the layout is
+    a function of the tree alone (formatting is idempotent). (The `(`/`)` lines may be
+    more than the fewest, which the one-line form keeps to; the tree is the same.)"""
     return _lines(term, indent, _flat_lengths(term), 0)
 
 
