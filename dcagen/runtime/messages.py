@@ -74,6 +74,10 @@ class Report:
     ok: int
     value: str = "null"
     reason: str = ""
+    #: A group's report: in which walk of its term from its root (§4.2, 1-based) the term
+    #: ended. More than 1 only under concurrent use inside the group; the parent needs it
+    #: to meet the group's end at the leaf where the walk from the root meets it.
+    walk: int = 1
 
 
 Request = Init | Start | Stop

@@ -88,6 +88,7 @@ class Supervisor:
         self._pass: list[int] = []  # a heap of leaf nodes
         self._later: list[int] = []
         self._at = -1
+        self._walk = 1  # which walk from the root (1-based) the current reaction is in
         self._activations: dict[str, int] = {}
         self.events_handled = 0
 
@@ -117,14 +118,24 @@ class Supervisor:
         # Every leaf bound to the instance ends with it (more than one only under concurrent
         # use); they react in term order, as the walk from the root meets them.
         self._clear_pending()
-        for node in nodes:
+        self._walk = 1
+        order = sorted(nodes)
+        for node in order:
             self._deactivate(node)
             self._interp.mark_ended(self._st, node, outcome)
-            heapq.heappush(self._pass, node)
+        first = 0
+        if child.kind is ChildKind.GROUP:
+            # Each walk from the root walks the group's term once at every leaf bound to it,
+            # in term order; the term ended in walk ``msg.walk`` of it, i.e. at leaf ``first``
+            # of our walk ``self._walk``. Leaves before it are met only by our next walk.
+            q, first = divmod(max(msg.walk, 1) - 1, len(order))
+            self._walk += q
+        self._pass = order[first:]
+        self._later = order[:first]
         out = self._react_pending()
         if out is not None:
             self._end(out)
-            rep = Report(self.path, self.activation, int(out.ok), out.value, out.reason)
+            rep = Report(self.path, self.activation, int(out.ok), out.value, out.reason, self._walk)
             self.transport.report(self.parent, rep)
 
     def _react_pending(self) -> Outcome | None:
@@ -152,6 +163,7 @@ class Supervisor:
             self._pass = sorted(set(self._later))
             self._later = []
             self._at = -1
+            self._walk += 1
         self._at = -1
         return None
 
@@ -185,6 +197,7 @@ class Supervisor:
         self.state = SupervisorState.RUNNING
         self._running.clear()
         self._clear_pending()
+        self._walk = 1
         if self._interp is None:
             out: Outcome | None = Outcome(True)
         else:
