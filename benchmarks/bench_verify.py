@@ -192,9 +192,12 @@ def main(argv: list[str] | None = None) -> None:
         workdir = Path(args.workdir or tmp)
         ours_on, spin_on = True, use_spin
         cases: list[tuple[str, Model]] = []
-        door = ROOT / "examples" / "door_opening.dca"
-        if door.exists():
-            cases.append(("door opening", _model(None, door)))
+        doors = [
+            ("door opening (paper's terms)", ROOT / "examples" / "door_opening.dca"),
+            ("door opening (runnable)", ROOT / "examples" / "door" / "door_opening_runnable.dca"),
+            ("door opening (safe)", ROOT / "examples" / "door" / "door_opening_safe.dca"),
+        ]
+        cases += [(name, _model(None, path)) for name, path in doors if path.exists()]
         cases += [(f"tidy-up N={n}", _model(tidy_up_spec(n))) for n in range(args.min_n, args.max_n + 1)]
         for name, model in cases:
             ours: Ours | str = "skipped (limit)"

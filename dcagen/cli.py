@@ -227,6 +227,12 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--quiet", action="store_true", help="do not print the trace live")
     p.add_argument("--max-states", type=int, default=1_000_000, help="state limit for --monitor's LTS")
+    p.add_argument(
+        "--deploy",
+        metavar="FILE",
+        default=None,
+        help="run distributed over the hosts of this deploy.toml, on Zenoh (see docs/distributed.md)",
+    )
 
 
 ControllerLookupError = LaunchError
@@ -235,6 +241,21 @@ ControllerLookupError = LaunchError
 def run_run(args: argparse.Namespace) -> int:
     """``dca run`` with parsed arguments."""
     out, err = sys.stdout, sys.stderr
+    if getattr(args, "deploy", None):
+        if args.monitor:
+            err.write("--monitor is not available for distributed runs (--deploy) yet; run without it\n")
+            return EXIT_BAD_INPUT
+        from dcagen.dist.run import run_deployed
+
+        return run_deployed(
+            args.spec,
+            args.deploy,
+            args.controllers,
+            root=args.root,
+            until=args.until,
+            trace=args.trace,
+            quiet=args.quiet,
+        )
     res = _load(args.spec, err)
     if res is None:
         return EXIT_BAD_INPUT

@@ -75,6 +75,8 @@ class Subcommand:
     help: str
     configure: Callable[[argparse.ArgumentParser], None]
     run: Callable[[argparse.Namespace], int]
+    #: A command with its own argument parser: ``dca NAME ARGS...`` calls ``passthrough(ARGS)``.
+    passthrough: Callable[[list[str]], int] | None = None
 
 
 #: name -> subcommand, in the order ``dca --help`` lists them.
@@ -373,7 +375,13 @@ def dca_main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``dca``."""
 
     def body() -> int:
-        args = build_dca_parser().parse_args(argv)
+        args_list = list(sys.argv[1:] if argv is None else argv)
+        if args_list:
+            _load_plugins()
+            cmd = SUBCOMMANDS.get(args_list[0])
+            if cmd is not None and cmd.passthrough is not None:
+                return cmd.passthrough(args_list[1:])
+        args = build_dca_parser().parse_args(args_list)
         code: int = args._run(args)
         return code
 

@@ -11,10 +11,14 @@ def _configure_equiv(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("argv", nargs=argparse.REMAINDER, help="see `dca equiv --help`")
 
 
-def _run_equiv(args: argparse.Namespace) -> int:
+def _equiv(argv: list[str]) -> int:
     from dcaverify.equiv import equiv_main
 
-    return equiv_main(list(args.argv))
+    return equiv_main(argv)
+
+
+def _run_equiv(args: argparse.Namespace) -> int:
+    return _equiv(list(args.argv))
 
 
 register(
@@ -23,14 +27,19 @@ register(
         "compare two LTSs (.aut files) or two inline terms modulo strong/branching bisimulation",
         _configure_equiv,
         _run_equiv,
+        passthrough=_equiv,
     )
 )
 
 
-def _run_minimise(args: argparse.Namespace) -> int:
+def _minimise(argv: list[str]) -> int:
     from dcaverify.equiv import minimise_main
 
-    return minimise_main(list(args.argv))
+    return minimise_main(argv)
+
+
+def _run_minimise(args: argparse.Namespace) -> int:
+    return _minimise(list(args.argv))
 
 
 register(
@@ -39,5 +48,6 @@ register(
         "minimise an LTS (.aut or .dca) modulo strong/branching/divergence-preserving bisimulation",
         _configure_equiv,
         _run_minimise,
+        passthrough=_minimise,
     )
 )

@@ -27,7 +27,7 @@ from functools import cached_property
 from dcagen.runtime.clock import Clock, SimClock
 from dcagen.runtime.controller import CalcRecord, Controller, ControllerProcess
 from dcagen.runtime.interp import ReactionLivelock
-from dcagen.runtime.messages import Ended, Init, Ready, Reply, Report, Request, Start, Stop
+from dcagen.runtime.messages import Ended, Init, Ready, Reply, Report, Request, Start, Started, Stop
 from dcagen.runtime.supervisor import Child, ChildKind, ConcurrentUse, Supervisor
 from dcagen.runtime.term import CompiledTerm, Term, compile_term
 from dcagen.runtime.trace import EventKind, TraceEvent, TraceRecorder, TraceSink
@@ -316,6 +316,9 @@ class Runtime:
             self.transport.adopt_thread()
         self.transport.trace(EventKind.START, root)
         reply = self.transport.request(root, Start(root, 1))
+        while isinstance(reply, Started) and reply.pending:
+            # The root's term has work left behind its first walk: walk it again (§4.2).
+            reply = self.transport.request(root, Start(root, 1, visit=1))
         if isinstance(reply, Ended):
             self._result = RunResult(
                 RunStatus.DONE if reply.ok else RunStatus.FAILED,

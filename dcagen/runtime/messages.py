@@ -37,11 +37,18 @@ class Start:
     target: str
     activation: int  #: counts the target's activations; reports carry it back
     value: str = "null"  #: JSON: the value handed on by ``:`` (``null`` when none)
+    #: 1: not a start but a *visit* of the running activation ``activation``: the group's
+    #: term had work left behind its walk (``Started.pending``); walk it once more.
+    visit: int = 0
 
 
 @dataclass(frozen=True)
 class Started:
     source: str
+    #: 1: the group's term has work left behind its walk (only under concurrent use inside
+    #: it): the parent must visit it (``Start(visit=1)``) once per leaf bound to it in its
+    #: next walk from the root, as §4.2's repeated walk does.
+    pending: int = 0
 
 
 @dataclass(frozen=True)

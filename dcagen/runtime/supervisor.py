@@ -89,6 +89,7 @@ class Supervisor:
         self._later: list[int] = []
         self._at = -1
         self._walk = 1  # which walk from the root (1-based) the current reaction is in
+        self._visit_due: set[str] = set()  # group children whose term has work left behind
         self._activations: dict[str, int] = {}
         self.events_handled = 0
 
@@ -120,23 +121,32 @@ class Supervisor:
         self._clear_pending()
         self._walk = 1
         order = sorted(nodes)
-        for node in order:
-            self._deactivate(node)
-            self._interp.mark_ended(self._st, node, outcome)
-        first = 0
+        at = -1
         if child.kind is ChildKind.GROUP:
             # Each walk from the root walks the group's term once at every leaf bound to it,
             # in term order; the term ended in walk ``msg.walk`` of it, i.e. at leaf ``first``
             # of our walk ``self._walk``. Leaves before it are met only by our next walk.
             q, first = divmod(max(msg.walk, 1) - 1, len(order))
             self._walk += q
-        self._pass = order[first:]
-        self._later = order[:first]
+            at = order[first]
+        self._end_bound(order, outcome, at)
         out = self._react_pending()
         if out is not None:
             self._end(out)
             rep = Report(self.path, self.activation, int(out.ok), out.value, out.reason, self._walk)
             self.transport.report(self.parent, rep)
+
+    def _end_bound(self, nodes: list[int], outcome: Outcome, at: int) -> None:
+        """The instance bound to ``nodes`` ended, met by the walk at leaf ``at`` (-1: before all):
+        every leaf ends with it; those from ``at`` on react in this walk, the others in the next."""
+        assert self._interp is not None and self._st is not None
+        for node in nodes:
+            self._deactivate(node)
+            self._interp.mark_ended(self._st, node, outcome)
+            if node >= at:
+                heapq.heappush(self._pass, node)
+            elif node not in self._later:
+                self._later.append(node)
 
     def _react_pending(self) -> Outcome | None:
         """React to every leaf that ended but has not been reacted to, as §4.2's walks meet them.
@@ -146,25 +156,61 @@ class Supervisor:
         only by the next walk, which repeats until nothing is pending. Walking up from each
         leaf in that order decides every operator as the walk from the root does: in
         particular a ``#`` whose sides both end in one reaction is won by its left side."""
-        assert self._interp is not None and self._st is not None
         while True:
-            while self._pass:
-                node = heapq.heappop(self._pass)
-                self._at = max(self._at, node)
-                if self._st.status[node] not in (Status.OK, Status.FAIL):
-                    continue  # restarted meanwhile (a `:;` went round): its old end is void
-                out = self._interp.walk_up(self._st, node)
-                if out is not None:
-                    self._clear_pending()
-                    return out
-            if not self._later:
-                break
-            # The next walk from the root.
-            self._pass = sorted(set(self._later))
-            self._later = []
-            self._at = -1
-            self._walk += 1
+            out = self._run_walk()
+            if out is not None or not self._later:
+                return out
+            self._next_walk()
+
+    def _next_walk(self) -> None:
+        self._pass = sorted(set(self._later))
+        self._later = []
         self._at = -1
+        self._walk += 1
+
+    def _run_walk(self) -> Outcome | None:
+        """The rest of the current walk: react to the leaves ahead of it, in term order."""
+        assert self._interp is not None and self._st is not None
+        while self._pass:
+            node = heapq.heappop(self._pass)
+            self._at = max(self._at, node)
+            status = self._st.status[node]
+            if status is Status.RUNNING:
+                path = self.children[self._local(node)].path
+                if path in self._visit_due:
+                    out = self._visit(path, node)
+                    if out is not None:
+                        self._interp.mark_ended(self._st, node, out)
+                    else:
+                        continue
+                else:
+                    continue
+            elif status not in (Status.OK, Status.FAIL):
+                continue  # restarted meanwhile (a `:;` went round): its old end is void
+            out = self._interp.walk_up(self._st, node)
+            if out is not None:
+                self._clear_pending()
+                return out
+        self._at = -1
+        return None
+
+    def _visit(self, path: str, node: int) -> Outcome | None:
+        """The walk meets leaf ``node`` of group child ``path``, whose term has work left:
+        walk that term once more. Its outcome if it ended there (every other leaf bound to
+        it ends too); ``None`` if it runs on (its leaves are visited again if work is left)."""
+        self._visit_due.discard(path)
+        nodes, act = self._running[path]
+        reply = self.transport.request(path, Start(path, act, visit=1))
+        if isinstance(reply, Ended):
+            del self._running[path]
+            out = Outcome(bool(reply.ok), reply.value, reply.reason)
+            self._end_bound([n for n in nodes if n != node], out, node)
+            self._deactivate(node)
+            return out
+        if isinstance(reply, Started) and reply.pending:
+            self._visit_due.add(path)
+            for n in nodes:
+                self._defer(n)
         return None
 
     def _defer(self, node: int) -> None:
@@ -179,6 +225,7 @@ class Supervisor:
         self._pass = []
         self._later = []
         self._at = -1
+        self._visit_due.clear()
 
     # ------------------------------------------------------------ requests
     def _init(self) -> Ready:
@@ -191,6 +238,8 @@ class Supervisor:
         return Ready(self.path)
 
     def _start(self, msg: Start) -> Started | Ended:
+        if msg.visit:
+            return self._visited(msg)
         if self.state is SupervisorState.RUNNING:
             raise ConcurrentUse(f"{self.path} was started while it is running")
         self.activation = msg.activation
@@ -204,9 +253,21 @@ class Supervisor:
             self._st = self._interp.new_state()  # a fresh term each time the group starts
             out = self._interp.start(self._st, 0, msg.value)
             if out is None:
-                out = self._react_pending()
+                # Only this walk: work left behind it waits for the parent's next walk.
+                out = self._run_walk()
         if out is None:
+            return Started(self.path, int(bool(self._later)))
+        self._end(out)
+        return Ended(self.path, int(out.ok), out.value, out.reason)
+
+    def _visited(self, msg: Start) -> Started | Ended:
+        """The parent's walk met a leaf bound to this group while its term had work left."""
+        if self.state is not SupervisorState.RUNNING or msg.activation != self.activation or not self._later:
             return Started(self.path)
+        self._next_walk()
+        out = self._run_walk()
+        if out is None:
+            return Started(self.path, int(bool(self._later)))
         self._end(out)
         return Ended(self.path, int(out.ok), out.value, out.reason)
 
@@ -233,6 +294,9 @@ class Supervisor:
             self._activate(node, True)
             self.transport.trace(EventKind.START, child.path, note="concurrent use: already running")
             bound[0].append(node)
+            if child.path in self._visit_due:
+                # Starting a leaf of a group walks its term (§4.2), here with work left.
+                return self._visit(child.path, node)
             return None
         self._activate(node, True)
         self.transport.trace(EventKind.START, child.path)
@@ -243,11 +307,15 @@ class Supervisor:
             self._activate(node, False)
             return Outcome(bool(reply.ok), reply.value, reply.reason)
         self._running[child.path] = ([node], act)
+        if isinstance(reply, Started) and reply.pending:
+            self._visit_due.add(child.path)
+            self._defer(node)
         return None
 
     def _stop_leaf(self, node: int) -> None:
         child = self.children[self._local(node)]
         entry = self._running.pop(child.path, None)
+        self._visit_due.discard(child.path)
         if entry is None:
             return  # already stopped through another leaf bound to it: one stop only
         reply = self.transport.request(child.path, Stop(child.path))

@@ -37,8 +37,10 @@ class Cluster:
         self.cfg = load_deploy(deploy)
         self.procs: dict[str, subprocess.Popen[str]] = {}
         for host in self.cfg.hosts:
+            logs = str(deploy.parent / f"logs-{host}")
             self.procs[host] = subprocess.Popen(
-                [sys.executable, "-m", "dcagen.dist.executer", "--host", host, "--deploy", str(deploy), "-v"],
+                [sys.executable, "-m", "dcagen.dist.executer", "--host", host, "--deploy", str(deploy), "-v",
+                 "--log-dir", logs],
                 stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=env,
             )  # fmt: skip
         for host, p in self.procs.items():

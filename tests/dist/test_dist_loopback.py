@@ -109,3 +109,16 @@ def test_the_same_generated_package_runs_embedded_and_on_zenoh(tmp_path: Path) -
         launcher.close()
     assert res.result.status is RunStatus.DONE, res.result.reason
     assert res.labels == [e.label for e in embedded.trace]
+
+
+def test_a_start_up_that_does_not_complete_is_init_failed_and_leaves_nothing(tmp_path: Path) -> None:
+    deploy = loopback_deploy(tmp_path, placement="host")
+    launcher = LocalLauncher()
+    try:
+        res = run_distributed(CHAIN, str(deploy), CONTROLLERS, launcher=launcher, startup_timeout=0.01)
+    finally:
+        launcher.close()
+    assert res.result.status is RunStatus.INIT_FAILED
+    assert "never came up" in res.result.reason and "main.pipe" in res.result.reason
+    assert res.trace == ()  # the run signal was never given
+    assert processes_with_arg(res.run_id) == []

@@ -85,7 +85,7 @@ class Net:
         for h in hosts:
             self.executers[h] = subprocess.Popen(
                 ["ip", "netns", "exec", self.ns[h], sys.executable, "-m", "dcagen.dist.executer",
-                 "--host", h, "--deploy", str(self.deploy)],
+                 "--host", h, "--deploy", str(self.deploy), "--log-dir", str(tmp / f"logs-{h}")],
                 stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=self.env,
             )  # fmt: skip
         for h, p in self.executers.items():
@@ -164,7 +164,7 @@ def test_partition_fails_everything_on_the_cut_host(net: Net, tmp_path: Path) ->
     while processes_with_arg(res["run_id"]) and time.monotonic() < deadline:
         time.sleep(0.1)
     left = processes_with_arg(res["run_id"])
-    logs = [f.read_text()[-800:] for f in Path("/tmp").glob(f"dca-executer-*/{res['run_id']}-*.log")]
+    logs = [f.read_text()[-800:] for f in tmp_path.glob(f"logs-*/{res['run_id']}-*.log")]
     assert left == [], [open(f"/proc/{p}/cmdline").read().replace("\0", " ") for p in left] + logs
 
 
@@ -189,8 +189,7 @@ def test_the_door_spec_runs_on_its_three_hosts(tmp_path: Path) -> None:
         assert p.returncode == 3, stderr[-2000:]  # the motion controller runs for ever: time limit
         res = json.loads(out.read_text())
         assert [e["label"] for e in res["trace"]] == want
-        hosts = {h: sum(1 for f in Path("/tmp").glob(f"dca-executer-{h}-*/{res['run_id']}-*.log"))
-                 for h in DOOR_HOSTS}  # fmt: skip
+        hosts = {h: sum(1 for _ in tmp_path.glob(f"logs-{h}/{res['run_id']}-*.log")) for h in DOOR_HOSTS}
         assert all(n > 0 for n in hosts.values()), hosts  # every host ran some of it
         time.sleep(0.3)
         assert processes_with_arg(res["run_id"]) == []

@@ -60,3 +60,53 @@ def test_mirrored_disabling_follows_the_lts() -> None:
     assert lts[-3:] == ["done(main.c0)", "stop(main.c2)", "done(main)"]
     assert got == lts
     assert status is RunStatus.DONE
+
+
+GROUP_ENDS_IN_ITS_SECOND_WALK = """
+controller A(h) { }
+process Empty() { }
+process Sub() { instantiated_processes { x instof A("h"); y instof A("h"); e instof Empty(); }
+                internal_event_actions { (y ; e) , (x # y) } }
+process main() {
+  instantiated_processes { g instof Sub(); a instof A("h"); }
+  internal_event_actions { (g # a) , (a # g) }
+}
+"""
+
+
+def test_group_end_is_met_at_the_leaf_of_the_walk_that_ends_it() -> None:
+    # done(x) stops y, whose other leaf is behind the walk: Sub's term ends only in its
+    # second walk, which main's walk makes at the second leaf bound to g (in `a # g`). So
+    # `a # g` is decided first (g wins, a stopped), then `g # a` in the next walk (g wins).
+    got, lts, status = run_events(GROUP_ENDS_IN_ITS_SECOND_WALK, ["done(main.g.x)"])
+    assert lts[-7:] == [
+        "done(main.g.x)",
+        "stop(main.g.y)",
+        "start(main.g.e)",
+        "done(main.g.e)",
+        "done(main.g)",
+        "stop(main.a)",
+        "done(main)",
+    ]
+    assert got == lts
+    assert status is RunStatus.DONE
+
+
+GROUP_START_NEEDS_TWO_WALKS = """
+controller A(h) { }
+process Empty() { }
+process Sub() { instantiated_processes { a instof A("h"); e instof Empty(); }
+                internal_event_actions { a , (a # e) } }
+process main() {
+  instantiated_processes { g instof Sub(); b instof A("h"); }
+  internal_event_actions { g , b }
+}
+"""
+
+
+def test_group_start_with_work_left_waits_for_the_next_walk() -> None:
+    # Starting g stops a (e wins at once), whose first leaf is behind the walk: g's term
+    # ends only in its second walk, after main's first walk has started b.
+    got, lts, _ = run_events(GROUP_START_NEEDS_TWO_WALKS, [])
+    assert lts[-3:] == ["stop(main.g.a)", "start(main.b)", "fail(main.g)"]
+    assert got == lts
