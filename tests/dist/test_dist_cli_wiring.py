@@ -15,9 +15,8 @@ def test_run_with_a_missing_deploy_file_is_a_clear_error(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     missing = tmp_path / "nope.toml"
-    code = dca_main(
-        ["run", str(HERE / "chain.dca"), "--controllers", "tests.dist.dist_controllers", "--deploy", str(missing)]
-    )
+    spec = str(HERE / "chain.dca")
+    code = dca_main(["run", spec, "--controllers", "tests.dist.dist_controllers", "--deploy", str(missing)])
     captured = capsys.readouterr()
     assert code == 2
     assert "nope.toml" in captured.err + captured.out
