@@ -46,7 +46,7 @@ process main() {{
 """
 
 
-def _model(text: str | None, path: Path | None = None) -> Model:
+def model_of(text: str | None, path: Path | None = None) -> Model:
     res = load_file(str(path)) if path is not None else load_text(text or "")
     if res.model is None:
         raise SystemExit(f"spec does not elaborate: {[str(d.message) for d in res.errors]}")
@@ -78,9 +78,9 @@ def main(argv: list[str] | None = None) -> None:
     print("|---|---:|---:|---:|---:|---:|---|")
     door = ROOT / "examples" / "door_opening.dca"
     if door.exists():
-        measure("door opening", _model(None, door), args.max_states, args.progress)
+        measure("door opening", model_of(None, door), args.max_states, args.progress)
     for n in range(args.min_n, args.max_n + 1):
-        *_, complete = measure(f"tidy-up N={n}", _model(tidy_up_spec(n)), args.max_states, args.progress)
+        *_, complete = measure(f"tidy-up N={n}", model_of(tidy_up_spec(n)), args.max_states, args.progress)
         if not complete:
             print(f"\n(stopped: N={n} reached --max-states {args.max_states:,}; larger N skipped)")
             break

@@ -32,45 +32,16 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from benchmarks.bench_explore import model_of, tidy_up_spec
 from dcaverify.checks.deadlock import check_deadlock, deadlock_states
 from dcaverify.checks.nontermination import check_nontermination
 from dcaverify.promela import export
 from dcaverify.spin import SpinError, SpinResult, run_spin, spin_version
 from dcaverify.verdict import Status
 from semantics.explore import explore
-from semantics.frontend import load_file, load_text
 from semantics.model import Model
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def tidy_up_spec(n: int) -> str:
-    """The tidy-up task with ``n`` objects, as spec text."""
-    insts = "\n".join(
-        f'        find{i} instof FindObject("robot", "o{i}");\n'
-        f'        place{i} instof PlaceObject("robot", "o{i}");'
-        for i in range(1, n + 1)
-    )
-    branches = ", ".join(f"find{i} : place{i}" for i in range(1, n + 1))
-    return f"""
-controller Timeout(host, seconds) {{ terminates; }}
-controller FindObject(host, object) {{ terminates; may fail; }}
-controller PlaceObject(host, object) {{ terminates; uses arm; }}
-process main() {{
-    instantiated_processes {{
-        timeout instof Timeout("robot", 120);
-{insts}
-    }}
-    internal_event_actions {{ timeout # ({branches}) }}
-}}
-"""
-
-
-def _model(text: str | None, path: Path | None = None) -> Model:
-    res = load_file(str(path)) if path is not None else load_text(text or "")
-    if res.model is None:
-        raise SystemExit(f"spec does not elaborate: {[str(d.message) for d in res.errors]}")
-    return res.model
 
 
 @dataclass
@@ -197,8 +168,8 @@ def main(argv: list[str] | None = None) -> None:
             ("door opening (runnable)", ROOT / "examples" / "door" / "door_opening_runnable.dca"),
             ("door opening (safe)", ROOT / "examples" / "door" / "door_opening_safe.dca"),
         ]
-        cases += [(name, _model(None, path)) for name, path in doors if path.exists()]
-        cases += [(f"tidy-up N={n}", _model(tidy_up_spec(n))) for n in range(args.min_n, args.max_n + 1)]
+        cases += [(name, model_of(None, path)) for name, path in doors if path.exists()]
+        cases += [(f"tidy-up N={n}", model_of(tidy_up_spec(n))) for n in range(args.min_n, args.max_n + 1)]
         for name, model in cases:
             ours: Ours | str = "skipped (limit)"
             if ours_on:

@@ -29,6 +29,7 @@ import argparse
 import ctypes
 import json
 import os
+import queue
 import signal
 import sys
 import threading
@@ -89,6 +90,7 @@ class WorldService:
         self.stopping = threading.Event()
         self.start_pose = self.world.base_pose()
         self.max_travel = 0.0
+        self._renders: queue.Queue[tuple[zenoh.Query, str, str]] = queue.Queue()
         self._decls = [
             session.declare_subscriber(f"{self.prefix}/cmd", self._on_cmd),
             session.declare_queryable(f"{self.prefix}/render", self._on_render),
@@ -123,11 +125,20 @@ class WorldService:
         if camera not in CAMERAS:
             query.reply_err(f"no camera {camera!r}; cameras: {', '.join(CAMERAS)}".encode())
             return
-        with self.lock:
+        # OpenGL contexts belong to one thread: the physics loop renders (see _serve_renders).
+        self._renders.put((query, camera, host))
+
+    def _serve_renders(self) -> None:
+        while True:
+            try:
+                query, camera, host = self._renders.get_nowait()
+            except queue.Empty:
+                return
             img = self.world.render(camera)
-        self.stats.renders[camera] = self.stats.renders.get(camera, 0) + 1
-        self.stats.render_hosts[host] = self.stats.render_hosts.get(host, 0) + 1
-        query.reply(query.key_expr, np.ascontiguousarray(img).tobytes())
+            self.stats.renders[camera] = self.stats.renders.get(camera, 0) + 1
+            self.stats.render_hosts[host] = self.stats.render_hosts.get(host, 0) + 1
+            query.reply(query.key_expr, np.ascontiguousarray(img).tobytes())
+            query.drop()  # the reply is final: the asker's get() ends now
 
     def _on_info(self, query: zenoh.Query) -> None:
         w = self.world
@@ -165,6 +176,7 @@ class WorldService:
                     mujoco.mj_step(w.model, w.data)
                 moved = float(np.linalg.norm(w.base_pose()[:2] - self.start_pose[:2]))
                 self.max_travel = max(self.max_travel, moved)
+                self._serve_renders()
                 if w.data.time >= next_pub:
                     payload = json.dumps(self.state()).encode()
                     next_pub = w.data.time + self.publish_every
