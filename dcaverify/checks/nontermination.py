@@ -203,23 +203,9 @@ def _form_a(
         running = _describe_running(model, lts, comp)
         if running:
             msg += f"; {running}"
-        status = Status.FAIL
-        if want_intended:
-            groups = _explained_by(lts, comp, declared)
-            msg += f"; declared intended: {', '.join(f'`{g}`' for g in groups)} `runs forever`"
-            status = Status.WARN
-            spans.extend(_declaration_spans(model, groups))
         out.append(
-            result(
-                model,
-                lts,
-                CheckName.NON_TERMINATION,
-                status,
-                root,
-                msg,
-                Witness(tuple(path), tuple(cycle)),
-                spans,
-                intended=want_intended,
+            _finding(
+                model, lts, msg, comp, declared, want_intended, Witness(tuple(path), tuple(cycle)), spans
             )
         )
     return out
@@ -272,26 +258,35 @@ def _form_b(
             if running:
                 msg += f"; {running}"
         msg += f", although `{root}` could still end from there"
-        status = Status.FAIL
-        if want_intended:
-            groups = _explained_by(lts, comp, declared)
-            msg += f"; declared intended: {', '.join(f'`{g}`' for g in groups)} `runs forever`"
-            status = Status.WARN
-            spans.extend(_declaration_spans(model, groups))
         out.append(
-            result(
-                model,
-                lts,
-                CheckName.NON_TERMINATION,
-                status,
-                root,
-                msg,
-                Witness(tuple(path), tuple(cycle)),
-                spans,
-                intended=want_intended,
+            _finding(
+                model, lts, msg, comp, declared, want_intended, Witness(tuple(path), tuple(cycle)), spans
             )
         )
     return out
+
+
+def _finding(
+    model: Model,
+    lts: Lts,
+    msg: str,
+    comp: frozenset[int],
+    declared: frozenset[str],
+    intended: bool,
+    witness: Witness,
+    spans: list[Span | None],
+) -> CheckResult:
+    """A non-termination result: ``fail``, or ``warn`` naming the `runs forever` declarations
+    that explain ``comp`` when the finding is intended."""
+    status = Status.FAIL
+    if intended:
+        groups = _explained_by(lts, comp, declared)
+        msg += f"; declared intended: {', '.join(f'`{g}`' for g in groups)} `runs forever`"
+        status = Status.WARN
+        spans = [*spans, *_declaration_spans(model, groups)]
+    return result(
+        model, lts, CheckName.NON_TERMINATION, status, lts.root, msg, witness, spans, intended=intended
+    )
 
 
 def _declaration_spans(model: Model, groups: list[str]) -> list[Span | None]:

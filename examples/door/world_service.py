@@ -91,7 +91,7 @@ class WorldService:
         self.start_pose = self.world.base_pose()
         self.max_travel = 0.0
         self._renders: queue.Queue[tuple[zenoh.Query, str, str]] = queue.Queue()
-        self._decls = [
+        self._decls: list[zenoh.Subscriber[None] | zenoh.Queryable[None]] = [
             session.declare_subscriber(f"{self.prefix}/cmd", self._on_cmd),
             session.declare_queryable(f"{self.prefix}/render", self._on_render),
             session.declare_queryable(f"{self.prefix}/info", self._on_info),
