@@ -29,7 +29,7 @@ class LabelKind(enum.Enum):
     TAU = "tau"
 
 
-@dataclass(frozen=True, order=True)
+@dataclass(frozen=True, order=True, slots=True)
 class Label:
     """``start(x)``, ``stop(x)``, ``done(x)``, ``fail(x)`` or ``tau`` (``instance == ""``)."""
 
@@ -65,7 +65,7 @@ class RootStatus(enum.Enum):
         return self in (RootStatus.DONE, RootStatus.FAILED)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class StateInfo:
     """What a state is. ``running``: paths of running instances (controllers and groups).
     ``enabled``: running controllers that can do ``done`` now. ``blocked``: running
@@ -80,7 +80,7 @@ class StateInfo:
     fed: frozenset[str] = frozenset()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Transition:
     src: int
     label: Label
