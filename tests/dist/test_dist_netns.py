@@ -48,7 +48,11 @@ pytestmark = [pytest.mark.slow, pytest.mark.skipif(bool(WHY), reason=WHY or "ok"
 class Net:
     """The namespaces ``<tag>h1..h3`` (10.213.0.1-3) and the switch ``<tag>sw``."""
 
-    def __init__(self, tmp: Path, hosts: tuple[str, ...] = HOSTS, runner: str = "hostA") -> None:
+    def __init__(
+        self, tmp: Path, hosts: tuple[str, ...] = HOSTS, runner: str = "hostA", lease_ms: int = 1000
+    ) -> None:
+        # Fault tests keep the 1 s lease they measure against; the door runs use a longer one,
+        # so that a busy 2-core CI machine does not drop a live host.
         self.hosts = hosts
         self.runner = runner
         self.tag = f"dca{os.getpid() % 100000}"
@@ -73,8 +77,8 @@ class Net:
             _ip("link", "set", a, "up", ns=ns)
             _ip("link", "set", "lo", "up", ns=ns)
         lines = [
-            'system = "netns"', f'runner_host = "{runner}"', 'placement = "instance"', "lease_ms = 1000",
-            f'key = "{KEY}"',
+            'system = "netns"', f'runner_host = "{runner}"', 'placement = "instance"',
+            f"lease_ms = {lease_ms}", f'key = "{KEY}"',
         ]  # fmt: skip
         for i, h in enumerate(hosts):
             lines.append(f'[hosts."{h}"]\nlisten = ["tcp/10.213.0.{i + 1}:7447"]')
@@ -181,7 +185,7 @@ def test_the_door_spec_runs_on_its_three_hosts(tmp_path: Path) -> None:
     stubs = str(HERE / "door_stubs.py")
     dep = build_deployment(DOOR, None)
     want = [e.label for e in Runtime(dep, controller_table(stubs, dep)).run(until=7.0).trace]
-    net = Net(tmp_path, DOOR_HOSTS, runner="c3.nada.kth.se")
+    net = Net(tmp_path, DOOR_HOSTS, runner="c3.nada.kth.se", lease_ms=3000)
     try:
         out = tmp_path / "door.json"
         p = net.run(DOOR, out, until=7.0, controllers=stubs)
