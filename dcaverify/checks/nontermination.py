@@ -19,11 +19,13 @@ witness is a lasso through a fair cycle, or the trace to the quiescent state.
 
 **Intended non-termination.** ``properties { runs forever; }`` in a group declares
 that the group running for ever is intended (``Model.runs_forever``). A bottom or seed
-is *explained* when a declared group is running throughout it (in the dead end or
-quiescent state; in every state of the cycle). Since a group runs only while its
-parent does, this covers a declaration on the group whose term never ends, on any of
-its ancestors up to the root, and on a descendant that is the cause (the motion
-controller that runs throughout). A finding is ``warn`` with ``intended=True`` when
+is *explained* when every controller running throughout it (in the dead end or
+quiescent state; in every state of the cycle) lies inside a declared group that runs
+throughout it too: then nothing but what the author declared keeps the root from
+ending. So declare the groups that run for ever by design (the motion controller, a
+watchdog), not their ancestors: a declaration on the root explains everything. One
+running controller outside every declared group (a sensor whose detector can never
+fire) makes the finding a defect, and the message names it. A finding is ``warn`` with ``intended=True`` when
 every bottom (resp. seed) it stands for is explained, and ``fail`` otherwise; when
 both kinds exist, both are reported, so the report separates what is intended from
 what is a defect. Deadlocks are bottoms too (the root cannot end); the deadlock check
@@ -69,14 +71,48 @@ def _declared(model: Model, root: str) -> frozenset[str]:
     return frozenset(g for g in model.runs_forever if g in below)
 
 
-def _explained_by(lts: Lts, states: Iterable[int], declared: frozenset[str]) -> list[str]:
-    """Declared groups running in every one of ``states``."""
+def _explained_by(model: Model, lts: Lts, states: Iterable[int], declared: frozenset[str]) -> list[str]:
+    """The `runs forever` declarations that explain why the run never ends in ``states``.
+
+    A finding is intended only when *every* controller running throughout ``states`` lies
+    inside a group declared `runs forever` that runs throughout them too: then nothing but
+    what the author declared keeps the root from ending. One controller outside every such
+    group (a sensor whose detector never fires, a servo that is never preempted) makes the
+    finding a defect, and the result is ``[]``. The groups returned are the innermost
+    declared group of each such controller (the root only when nothing deeper covers one).
+    """
+    group_list = list(states)
     common = set(declared)
-    for s in states:
-        common &= lts.states[s].running
+    controllers: set[str] | None = None
+    for s in group_list:
+        running = lts.states[s].running
+        common &= running
+        ctrl = {p for p in running if model.instances[p].kind is Kind.CONTROLLER}
+        controllers = ctrl if controllers is None else controllers & ctrl
         if not common:
-            break
-    return sorted(common, key=lambda g: (g.count("."), g))
+            return []
+    used: set[str] = set()
+    for c in controllers or ():
+        covering = [g for g in common if c.startswith(g + ".")]
+        if not covering:
+            return []
+        used.add(max(covering, key=lambda g: g.count(".")))
+    if not used:
+        used = set(common)
+    return sorted(used, key=lambda g: (g.count("."), g))
+
+
+def _unexplained(model: Model, lts: Lts, states: Iterable[int], declared: frozenset[str]) -> list[str]:
+    """Controllers running throughout ``states`` that no declared group running throughout covers."""
+    group_list = list(states)
+    common = set(declared)
+    controllers: set[str] | None = None
+    for s in group_list:
+        running = lts.states[s].running
+        common &= running
+        ctrl = {p for p in running if model.instances[p].kind is Kind.CONTROLLER}
+        controllers = ctrl if controllers is None else controllers & ctrl
+    return sorted(c for c in controllers or () if not any(c.startswith(g + ".") for g in common))
 
 
 def _describe_running(model: Model, lts: Lts, states: Iterable[int]) -> str:
@@ -184,7 +220,7 @@ def _form_a(
             bottoms.append((entry, comp, True))
     out: list[CheckResult] = []
     for want_intended in (False, True):
-        chosen = [b for b in bottoms if bool(_explained_by(lts, b[1], declared)) == want_intended]
+        chosen = [b for b in bottoms if bool(_explained_by(model, lts, b[1], declared)) == want_intended]
         if not chosen:
             continue
         entry, comp, is_cycle = min(chosen, key=lambda b: (dist[b[0]], b[0]))
@@ -236,7 +272,7 @@ def _form_b(
             seeds.append((entry, comp, True))
     out: list[CheckResult] = []
     for want_intended in (False, True):
-        chosen = [b for b in seeds if bool(_explained_by(lts, b[1], declared)) == want_intended]
+        chosen = [b for b in seeds if bool(_explained_by(model, lts, b[1], declared)) == want_intended]
         if not chosen:
             continue
         entry, comp, is_cycle = min(chosen, key=lambda b: (dist[b[0]], b[0]))
@@ -280,10 +316,14 @@ def _finding(
     that explain ``comp`` when the finding is intended."""
     status = Status.FAIL
     if intended:
-        groups = _explained_by(lts, comp, declared)
+        groups = _explained_by(model, lts, comp, declared)
         msg += f"; declared intended: {', '.join(f'`{g}`' for g in groups)} `runs forever`"
         status = Status.WARN
         spans = [*spans, *_declaration_spans(model, groups)]
+    elif declared:
+        loose = _unexplained(model, lts, comp, declared)
+        if loose:
+            msg += "; no `runs forever` declaration covers " + ", ".join(f"`{c}`" for c in loose)
     return result(
         model, lts, CheckName.NON_TERMINATION, status, lts.root, msg, witness, spans, intended=intended
     )

@@ -105,7 +105,7 @@ def test_door_opening_tree_hosts_and_arguments() -> None:
     assert all(t.declared for t in m.controller_types.values())
     used = {i.type_name for i in m.instances.values() if i.kind is Kind.CONTROLLER}
     assert used == set(m.controller_types)
-    assert m.runs_forever == frozenset({"main", "main.dooropensyst", "main.dooropensyst.motionctrl"})
+    assert m.runs_forever == frozenset({"main.dooropensyst.motionctrl", "main.dooropensyst.dooropen"})
     assert "examples" in next(iter(m.sources)) and m.sources[str(EXAMPLES / "door_opening.dca")]
 
 
