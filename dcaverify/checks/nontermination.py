@@ -71,6 +71,24 @@ def _declared(model: Model, root: str) -> frozenset[str]:
     return frozenset(g for g in model.runs_forever if g in below)
 
 
+def _throughout(
+    model: Model, lts: Lts, states: Iterable[int], declared: frozenset[str]
+) -> tuple[set[str], set[str]]:
+    """The declared groups and the controllers that run in every one of ``states``."""
+    groups = set(declared)
+    controllers: set[str] | None = None
+    for s in states:
+        running = lts.states[s].running
+        groups &= running
+        ctrl = {p for p in running if model.instances[p].kind is Kind.CONTROLLER}
+        controllers = ctrl if controllers is None else controllers & ctrl
+    return groups, controllers or set()
+
+
+def _uncovered(controllers: set[str], groups: set[str]) -> list[str]:
+    return sorted(c for c in controllers if not any(c.startswith(g + ".") for g in groups))
+
+
 def _explained_by(model: Model, lts: Lts, states: Iterable[int], declared: frozenset[str]) -> list[str]:
     """The `runs forever` declarations that explain why the run never ends in ``states``.
 
@@ -79,40 +97,22 @@ def _explained_by(model: Model, lts: Lts, states: Iterable[int], declared: froze
     what the author declared keeps the root from ending. One controller outside every such
     group (a sensor whose detector never fires, a servo that is never preempted) makes the
     finding a defect, and the result is ``[]``. The groups returned are the innermost
-    declared group of each such controller (the root only when nothing deeper covers one).
+    declared group of each such controller (all of them when no controller runs).
     """
-    group_list = list(states)
-    common = set(declared)
-    controllers: set[str] | None = None
-    for s in group_list:
-        running = lts.states[s].running
-        common &= running
-        ctrl = {p for p in running if model.instances[p].kind is Kind.CONTROLLER}
-        controllers = ctrl if controllers is None else controllers & ctrl
-        if not common:
-            return []
-    used: set[str] = set()
-    for c in controllers or ():
-        covering = [g for g in common if c.startswith(g + ".")]
-        if not covering:
-            return []
-        used.add(max(covering, key=lambda g: g.count(".")))
-    if not used:
-        used = set(common)
-    return sorted(used, key=lambda g: (g.count("."), g))
+    groups, controllers = _throughout(model, lts, states, declared)
+    if not groups or _uncovered(controllers, groups):
+        return []
+    def innermost(c: str) -> str:
+        return max((g for g in groups if c.startswith(g + ".")), key=lambda g: g.count("."))
+
+    used = {innermost(c) for c in controllers}
+    return sorted(used or groups, key=lambda g: (g.count("."), g))
 
 
 def _unexplained(model: Model, lts: Lts, states: Iterable[int], declared: frozenset[str]) -> list[str]:
     """Controllers running throughout ``states`` that no declared group running throughout covers."""
-    group_list = list(states)
-    common = set(declared)
-    controllers: set[str] | None = None
-    for s in group_list:
-        running = lts.states[s].running
-        common &= running
-        ctrl = {p for p in running if model.instances[p].kind is Kind.CONTROLLER}
-        controllers = ctrl if controllers is None else controllers & ctrl
-    return sorted(c for c in controllers or () if not any(c.startswith(g + ".") for g in common))
+    groups, controllers = _throughout(model, lts, states, declared)
+    return _uncovered(controllers, groups)
 
 
 def _describe_running(model: Model, lts: Lts, states: Iterable[int]) -> str:
