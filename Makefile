@@ -39,8 +39,10 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/mypy
 
+# Every folder of tests/ (tests/conftest.py fails the run if one is not collected), each test
+# under pytest-timeout's limit ([tool.pytest.ini_options]); the 15 slowest are listed.
 test: deps lint
-	$(BIN)/python -m pytest -q -n 2 tests
+	$(BIN)/python -m pytest -q -n 2 --durations=15 tests
 
 bench: deps
 	$(BIN)/python -m benchmarks.run_all

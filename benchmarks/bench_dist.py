@@ -10,7 +10,12 @@
   connected input of another node;
 * preemption across 3 hosts: a controller process crashes on hostC, until the
   supervisor on hostA has stopped the other side of ``a # c`` (hostB) — wall clock,
-  three loopback routers, one process per instance (embedded: ``fail()`` to ``stop``).
+  three loopback routers, one process per instance (embedded: ``fail()`` to ``stop``);
+* faults (the README's claims; ``--runs`` runs each, median and worst): a controller
+  process crash until its supervisor's ``fail(c)``; a host's executer (its router, with
+  its nodes) killed, and frozen with SIGSTOP, until ``fail(c)`` of the node on it — three
+  executers on loopback, lease 1 s. tests/dist checks the same faults with a margin for a
+  loaded CI machine; the figures are these.
 
 Loopback only (tcp/127.0.0.1). Numbers are medians unless marked otherwise.
 """
@@ -19,7 +24,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import statistics
+import subprocess
 import sys
 import tempfile
 import threading
@@ -32,7 +39,7 @@ import zenoh
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from dcagen.dist.deploy import zenoh_config  # noqa: E402
+from dcagen.dist.deploy import load_deploy, zenoh_config  # noqa: E402
 from dcagen.dist.zenoh_transport import ZenohTransport  # noqa: E402
 from dcagen.runtime import EmbeddedTransport, WallClock  # noqa: E402
 from dcagen.runtime.messages import Init, Ready, Reply, Report, Request, Start, Started  # noqa: E402
@@ -177,8 +184,9 @@ def connection(n: int) -> tuple[tuple[float, float], tuple[float, float]]:
     return (statistics.median(el), statistics.median(lat)), (e_thr, z_thr)
 
 
-def preemption() -> tuple[float, float]:
-    """Crash of main.c (hostC) -> stop(main.a) (hostB, by the root on hostA)."""
+def preemption() -> tuple[float, float, float]:
+    """Crash of main.c (hostC) -> stop(main.a) (hostB, by the root on hostA): embedded and
+    Zenoh, and the crash -> fail(main.c) delay of the Zenoh run."""
     from dcagen.dist.run import LocalLauncher, run_distributed
 
     tests = ROOT / "tests" / "dist"
@@ -200,7 +208,9 @@ def preemption() -> tuple[float, float]:
         del os.environ["DCA_TEST_CRASH"]
     crashed = float((tmp / "crash").read_text())
     stop = next(e for e in res.trace if e.label == "stop(main.a)")
+    fail = next(e for e in res.trace if e.label == "fail(main.c)")
     z = res.epoch + stop.time - crashed
+    to_fail = res.epoch + fail.time - crashed
     # embedded: fail() of c to stop(a), one process, wall clock
     sys.path.insert(0, str(tests))
     from dcagen.dist.node import build_deployment, controller_table
@@ -214,12 +224,73 @@ def preemption() -> tuple[float, float]:
     rt.controllers["main.c"].end(False, reason="crash")
     rt.clock.run(stop=lambda: rt.ended)
     e = time.perf_counter() - t0
-    return e, z
+    return e, z, to_fail
+
+
+def host_loss(how: str) -> float:
+    """hostC's executer is killed (``kill``) or frozen (``freeze``) mid-run: seconds from the
+    fault to fail(main.c), the instance on it. Three executers on loopback, lease 1 s."""
+    from dcagen.dist.executer import ExecuterLauncher
+    from dcagen.dist.run import run_distributed
+
+    tests = ROOT / "tests" / "dist"
+    tmp = Path(tempfile.mkdtemp(prefix="dca-bench-"))
+    lines = ['system = "bench"', 'runner_host = "hostA"', "lease_ms = 1000", f'key = "{"5f" * 32}"']
+    for h in ("hostA", "hostB", "hostC"):
+        lines.append(f'[hosts.{h}]\nlisten = ["tcp/127.0.0.1:{_free_port()}"]')
+    deploy = tmp / "deploy.toml"
+    deploy.write_text("\n".join(lines) + "\n")
+    procs: dict[str, subprocess.Popen[str]] = {}
+    for h in ("hostA", "hostB", "hostC"):
+        procs[h] = subprocess.Popen(
+            [sys.executable, "-m", "dcagen.dist.executer", "--host", h, "--deploy", str(deploy),
+             "--log-dir", str(tmp / f"logs-{h}")],
+            stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, cwd=tmp,
+        )  # fmt: skip
+    t_fault: list[float] = []
+    victim = procs["hostC"]
+
+    def fault(_t: object) -> None:
+        def later() -> None:
+            time.sleep(0.4)
+            t_fault.append(time.time())
+            os.kill(victim.pid, signal.SIGKILL if how == "kill" else signal.SIGSTOP)
+
+        threading.Thread(target=later, daemon=True).start()
+
+    try:
+        for p in procs.values():
+            assert p.stderr is not None and "ready" in p.stderr.readline()
+        launcher = ExecuterLauncher(load_deploy(str(deploy)))
+        try:
+            res = run_distributed(
+                str(tests / "fault.dca"), str(deploy), str(tests / "dist_controllers.py"),
+                launcher=launcher, until=20.0, on_started=fault,
+            )  # fmt: skip
+        finally:
+            launcher.close()
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                os.kill(p.pid, signal.SIGCONT)
+                p.terminate()
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+    fail = next(e for e in res.trace if e.label == "fail(main.c)")
+    return res.epoch + fail.time - t_fault[0]
+
+
+def _spread(xs: list[float], unit: float, fmt: str, suffix: str) -> str:
+    return f"{statistics.median(xs) * unit:{fmt}}{suffix} (worst {max(xs) * unit:{fmt}}{suffix})"
 
 
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--n", type=int, default=500)
+    p.add_argument("--runs", type=int, default=5, help="runs of each fault measure")
     args = p.parse_args()
     rows: list[tuple[str, str, str]] = []
     us = 1e6
@@ -230,8 +301,14 @@ def main() -> None:
     (el, zl), (et, zt) = connection(args.n)
     rows.append(("connection latency (push)", f"{el * us:.1f} µs", f"{zl * us:.0f} µs"))
     rows.append(("connection throughput (push)", f"{et:,.0f} msg/s", f"{zt:,.0f} msg/s"))
-    e, z = preemption()
+    pre = [preemption() for _ in range(args.runs)]
+    e, z = statistics.median(p[0] for p in pre), statistics.median(p[1] for p in pre)
     rows.append(("preemption across 3 hosts (crash → stop)", f"{e * 1e3:.2f} ms", f"{z * 1e3:.1f} ms"))
+    rows.append(("controller crash → fail(x)", "—", _spread([p[2] for p in pre], 1e3, ".1f", " ms")))
+    kill = [host_loss("kill") for _ in range(args.runs)]
+    rows.append(("killed host → fail of its instances", "—", _spread(kill, 1e3, ".0f", " ms")))
+    freeze = [host_loss("freeze") for _ in range(args.runs)]
+    rows.append(("frozen host → fail (lease 1 s)", "—", _spread(freeze, 1.0, ".2f", " s")))
     w = max(len(r[0]) for r in rows)
     print(f"| {'measure':<{w}} | embedded | Zenoh (loopback) |")
     print(f"|{'-' * (w + 2)}|----------|------------------|")

@@ -8,8 +8,11 @@ the paper with N objects, ``timeout # (find1 : place1, ..., findN : placeN)`` (`
 may fail, ``place_i`` and ``timeout`` terminate), generated here.
 
 **Ours**: :func:`semantics.explore.explore` (breadth-first, all reachable configurations)
-then the deadlock and non-termination checks; *time to verdict* is their sum, *states/s*
-is LTS states (chain states included) per second of exploration. **SPIN**: the export of
+then the deadlock and non-termination checks, each spec in a fresh interpreter; *time to
+verdict* is their sum, *states/s* is LTS states (chain states included) per second of
+exploration, *stable/s* stable configurations per second of exploration (the figure that
+compares with SPIN's stored states per second: *÷ SPIN* is their ratio, same run), and
+*B/stable* the growth of resident memory during exploration per stable configuration. **SPIN**: the export of
 :func:`dcaverify.promela.export`, ``spin -a`` + ``gcc -O2`` (*compile*, counted apart), then
 ``pan`` (*verify*: a full search, ``-c0``, every invalid end state counted). SPIN stores
 one state per stable configuration (plus the initial one and one per deadlock), so its
@@ -24,15 +27,19 @@ and the larger N are then skipped for that side.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime
+import json
 import os
 import platform
+import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from benchmarks.bench_explore import model_of, tidy_up_spec
+from benchmarks.bench_explore import model_of, rss_bytes, spec_model, tidy_up_spec
 from dcaverify.checks.deadlock import check_deadlock, deadlock_states
 from dcaverify.checks.nontermination import check_nontermination
 from dcaverify.promela import export
@@ -47,18 +54,22 @@ ROOT = Path(__file__).resolve().parents[1]
 @dataclass
 class Ours:
     states: int
+    transitions: int
     stable: int
     deadlocks: int
     explore_s: float
     checks_s: float
     complete: bool
     verdict: str
+    rss: int = 0
 
 
 def run_ours(model: Model, max_states: int) -> Ours:
+    before = rss_bytes()
     t0 = time.perf_counter()
     lts = explore(model, max_states=max_states)
     t1 = time.perf_counter()
+    rss = rss_bytes() - before
     dl = check_deadlock(model, lts)
     nt = check_nontermination(model, lts)
     t2 = time.perf_counter()
@@ -68,13 +79,28 @@ def run_ours(model: Model, max_states: int) -> Ours:
     verdict = ("fail: " + ", ".join(sorted(set(fails)))) if fails else ("warn" if warns else "pass")
     return Ours(
         states=lts.n_states,
+        transitions=len(lts.transitions),
         stable=sum(1 for s in lts.states if s.stable),
         deadlocks=dead,
         explore_s=t1 - t0,
         checks_s=t2 - t1,
         complete=lts.complete,
         verdict=verdict,
+        rss=rss,
     )
+
+
+def ours_in_child(spec: str, max_states: int) -> Ours:
+    """:func:`run_ours` on ``spec`` (see :func:`benchmarks.bench_explore.spec_model`) in a fresh
+    interpreter, so that its memory figure is its own."""
+    out = subprocess.run(
+        [sys.executable, "-m", "benchmarks.bench_verify", "--child", spec, str(max_states)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return Ours(**json.loads(out.stdout.strip().splitlines()[-1]))
 
 
 def run_theirs(model: Model, timeout_s: float, memory_mb: int, workdir: Path) -> SpinResult:
@@ -100,10 +126,12 @@ def row(name: str, ours: Ours | str, spin: SpinResult | str) -> str:
         lim = "" if ours.complete else " (limit)"
         o = (
             f"{ours.states:,}{lim} | {ours.stable:,} | {_f(ours.explore_s)} | {_f(ours.checks_s)} | "
-            f"{_f(total)} | {ours.states / max(ours.explore_s, 1e-9):,.0f} | {ours.verdict}"
+            f"{_f(total)} | {ours.states / max(ours.explore_s, 1e-9):,.0f} | "
+            f"{ours.stable / max(ours.explore_s, 1e-9):,.0f} | {ours.rss / max(ours.stable, 1):,.0f} | "
+            f"{ours.verdict}"
         )
     else:
-        o = " | ".join([ours] + [""] * 6)
+        o = " | ".join([ours] + [""] * 8)
     if isinstance(spin, SpinResult):
         lim = "" if spin.complete else f" (limit: {spin.stopped})"
         s = (
@@ -116,8 +144,13 @@ def row(name: str, ours: Ours | str, spin: SpinResult | str) -> str:
             s += f" | {'yes' if agree else 'NO'}"
         else:
             s += " | –"
+        if isinstance(ours, Ours) and spin.states_stored and spin.verify_s > 0:
+            ratio = (ours.stable / max(ours.explore_s, 1e-9)) / (spin.states_stored / spin.verify_s)
+            s += f" | {ratio:.2f}"
+        else:
+            s += " | –"
     else:
-        s = " | ".join([spin] + [""] * 5)
+        s = " | ".join([spin] + [""] * 6)
     return f"| {name} | {o} | {s} |"
 
 
@@ -130,7 +163,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--spin-memory", type=int, default=8192, help="pan's memory bound in MB")
     ap.add_argument("--no-spin", action="store_true", help="only our verifier")
     ap.add_argument("--workdir", default=None, help="where SPIN compiles (default: a temporary directory)")
+    ap.add_argument("--child", nargs=2, metavar=("SPEC", "MAX_STATES"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.child:
+        print(json.dumps(dataclasses.asdict(run_ours(spec_model(args.child[0]), int(args.child[1])))))
+        return
 
     use_spin = not args.no_spin
     version = "not run"
@@ -154,26 +191,28 @@ def main(argv: list[str] | None = None) -> None:
         f"Python {platform.python_version()}; {version}.\n"
     )
     print(
-        "| spec | our states | stable | explore s | checks s | time to verdict s | states/s | our verdict "
-        "| SPIN states | SPIN compile s | SPIN verify s | SPIN states/s | SPIN verdict | = |"
+        "| spec | our states | stable | explore s | checks s | time to verdict s | states/s | stable/s "
+        "| B/stable | our verdict | SPIN states | SPIN compile s | SPIN verify s | SPIN states/s "
+        "| SPIN verdict | = | ÷ SPIN |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---|---|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---|---|---:|")
 
     with tempfile.TemporaryDirectory(prefix="dca-bench-spin-") as tmp:
         workdir = Path(args.workdir or tmp)
         ours_on, spin_on = True, use_spin
-        cases: list[tuple[str, Model]] = []
+        cases: list[tuple[str, str, Model]] = []
         doors = [
             ("door opening (paper's terms)", ROOT / "examples" / "door_opening.dca"),
             ("door opening (runnable)", ROOT / "examples" / "door" / "door_opening_runnable.dca"),
             ("door opening (safe)", ROOT / "examples" / "door" / "door_opening_safe.dca"),
         ]
-        cases += [(name, model_of(None, path)) for name, path in doors if path.exists()]
-        cases += [(f"tidy-up N={n}", model_of(tidy_up_spec(n))) for n in range(args.min_n, args.max_n + 1)]
-        for name, model in cases:
+        cases += [(name, f"file:{path}", model_of(None, path)) for name, path in doors if path.exists()]
+        sizes = range(args.min_n, args.max_n + 1)
+        cases += [(f"tidy-up N={n}", f"tidy:{n}", model_of(tidy_up_spec(n))) for n in sizes]
+        for name, spec, model in cases:
             ours: Ours | str = "skipped (limit)"
             if ours_on:
-                ours = run_ours(model, args.max_states)
+                ours = ours_in_child(spec, args.max_states)
                 if not ours.complete and name.startswith("tidy"):
                     ours_on = False
             spin: SpinResult | str = "skipped (limit)" if use_spin else "not run"
@@ -189,7 +228,8 @@ def main(argv: list[str] | None = None) -> None:
     print(
         "\nOur states include the states inside reaction chains; SPIN stores one state per stable "
         "configuration (its atomic reaction is one transition). `=`: SPIN's stored states equal "
-        "1 + our stable configurations + our deadlocked states."
+        "1 + our stable configurations + our deadlocked states. `÷ SPIN`: our stable configurations "
+        "per second over SPIN's stored states per second."
     )
 
 

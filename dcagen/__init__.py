@@ -4,9 +4,9 @@
   (it imports nothing from the compiler);
 * :mod:`dcagen.build` — elaborated model -> runtime :class:`~dcagen.runtime.Deployment`;
 * :mod:`dcagen.generate` — model + verdicts -> a deterministic Python package;
-* :mod:`dcagen.monitor` — online check of a run against the verified LTS;
-* :mod:`dcagen.cli` — ``dca-gen`` / ``dca gen`` (:func:`~dcagen.cli.gen_main`) and
-  ``dca run`` (:func:`~dcagen.cli.run_main`).
+* :mod:`dcagen.monitor` — online check of a run against the verified LTS.
+
+The commands ``dca-gen`` / ``dca gen`` and ``dca run`` are in :mod:`dcacli`.
 
 This module imports nothing, so that importing the runtime stays light.
 """

@@ -6,9 +6,6 @@ This is the only place where the compiler's model meets the runtime's descriptio
 
 from __future__ import annotations
 
-import hashlib
-from collections.abc import Mapping
-
 from dcagen.runtime import (
     ConnectionSetDecl,
     ControllerTypeDecl,
@@ -46,15 +43,6 @@ def runtime_term(node: TermNode) -> Term:
             assert isinstance(n, Bin)
             out[id(n)] = Node(_OPS[n.op.value], (out[id(n.left)], out[id(n.right)]), n.pos)
     return out[id(node)]
-
-
-def spec_hash(sources: Mapping[str, str]) -> str:
-    """sha256 over every source file of the spec (name and text, sorted by name)."""
-    h = hashlib.sha256()
-    for name in sorted(sources):
-        h.update(name.encode("utf-8", "surrogateescape") + b"\0")
-        h.update(sources[name].encode("utf-8", "surrogateescape") + b"\0")
-    return h.hexdigest()
 
 
 def deployment_of(model: Model, root: str | None = None, *, spec: str = "", sha256: str = "") -> Deployment:

@@ -58,7 +58,7 @@ class LtsMonitor:
         self.violation: Violation | None = None
         self.active = True
         self.checked = 0
-        self._on_violation = on_violation
+        self.on_violation = on_violation
         self._history: list[str] = []
         # label text -> destination, per state, built lazily
         self._moves: dict[int, dict[str, int]] = {}
@@ -82,8 +82,8 @@ class LtsMonitor:
             self.violation = Violation(
                 ev, self.state, tuple(sorted(self.moves(self.state))), tuple(self._history[-self.HISTORY :])
             )
-            if self._on_violation is not None:
-                self._on_violation(self.violation)
+            if self.on_violation is not None:
+                self.on_violation(self.violation)
             return
         self.checked += 1
         self.state = nxt

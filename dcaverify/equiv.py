@@ -15,33 +15,27 @@ Labels of instances are compared by their path below the root (``main.a`` is wri
 is branching bisimulation (τ-steps aside, branching kept); ``--equivalence strong`` or
 ``divbranching`` (which also keeps divergence, i.e. non-termination) choose another.
 
-Exit status: 0 equivalent, 1 not equivalent (a distinguishing trace is printed), 2 bad
-input (located errors, no traceback).
-
-``dca minimise X [-o OUT.aut]`` (:func:`minimise_main`) takes the same operands and the
-same options and writes the quotient modulo the equivalence as an ``.aut`` file.
+The commands ``dca equiv`` and ``dca minimise`` (:mod:`dcacli.equiv`) load their
+operands with :func:`load_operand`; bad input is an :class:`InputError` whose message is
+ready to print (located, with a hint).
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import os
-import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TextIO
 
 from dcaverify.bisim.generic import GenericLts, from_lts
-from dcaverify.formats import AutError, read_aut, write_aut
-from dcaverify.minimise import Equivalence, EquivResult, equivalent, minimise
+from dcaverify.formats import AutError, read_aut
 from semantics.diagnostics import Diagnostic, render
 from semantics.explore import explore
 from semantics.frontend import FrontendResult, load_file, load_text
 from semantics.parse import parse_term
 from semantics.syntax import BinOp, Ref, Term
 
-__all__ = ["Behaviours", "InputError", "equiv_main", "load_operand", "minimise_main", "term_spec"]
+__all__ = ["Behaviours", "InputError", "check_names_used", "load_operand", "term_spec"]
 
 ROOT = "main"
 
@@ -182,62 +176,7 @@ def _explored(result: FrontendResult, where: str, max_states: int) -> GenericLts
     return from_lts(lts)
 
 
-def _name_list(value: str) -> frozenset[str]:
-    return frozenset(n.strip() for n in value.split(",") if n.strip())
-
-
-def _parser(minimising: bool = False) -> argparse.ArgumentParser:
-    what = 'an .aut file, a .dca spec, or a term such as "a ; b"'
-    if minimising:
-        p = argparse.ArgumentParser(
-            prog="dca minimise",
-            description="Minimise a behaviour (.aut file, .dca spec, or inline term) modulo bisimulation.",
-            epilog="example: dca minimise door.dca -o door.min.aut",
-        )
-        p.add_argument("a", metavar="X", help=what)
-        p.add_argument("-o", "--output", metavar="FILE", help="write the .aut here (default: stdout)")
-    else:
-        p = argparse.ArgumentParser(
-            prog="dca equiv",
-            description="Compare two behaviours (.aut, .dca, or inline terms) modulo bisimulation.",
-            epilog='example: dca equiv "a, b" "b, a" --may-fail a',
-        )
-        p.add_argument("a", metavar="A", help=what)
-        p.add_argument("b", metavar="B", help="the same, for the other side")
-    p.add_argument(
-        "--equivalence",
-        "-e",
-        default="branching",
-        help="strong, branching (default) or divbranching (divergence-preserving branching)",
-    )
-    for flags, what in (
-        (("--terminates",), "controllers that terminate (the default)"),
-        (("--may-terminate",), "controllers that may terminate"),
-        (("--forever", "--runs-forever"), "controllers that run forever"),
-        (("--may-fail",), "controllers that may fail (abort by themselves)"),
-    ):
-        p.add_argument(*flags, default="", metavar="NAMES", help=f"{what}; comma-separated names")
-    p.add_argument("--max-states", type=int, default=200_000, help="state limit of each exploration")
-    return p
-
-
-def _behaviours(args: argparse.Namespace) -> Behaviours:
-    b = Behaviours(
-        may_terminate=_name_list(args.may_terminate),
-        forever=_name_list(args.forever),
-        may_fail=_name_list(args.may_fail),
-        terminates=_name_list(args.terminates),
-    )
-    clash = (b.terminates & b.forever) | (b.terminates & b.may_terminate) | (b.forever & b.may_terminate)
-    if clash:
-        raise InputError(
-            f"error: {', '.join(sorted(clash))} given two termination clauses; "
-            "give each name at most one of --terminates, --may-terminate, --forever"
-        )
-    return b
-
-
-def _check_names(behaviours: Behaviours, operands: Sequence[str]) -> None:
+def check_names_used(behaviours: Behaviours, operands: Sequence[str]) -> None:
     """Every name in a behaviour option must occur in an inline term."""
     used: set[str] = set()
     for op in operands:
@@ -255,88 +194,3 @@ def _check_names(behaviours: Behaviours, operands: Sequence[str]) -> None:
             f"error: {', '.join(unknown)} named in a behaviour option but in neither term; "
             f"the terms use: {', '.join(sorted(used))}"
         )
-
-
-def report(result: EquivResult, a: str, b: str, out: TextIO) -> None:
-    """Print the verdict (and counterexample) for ``dca equiv``."""
-    desc = result.equivalence.description
-    if result.equivalent:
-        print(f"equivalent ({desc})", file=out)
-        return
-    print(f"not equivalent ({desc})", file=out)
-    print(f"  A: {a}", file=out)
-    print(f"  B: {b}", file=out)
-    trace = result.trace or []
-    print("distinguishing trace:" if trace else "distinguishing trace: (empty)", file=out)
-    for i, label in enumerate(trace, 1):
-        print(f"  {i:3d}. {label}", file=out)
-    if result.explanation:
-        print(result.explanation, file=out)
-
-
-def equiv_main(argv: list[str] | None = None, out: TextIO | None = None, err: TextIO | None = None) -> int:
-    """The ``dca equiv`` command. Returns the exit status (0, 1 or 2)."""
-    out = out or sys.stdout
-    err = err or sys.stderr
-    parser = _parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as e:  # argparse has printed its message (or --help)
-        return int(e.code) if isinstance(e.code, int) else 2
-    try:
-        equivalence = Equivalence.parse(args.equivalence)
-    except ValueError as e:
-        print(f"error: {e}", file=err)
-        return 2
-    if args.max_states < 1:
-        print("error: --max-states must be at least 1", file=err)
-        return 2
-    try:
-        behaviours = _behaviours(args)
-        _check_names(behaviours, [args.a, args.b])
-        lts_a = load_operand(args.a, "A", behaviours, args.max_states)
-        lts_b = load_operand(args.b, "B", behaviours, args.max_states)
-    except InputError as e:
-        print(str(e), file=err)
-        return 2
-    result = equivalent(lts_a, lts_b, equivalence, names=("A", "B"))
-    report(result, args.a, args.b, out)
-    return 0 if result.equivalent else 1
-
-
-def minimise_main(argv: list[str] | None = None, out: TextIO | None = None, err: TextIO | None = None) -> int:
-    """The ``dca minimise`` command: 0 written, 2 bad input."""
-    out = out or sys.stdout
-    err = err or sys.stderr
-    try:
-        args = _parser(minimising=True).parse_args(argv)
-    except SystemExit as e:
-        return int(e.code) if isinstance(e.code, int) else 2
-    try:
-        equivalence = Equivalence.parse(args.equivalence)
-        if args.max_states < 1:
-            raise InputError("error: --max-states must be at least 1")
-        behaviours = _behaviours(args)
-        _check_names(behaviours, [args.a])
-        lts = load_operand(args.a, "X", behaviours, args.max_states)
-    except ValueError as e:
-        print(f"error: {e}", file=err)
-        return 2
-    except InputError as e:
-        print(str(e), file=err)
-        return 2
-    text = write_aut(minimise(lts, equivalence))
-    if args.output:
-        try:
-            with open(args.output, "w", encoding="utf-8") as f:
-                f.write(text)
-        except OSError as e:
-            print(f"{args.output}: error: cannot write: {e}", file=err)
-            return 2
-    else:
-        out.write(text)
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(equiv_main())

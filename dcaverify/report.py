@@ -14,11 +14,17 @@ position that caused it (``file:line:column``) and the text of that source line:
           …
     1 failed, 4 passed, 2 warnings
 
-A lasso is printed with ``↻`` before the steps that repeat for ever.
+A lasso is printed with ``↻`` before the steps that repeat for ever. When an exploration
+stopped at the state limit, the summary line says so and names every partial verdict::
 
-:func:`report_json` is the ``--json`` object: ``{"checks": [...], "lts": {"states": N,
-"transitions": M}}`` (several roots: the sums, and ``"roots"`` with one entry per root);
-each check is :meth:`~dcaverify.verdict.CheckResult.to_json` plus its ``"root"``.
+    0 failed, 0 passed, 2 warnings; inconclusive: the state limit stopped the exploration,
+    so these verdicts are partial: deadlock (main), non-termination (main)
+
+:func:`report_json` is the ``--json`` object: ``{"complete": BOOL, "checks": [...], "lts":
+{"states": N, "transitions": M}}`` (several roots: the sums, and ``"roots"`` with one entry
+per root); each check is :meth:`~dcaverify.verdict.CheckResult.to_json` (``"partial"``
+included) plus its ``"root"``; ``"complete"`` is false when an exploration stopped at the
+state limit.
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ from dcaverify.verdict import CheckResult, Status, WitnessStep
 from dcaverify.verify import VerifyReport
 from semantics.model import Model
 
-__all__ = ["render_report", "render_result", "report_json"]
+__all__ = ["partial_summary", "render_report", "render_result", "report_json"]
 
 _TINT = {Status.PASS: "\x1b[32m", Status.FAIL: "\x1b[1;31m", Status.WARN: "\x1b[33m"}
 _RESET = "\x1b[0m"
@@ -95,10 +101,23 @@ def render_report(report: VerifyReport, model: Model, color: bool = False) -> st
     if c[Status.WARN]:
         parts.append(f"{c[Status.WARN]} warning{'s' if c[Status.WARN] != 1 else ''}")
     summary = ", ".join(parts)
+    tint = _TINT[Status.FAIL] if c[Status.FAIL] else _TINT[Status.PASS]
+    if not report.complete or report.partial:
+        tint = _TINT[Status.FAIL] if c[Status.FAIL] else _TINT[Status.WARN]
+        summary += "; " + partial_summary(report)
     if color:
-        summary = f"{_TINT[Status.FAIL] if c[Status.FAIL] else _TINT[Status.PASS]}{summary}{_RESET}"
+        summary = f"{tint}{summary}{_RESET}"
     out.append(summary)
     return "\n".join(out)
+
+
+def partial_summary(report: VerifyReport) -> str:
+    """What the summary line adds when an exploration stopped at the state limit."""
+    partial = report.partial
+    if not partial:
+        return "inconclusive: the state limit stopped the exploration (raise --max-states)"
+    names = ", ".join(f"{r.check.value} ({root})" for root, r in partial)
+    return f"inconclusive: the state limit stopped the exploration, so these verdicts are partial: {names}"
 
 
 def report_json(report: VerifyReport) -> dict[str, object]:
@@ -112,4 +131,4 @@ def report_json(report: VerifyReport) -> dict[str, object]:
     lts: dict[str, object] = {"states": states, "transitions": transitions}
     if len(report.lts_sizes) > 1:
         lts["roots"] = {root: dict(size) for root, size in report.lts_sizes.items()}
-    return {"checks": checks, "lts": lts}
+    return {"complete": report.complete, "checks": checks, "lts": lts}

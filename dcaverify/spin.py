@@ -1,7 +1,7 @@
 """Run SPIN on Promela text: ``spin -a``, compile ``pan.c`` with gcc, run ``./pan``, read its report.
 
 This is how the verifier is cross-checked (:mod:`dcaverify.promela` writes the model):
-SPIN's invalid end states are the deadlocks of ``shared/dca-language.md`` §4.6, and the
+SPIN's invalid end states are the deadlocks of ``docs/language.md`` §4.6, and the
 number of states it stores is the number of stable configurations plus one (the idle
 initial state) plus one per deadlock.
 

@@ -22,7 +22,7 @@ __all__ = ["CheckName", "CheckResult", "Status", "WitnessStep", "span_json"]
 
 
 class CheckName(enum.Enum):
-    """The checks of ``shared/dca-language.md`` §4.6, plus user properties."""
+    """The checks of ``docs/language.md`` §4.6, plus user properties."""
 
     DEADLOCK = "deadlock"
     """A stable configuration, root not ended, nothing can happen, a controller blocked on an unfed input."""
@@ -89,7 +89,9 @@ def span_json(span: Span) -> dict[str, object]:
 class CheckResult:
     """One verdict. ``trace`` and ``steps`` describe the same witness (empty when there is none);
     ``cycle_start`` is set for a lasso; ``intended`` marks a finding the author declared intended
-    (``properties { runs forever; }``), reported as ``warn``."""
+    (``properties { runs forever; }``), reported as ``warn``; ``partial`` marks a verdict drawn
+    from an exploration stopped by the state limit, which may change on the whole LTS (a ``fail``
+    with a witness stays real: the witness is a run of the spec)."""
 
     check: CheckName
     status: Status
@@ -100,13 +102,15 @@ class CheckResult:
     spans: tuple[Span, ...] = ()
     intended: bool = False
     cycle_start: int | None = None
+    partial: bool = False
 
     @property
     def failed(self) -> bool:
         return self.status is Status.FAIL
 
     def to_json(self) -> dict[str, object]:
-        """``{"check", "status", "subject", "message", "trace", "spans", "intended", "cycle_start"}``."""
+        """``{"check", "status", "subject", "message", "trace", "spans", "intended", "cycle_start",
+        "partial"}``."""
         return {
             "check": self.check.value,
             "status": self.status.value,
@@ -116,4 +120,5 @@ class CheckResult:
             "spans": [span_json(s) for s in self.spans],
             "intended": self.intended,
             "cycle_start": self.cycle_start,
+            "partial": self.partial,
         }

@@ -6,15 +6,19 @@ the ``only`` ones), in the order of :class:`~dcaverify.verdict.CheckName`. Every
 runs contributes at least one result (``pass`` when it finds nothing), except ``property``,
 which contributes one result per declared property and none when the spec declares none.
 
-Exit-code policy (``dca-check``): 0 when no result is ``fail``, 1 otherwise
-(:attr:`VerifyReport.exit_code`); 2, for a spec with errors, is the front end's.
+The report carries everything a command needs to print or export it (the results, the
+size of each LTS and the LTSs themselves). :attr:`VerifyReport.conclusion` is what it
+means: a defect shown by a witness, nothing found on the whole LTS, or inconclusive (an
+exploration stopped at the state limit and no defect was found; every verdict that the
+unexplored part could change is marked ``partial``).
 """
 
 from __future__ import annotations
 
-import gc
+import enum
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Set as AbstractSet
+from dataclasses import dataclass, field, replace
 
 from dcaverify.checks.concurrent_use import check_concurrent_use
 from dcaverify.checks.dead_code import check_dead_code
@@ -25,10 +29,11 @@ from dcaverify.checks.properties import check_properties
 from dcaverify.checks.resource_conflict import check_resource_conflict
 from dcaverify.verdict import CheckName, CheckResult, Status
 from semantics.explore import explore
+from semantics.gcpause import gc_paused
 from semantics.lts import Lts
 from semantics.model import Model
 
-__all__ = ["CHECKS", "VerifyReport", "check_lts", "run_checks"]
+__all__ = ["CHECKS", "Conclusion", "VerifyReport", "check_lts", "run_checks"]
 
 Check = Callable[[Model, Lts], list[CheckResult]]
 
@@ -43,6 +48,17 @@ CHECKS: Mapping[CheckName, Check] = {
     CheckName.PROPERTY: check_properties,
 }
 assert set(CHECKS) == set(CheckName), "every check needs an implementation"
+
+
+class Conclusion(enum.Enum):
+    """What a :class:`VerifyReport` means as a whole."""
+
+    CLEAN = "clean"
+    """No check failed, on the whole LTS of every root (warnings allowed)."""
+    FAILED = "failed"
+    """Some check failed with a witness: a real run of the spec shows the defect."""
+    INCONCLUSIVE = "inconclusive"
+    """No real defect found, but an exploration stopped at the state limit: the verdicts are partial."""
 
 
 @dataclass(frozen=True)
@@ -63,9 +79,23 @@ class VerifyReport:
         return any(r.status is Status.FAIL for r in self.all_results)
 
     @property
-    def exit_code(self) -> int:
-        """0: no failing check; 1: some check failed."""
-        return 1 if self.failed else 0
+    def complete(self) -> bool:
+        """Every root's exploration covered its whole LTS (no state limit reached)."""
+        return all(lts.complete for lts in self.ltss.values())
+
+    @property
+    def partial(self) -> list[tuple[str, CheckResult]]:
+        """``(root, result)`` for every verdict the unexplored part of an LTS could change."""
+        return [(root, r) for root, rs in self.results.items() for r in rs if r.partial]
+
+    @property
+    def conclusion(self) -> Conclusion:
+        """A real defect beats a partial exploration: see :class:`Conclusion`."""
+        if any(r.failed and not r.partial for r in self.all_results):
+            return Conclusion.FAILED
+        if not self.complete or self.partial:
+            return Conclusion.INCONCLUSIVE
+        return Conclusion.CLEAN
 
     def counts(self) -> dict[Status, int]:
         out = dict.fromkeys(Status, 0)
@@ -74,20 +104,19 @@ class VerifyReport:
         return out
 
 
-def check_lts(model: Model, lts: Lts, only: set[CheckName] | None = None) -> tuple[CheckResult, ...]:
+def check_lts(model: Model, lts: Lts, only: AbstractSet[CheckName] | None = None) -> tuple[CheckResult, ...]:
     """Run the checks (all, or ``only``) on one root's LTS."""
     out: list[CheckResult] = []
     # The checks allocate many small objects and no reference cycles worth collecting; the
     # cyclic collector would rescan the LTS's millions of objects again and again.
-    was_enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with gc_paused():
         for name, check in CHECKS.items():
             if only is None or name in only:
                 out.extend(check(model, lts))
-    finally:
-        if was_enabled:
-            gc.enable()
+    if not lts.complete:
+        # What the unexplored states could change: every verdict but a defect shown by a
+        # witness (a witness is a run of the spec, whatever lies beyond the limit).
+        out = [r if r.partial or r.failed else replace(r, partial=True) for r in out]
     return tuple(out)
 
 
@@ -96,7 +125,7 @@ def run_checks(
     *,
     max_states: int = 1_000_000,
     progress: bool = False,
-    only: set[CheckName] | None = None,
+    only: AbstractSet[CheckName] | None = None,
 ) -> VerifyReport:
     """Explore every root of ``model`` (at most ``max_states`` states each) and check it."""
     results: dict[str, tuple[CheckResult, ...]] = {}

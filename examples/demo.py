@@ -23,7 +23,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from dcaverify.cli import check_main
+from dcacli.main import check_main
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -68,7 +68,7 @@ def _corrected() -> bool:
 
 
 def _runnable() -> bool:
-    from dcagen.cli import gen_main
+    from dcacli.main import gen_main
 
     ok = _expect("the runnable spec verifies", check_main([_rel(RUNNABLE)]), {0})
     ok &= _expect("the safe spec verifies", check_main([_rel(SAFE)]), {0})

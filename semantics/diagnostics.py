@@ -17,7 +17,6 @@ are generated from it and a test checks every code used is listed).
 from __future__ import annotations
 
 import enum
-import json
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
@@ -161,6 +160,3 @@ def render(d: Diagnostic, source: SourceLookup | None = None, color: bool = Fals
         lines.append(f"  = hint: {d.hint}")
     return "\n".join(lines)
 
-
-def to_json_list(diags: Iterable[Diagnostic]) -> str:
-    return json.dumps([d.to_json() for d in diags], indent=2)

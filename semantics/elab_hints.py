@@ -39,9 +39,26 @@ def ratio(a: str, b: str) -> float:
 ABBREVIATION_SCORE = 0.95
 
 
+#: Score of two names that differ by one swap of adjacent letters (``Stpe`` / ``Step``):
+#: difflib rates that 0.75 for a short name, although it is the commonest typing slip.
+TRANSPOSITION_SCORE = 0.9
+
+
+def transposed(a: str, b: str) -> bool:
+    """Whether ``a`` is ``b`` with two adjacent, different letters swapped (case-insensitive)."""
+    x, y = a.lower(), b.lower()
+    if len(x) != len(y) or len(x) < 3:
+        return False
+    diff = [i for i, (p, q) in enumerate(zip(x, y, strict=True)) if p != q]
+    return len(diff) == 2 and diff[1] == diff[0] + 1 and x[diff[0]] == y[diff[1]] and x[diff[1]] == y[diff[0]]
+
+
 def similarity(a: str, b: str) -> float:
-    """How alike two names are: the difflib ratio, raised for word-by-word abbreviations."""
+    """How alike two names are: the difflib ratio, raised for word-by-word abbreviations
+    and for one swap of adjacent letters."""
     score = ratio(a, b)
+    if transposed(a, b):
+        score = max(score, TRANSPOSITION_SCORE)
     wa, wb = words(a), words(b)
     if (
         wa

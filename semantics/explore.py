@@ -1,4 +1,4 @@
-"""Reachable configurations → :class:`~semantics.lts.Lts` (``shared/dca-language.md`` §4.3–§4.5).
+"""Reachable configurations → :class:`~semantics.lts.Lts` (``docs/language.md`` §4.3–§4.5).
 
 ``explore(model)`` builds the LTS breadth-first:
 
@@ -32,18 +32,30 @@ Preemptions: one record per ``#`` decided, with the index of the transition that
 the chain (the controller event; ``start(root)`` for the first reaction). Concurrent
 starts: one record per ``start(x)`` emitted while x was already running, with that
 transition's index (see :mod:`semantics.rules` for what the semantics does then).
+
+How (the result is the one :func:`semantics.explore_ref.explore_reference` builds from
+the plain rules, object for object; ``tests/semantics/test_explore_fast.py`` checks it):
+
+* configurations are Python ints (:mod:`semantics.reaction_memo`): hashing, storing and
+  applying a reaction are a few C-level operations;
+* reactions are memoised per controller event and read set
+  (:class:`~semantics.reaction_memo.ReactionMemo`), so a reaction that only touches one
+  branch of ``a1 , … , aN`` is computed once per local situation, not once per product
+  configuration;
+* a state's annotations depend only on its running set (and the fed inputs), so
+  :class:`~semantics.lts.StateInfo` objects are shared between states that are equal,
+  and the chain states of one reaction from one running set are derived once;
+* transitions are built with :func:`semantics.lts.new_transition`.
 """
 
 from __future__ import annotations
 
-import gc
 import sys
 import time
 from collections import deque
-from collections.abc import Iterator
-from contextlib import contextmanager
-from typing import TYPE_CHECKING
 
+from semantics.explore_ref import progress_display
+from semantics.gcpause import gc_paused
 from semantics.lts import (
     ConcurrentStart,
     Label,
@@ -53,13 +65,11 @@ from semantics.lts import (
     RootStatus,
     StateInfo,
     Transition,
+    new_transition,
 )
 from semantics.model import Model
-from semantics.rules import Divergence, Emitted, Reactor
+from semantics.reaction_memo import Outcome, ReactionMemo
 from semantics.terms import FAILED, IDLE, OK, RUNNING, Layout, build_layout
-
-if TYPE_CHECKING:
-    from rich.progress import Progress
 
 _ROOT_STATUS = {
     IDLE: RootStatus.IDLE,
@@ -68,8 +78,40 @@ _ROOT_STATUS = {
     FAILED: RootStatus.FAILED,
 }
 
-
 _EMPTY: frozenset[str] = frozenset()
+
+#: A controller event of a stable state: instance, ``done``?, its label, its term position.
+_Event = tuple[int, bool, Label, "int | None"]
+
+
+class _Derived:
+    """What the explorer derives from one :class:`Outcome`, the reaction to an event of
+    controller ``inst`` (``-1``: the first reaction): the labels as ``(Label, pos)``; per
+    step of the chain (the event first, if any) the name it adds to (``True``) or removes
+    from the running set and the root status code after it (``-1``: unchanged); the
+    preemptions and concurrent starts as records relative to the chain. ``chains`` maps a
+    running set to the annotations of the chain states from it and the running set at the
+    end (kept for cached outcomes)."""
+
+    __slots__ = ("chains", "concurrent", "deltas", "preempt", "steps")
+
+    def __init__(self, b: _Builder, out: Outcome, inst: int) -> None:
+        lay = b.lay
+        names = lay.instances
+        offset = 0 if inst < 0 else 1
+        self.steps = tuple((b.label(k, i), pos) for k, i, pos in out.labels)
+        deltas: list[tuple[bool, str, int]] = [] if inst < 0 else [(False, names[inst], -1)]
+        for k, i, _pos in out.labels:
+            root = -1
+            if i == 0:
+                root = RUNNING if k is LabelKind.START else OK if k is LabelKind.DONE else FAILED
+            deltas.append((k is LabelKind.START, names[i], root))
+        self.deltas = tuple(deltas)
+        self.preempt = tuple(
+            (_bin_pos(lay, pe.node), names[lay.group_of[pe.node]], pe.winner) for pe in out.preemptions
+        )
+        self.concurrent = tuple((offset + ce.at, names[ce.inst], ce.pos) for ce in out.concurrent)
+        self.chains: dict[frozenset[str], tuple[tuple[StateInfo, ...], frozenset[str]]] = {}
 
 
 class _Builder:
@@ -81,11 +123,22 @@ class _Builder:
         self.transitions: list[Transition] = []
         self.preemptions: list[Preemption] = []
         self.concurrent: list[ConcurrentStart] = []
-        self.index: dict[bytes, int] = {}
-        self.queue: deque[tuple[int, bytes, list[tuple[int, bool]]]] = deque()
+        self.index: dict[int, int] = {}
+        self.queue: deque[tuple[int, int, tuple[_Event, ...]]] = deque()
         self._labels: dict[tuple[LabelKind, int], Label] = {}
         self.inst_index = {p: i for i, p in enumerate(layout.instances)}
         self._sets: dict[frozenset[str], frozenset[str]] = {}
+        # Chain state annotations per root status code, then running set.
+        self._chain_infos: list[dict[frozenset[str], StateInfo]] = [{} for _ in _ROOT_STATUS]
+        # Running sets after adding (True) / removing a name, interned.
+        self._steps: dict[tuple[frozenset[str], str, bool], frozenset[str]] = {}
+        self._stable_infos: dict[
+            tuple[int, frozenset[str], frozenset[str]], tuple[StateInfo, tuple[_Event, ...], bool]
+        ] = {}
+        # Per instance: whether it is bound to one leaf only; an event's position is then
+        # that leaf's in every configuration, else that of the first running leaf.
+        self._one_leaf = [len(ls) == 1 for ls in layout.inst_leaves]
+        self._derived: dict[tuple[object, ...], _Derived] = {}
 
     # ------------------------------------------------------------ interning
     def label(self, kind: LabelKind, inst: int) -> Label:
@@ -95,136 +148,220 @@ class _Builder:
             lab = self._labels[key] = Label(kind, self.lay.instances[inst])
         return lab
 
+    def chain_info(self, root: int, run: frozenset[str]) -> StateInfo:
+        """The (shared) annotation of a chain state: root status code ``root``, ``run`` running."""
+        table = self._chain_infos[root]
+        info = table.get(run)
+        if info is None:
+            info = table[run] = StateInfo(False, _ROOT_STATUS[root], run)
+        return info
+
+    def step(self, run: frozenset[str], name: str, add: bool) -> frozenset[str]:
+        """``run`` with ``name`` added or removed (interned: equal sets are one object)."""
+        key = (run, name, add)
+        nxt = self._steps.get(key)
+        if nxt is None:
+            nxt = run | {name} if add else run - {name}
+            nxt = self._steps[key] = self._sets.setdefault(nxt, nxt)
+        return nxt
+
     # ------------------------------------------------------------ states
-    def stable(self, config: bytes, running: frozenset[str]) -> int:
+    def stable(self, config: int, running: frozenset[str]) -> int:
         """The state of stable ``config``, created (and queued) on first sight. ``running``
         is its set of running paths, which the chain leading here has tracked."""
         sid = self.index.get(config)
         if sid is not None:
             return sid
+        return self.new_stable(config, running)
+
+    def new_stable(self, config: int, running: frozenset[str]) -> int:
+        """A new stable state (``config`` is not in the index)."""
         lay = self.lay
         sid = len(self.states)
         self.index[config] = sid
-        fed = lay.fed(config) if lay.feeds else _EMPTY
-        events: list[tuple[int, bool]] = []
+        rc = config & 0xFF
+        vec = config.to_bytes(lay.size, "little") if lay.feeds else b""
+        fed = lay.fed(vec) if lay.feeds else _EMPTY
+        key = (rc, running, fed)
+        hit = self._stable_infos.get(key)
+        if hit is None:
+            hit = self._stable_infos[key] = self._annotate(rc, running, fed)
+        info, events, fixed = hit
+        self.states.append(info)
+        if rc == RUNNING:
+            if not fixed:
+                events = self._positions(config, events)
+            self.queue.append((sid, config, events))
+        return sid
+
+    def _annotate(
+        self, rc: int, running: frozenset[str], fed: frozenset[str]
+    ) -> tuple[StateInfo, tuple[_Event, ...], bool]:
+        """A stable state's annotation and events (as the reference derives them), and
+        whether the events' positions are the same in every configuration."""
+        lay = self.lay
+        events: list[_Event] = []
         enabled: list[str] = []
         blocked: list[str] = []
         names = lay.instances
         index = self.inst_index
         is_group, can_done, may_fail, needs = lay.inst_is_group, lay.can_done, lay.may_fail, lay.needs
+        fixed = True
         for x in sorted(index[p] for p in running):
             if is_group[x]:
                 continue
+            one = self._one_leaf[x]
+            fixed = fixed and one
+            pos = lay.pos[lay.inst_leaves[x][0]] if one else None
             if can_done[x]:
                 if all(p in fed for p in needs[x]):
                     enabled.append(names[x])
-                    events.append((x, True))
+                    events.append((x, True, self.label(LabelKind.DONE, x), pos))
                 else:
                     blocked.append(names[x])
             if may_fail[x]:
-                events.append((x, False))
-        self.states.append(
-            StateInfo(
-                stable=True,
-                root=_ROOT_STATUS[config[0]],
-                running=self._sets.setdefault(running, running),
-                enabled=frozenset(enabled) if enabled else _EMPTY,
-                blocked=frozenset(blocked) if blocked else _EMPTY,
-                fed=fed,
-            )
+                events.append((x, False, self.label(LabelKind.FAIL, x), pos))
+        info = StateInfo(
+            stable=True,
+            root=_ROOT_STATUS[rc],
+            running=self._sets.setdefault(running, running),
+            enabled=frozenset(enabled) if enabled else _EMPTY,
+            blocked=frozenset(blocked) if blocked else _EMPTY,
+            fed=self._sets.setdefault(fed, fed),
         )
-        if config[0] == RUNNING:
-            self.queue.append((sid, config, events))
-        return sid
+        return info, tuple(events), fixed
 
-    def chain(
-        self,
-        src: int,
-        first: tuple[Label, int, int | None] | None,
-        labels: list[Emitted],
-        dst_config: bytes | None,
-        cycle_start: int | None,
-        reactor: Reactor,
-    ) -> None:
-        """Add the chain ``first?, labels…`` from ``src`` to the stable ``dst_config`` (or, for a
-        divergent reaction, back to the chain state after ``cycle_start`` reaction labels)."""
+    def _positions(self, config: int, events: tuple[_Event, ...]) -> tuple[_Event, ...]:
+        """``events`` with each position that of the instance's first running leaf."""
         lay = self.lay
-        names = lay.instances
-        run = self.states[src].running  # frozenset of paths, updated label by label
-        root = self.states[src].root
+        vec = config.to_bytes(lay.size, "little")
+        out: list[_Event] = []
+        for x, ok, lab, pos in events:
+            if not self._one_leaf[x]:
+                pos = next((lay.pos[m] for m in lay.inst_leaves[x] if vec[m] == RUNNING), None)
+            out.append((x, ok, lab, pos))
+        return tuple(out)
+
+    # ------------------------------------------------------------ chains
+    def derive(self, out: Outcome, inst: int) -> _Derived:
+        """The derived form of ``out``, the reaction to an event of controller ``inst`` (``-1``:
+        the first reaction); kept in its ``note`` when the memo keeps ``out``, and shared by
+        the cached outcomes of the same event with the same labels and records (reactions
+        that read different neighbours but do the same), so that their chain states are too."""
+        d: _Derived | None = out.note
+        if d is None:
+            if not out.cached:
+                return _Derived(self, out, inst)
+            key = (inst, out.labels, out.preemptions, out.concurrent)
+            d = self._derived.get(key)
+            if d is None:
+                d = self._derived[key] = _Derived(self, out, inst)
+            out.note = d
+        return d
+
+    def chain_states(
+        self, d: _Derived, root: int, run: frozenset[str]
+    ) -> tuple[tuple[StateInfo, ...], frozenset[str]]:
+        """The annotations of the chain states from root status code ``root`` and running set
+        ``run``, and the running set at the end."""
+        infos: list[StateInfo] = []
+        deltas = d.deltas
+        step, info = self.step, self.chain_info
+        last = len(deltas) - 1
+        for j, (add, name, new_root) in enumerate(deltas):
+            run = step(run, name, add)
+            if new_root >= 0:
+                root = new_root
+            if j < last:
+                infos.append(info(root, run))
+        return tuple(infos), run
+
+    def chain(self, src: int, out: Outcome) -> None:
+        """Add the chain of the first reaction ``out`` from ``src``, to its stable configuration
+        or, for a divergent reaction, back into the chain."""
+        d = self.derive(out, -1)
         states, transitions = self.states, self.transitions
-        offset = 1 if first is not None else 0
+        infos, run = self.chain_states(d, IDLE, states[src].running)
         chain_start = len(transitions)
-        n_steps = len(labels) + offset
-        after: list[int] = []  # the state reached after each step
+        base = len(states)
+        states.extend(infos)
+        if out.cycle_start is None:
+            dst = self.stable(out.bits, run)
+        else:
+            back = out.cycle_start - 1
+            dst = base + back if back >= 0 else src
+        last = len(d.steps) - 1
         cur = src
-        start_kind = LabelKind.START
-        intern = self._sets
-        for j in range(n_steps):
-            if j < offset:
-                assert first is not None
-                lab, i, pos = first
-                k, world = lab.kind, True
-            else:
-                k, i, pos = labels[j - offset]
-                lab, world = self.label(k, i), False
-            if k is start_kind:
-                run = run | {names[i]}
-                if i == 0:
-                    root = RootStatus.RUNNING
-            else:
-                run = run - {names[i]}
-                if i == 0:
-                    root = RootStatus.DONE if k is LabelKind.DONE else RootStatus.FAILED
-            if j == n_steps - 1 and dst_config is not None:
-                nxt = self.stable(dst_config, run)
-            elif j == n_steps - 1 and cycle_start is not None:
-                back = cycle_start + offset - 1
-                nxt = after[back] if back >= 0 else src
-            else:
-                nxt = len(states)
-                run = intern.setdefault(run, run)  # many chain states share a running set
-                states.append(StateInfo(False, root, run))
-            transitions.append(Transition(cur, lab, nxt, pos, world))
-            after.append(nxt)
+        for j, (lab, pos) in enumerate(d.steps):
+            nxt = dst if j == last else base + j
+            transitions.append(new_transition(cur, lab, nxt, pos, False))
             cur = nxt
-        for pe in reactor.preemptions:
-            self.preemptions.append(
-                Preemption(
-                    transition=chain_start,
-                    pos=_bin_pos(lay, pe.node),
-                    group=lay.instances[lay.group_of[pe.node]],
-                    winner=pe.winner,
-                )
-            )
-        for ce in reactor.concurrent:
-            where = chain_start + offset + ce.at
-            self.concurrent.append(ConcurrentStart(where, lay.instances[ce.inst], ce.pos))
+        self.records(d, chain_start)
+
+    def expand(self, sid: int, config: int, events: tuple[_Event, ...], memo: ReactionMemo) -> None:
+        """Add the chain of every event of stable state ``sid`` (configuration ``config``):
+        the event, then its reaction's labels, to the next stable configuration or, for a
+        divergent reaction, back into the chain. The hot loop of the explorer."""
+        states, index, tables = self.states, self.index, memo.tables
+        append = self.transitions.append
+        new = new_transition
+        run = states[sid].running
+        live = config & ~(config >> 1)  # bit 0 of a node's byte: it runs
+        for x, ok, evlab, evpos in events:
+            # The memo's lookup, inlined (ReactionMemo.event on a miss).
+            em = tables[2 * x + ok]
+            out = None if em is None else em.table.get((config & em.mask) | (live & em.rmask))
+            if out is None:
+                out = memo.event(config, x, ok)
+            elif em is not None:
+                em.hits += 1
+            d: _Derived | None = out.note
+            if d is None:
+                d = self.derive(out, x)
+            hit = d.chains.get(run)
+            if hit is None:
+                hit = self.chain_states(d, RUNNING, run)
+                if out.cached:
+                    d.chains[run] = hit
+            infos, drun = hit
+            chain_start = len(self.transitions)
+            base = len(states)
+            if infos:
+                states.extend(infos)
+            if out.cycle_start is None:
+                dc = (config & out.keep) | out.bits
+                dst = index.get(dc)
+                if dst is None:
+                    dst = self.new_stable(dc, drun)
+            else:
+                dst = base + out.cycle_start
+            steps = d.steps
+            if not steps:
+                append(new(sid, evlab, dst, evpos, True))
+            else:
+                append(new(sid, evlab, base, evpos, True))
+                cur = base
+                for lab, pos in steps[:-1]:
+                    nxt = cur + 1  # one int object for the state, as dst and as src
+                    append(new(cur, lab, nxt, pos, False))
+                    cur = nxt
+                lab, pos = steps[-1]
+                append(new(cur, lab, dst, pos, False))
+            if d.preempt or d.concurrent:
+                self.records(d, chain_start)
+
+    def records(self, d: _Derived, chain_start: int) -> None:
+        """The preemption and concurrent-start records of a chain beginning at ``chain_start``."""
+        for ppos, group, winner in d.preempt:
+            self.preemptions.append(Preemption(chain_start, ppos, group, winner))
+        for at, name, cpos in d.concurrent:
+            self.concurrent.append(ConcurrentStart(chain_start + at, name, cpos))
 
 
 def _bin_pos(lay: Layout, node: int) -> int:
     p = lay.pos[node]
     assert p is not None, "an operator node always has a term position"
     return p
-
-
-@contextmanager
-def _progress(enabled: bool) -> Iterator[Progress | None]:
-    """A rich progress display on stderr (states, states/s), or nothing."""
-    if not enabled:
-        yield None
-        return
-    from rich.console import Console
-    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
-
-    with Progress(
-        SpinnerColumn(),
-        TextColumn("exploring: {task.fields[states]:,} states, {task.fields[rate]:,.0f} states/s"),
-        TimeElapsedColumn(),
-        console=Console(file=sys.stderr),
-        transient=True,
-    ) as bar:
-        yield bar
 
 
 def explore(
@@ -257,55 +394,42 @@ def explore(
     # Exploration allocates millions of small acyclic objects; the cyclic collector would
     # rescan them again and again (it made large runs several times slower), so it is
     # paused meanwhile.
-    gc_was_on = gc.isenabled()
-    gc.disable()
     try:
-        return _explore(lay, root, max_states, progress)
+        with gc_paused():
+            return _explore(lay, root, max_states, progress)
     finally:
         sys.setrecursionlimit(old_limit)
-        if gc_was_on:
-            gc.enable()
 
 
 def _explore(lay: Layout, root: str, max_states: int, progress: bool) -> Lts:
-    reactor = Reactor(lay)
+    memo = ReactionMemo(lay)
     b = _Builder(lay)
 
     # State 0: the idle root; its chain is the first reaction.
     b.states.append(StateInfo(stable=False, root=RootStatus.IDLE))
-    try:
-        first = reactor.initial()
-        b.chain(0, None, reactor.labels, first, None, reactor)
-    except Divergence as dv:
-        b.chain(0, None, reactor.labels, None, dv.cycle_start, reactor)
+    b.chain(0, memo.initial())
 
     complete = True
     t0 = time.perf_counter()
-    with _progress(progress) as bar:
+    expand, queue, states = b.expand, b.queue, b.states
+    with progress_display(progress) as bar:
         task = bar.add_task("explore", states=0, rate=0.0) if bar is not None else None
         popped = 0
-        while b.queue:
-            if len(b.states) >= max_states:
+        while queue:
+            if len(states) >= max_states:
                 complete = False
                 break
-            sid, config, events = b.queue.popleft()
-            for x, ok in events:
-                ev = b.label(LabelKind.DONE if ok else LabelKind.FAIL, x)
-                pos = next((lay.pos[m] for m in lay.inst_leaves[x] if config[m] == RUNNING), None)
-                try:
-                    dst = reactor.event(config, x, ok)
-                    b.chain(sid, (ev, x, pos), reactor.labels, dst, None, reactor)
-                except Divergence as dv:
-                    b.chain(sid, (ev, x, pos), reactor.labels, None, dv.cycle_start, reactor)
+            sid, config, events = queue.popleft()
+            expand(sid, config, events, memo)
             popped += 1
             if bar is not None and task is not None and popped % 512 == 0:
                 dt = max(time.perf_counter() - t0, 1e-9)
-                bar.update(task, states=len(b.states), rate=len(b.states) / dt)
+                bar.update(task, states=len(states), rate=len(states) / dt)
 
     return Lts(
         root=root,
         initial=0,
-        states=tuple(b.states),
+        states=tuple(states),
         transitions=tuple(b.transitions),
         preemptions=tuple(b.preemptions),
         concurrent_starts=tuple(b.concurrent),

@@ -8,15 +8,14 @@ Neither raises on bad input.
 
 from __future__ import annotations
 
-import contextlib
-import gc
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from semantics import parse as _parse
 from semantics.diagnostics import Diagnostic, has_errors, sort_key
 from semantics.elab_imports import unreadable_file
 from semantics.elaborate import elaborate
+from semantics.gcpause import gc_paused
 from semantics.model import Model
 from semantics.syntax import Spec
 
@@ -58,31 +57,18 @@ def _finish(spec: Spec | None, diags: list[Diagnostic], file: str, text: str | N
     return FrontendResult(model, tuple(sorted([*diags, *more], key=sort_key)), sources)
 
 
-@contextlib.contextmanager
-def _gc_paused() -> Iterator[None]:
-    """Pause the cyclic garbage collector: parsing and elaboration build large, acyclic,
-    long-lived structures, and the collector's passes over them cost more than the work."""
-    was_enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was_enabled:
-            gc.enable()
-
-
 def load_file(path: str) -> FrontendResult:
     """Read and elaborate the spec in ``path`` (imports relative to it)."""
     bad = unreadable_file(path)
     if bad is not None:
         return FrontendResult(None, (bad,), {})
-    with _gc_paused():
+    with gc_paused():
         spec, diags, text = _parse.parse_file(path)
         return _finish(spec, list(diags), path, text)
 
 
 def load_text(text: str, file: str = "<string>") -> FrontendResult:
     """Elaborate ``text`` as if read from ``file`` (imports relative to its directory)."""
-    with _gc_paused():
+    with gc_paused():
         spec, diags = _parse.parse(text, file)
         return _finish(spec, list(diags), file, text)

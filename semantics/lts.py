@@ -1,4 +1,4 @@
-"""The labelled transition system of a spec (``shared/dca-language.md`` §3, §4.5).
+"""The labelled transition system of a spec (``docs/language.md`` §3, §4.5).
 
 States are integers ``0 .. len(states)-1``; :attr:`Lts.states` annotates each with
 what the checks need (running instances, blocked controllers, the root's status).
@@ -87,6 +87,25 @@ class Transition:
     dst: int
     pos: int | None = None  # term position that caused it (controller events: the leaf that started it)
     world: bool = False  # True for a controller event (an event from the world that starts a chain)
+
+
+_new_object = object.__new__
+_SET_SRC, _SET_LABEL, _SET_DST, _SET_POS, _SET_WORLD = (
+    getattr(Transition, f).__set__ for f in ("src", "label", "dst", "pos", "world")
+)
+
+
+def new_transition(src: int, label: Label, dst: int, pos: int | None, world: bool) -> Transition:
+    """Equal to ``Transition(src, label, dst, pos, world)``, in about half the time: the
+    frozen dataclass's ``__init__`` sets each field through ``object.__setattr__``, this
+    sets the slots directly (the explorer creates one per transition, millions of them)."""
+    t = _new_object(Transition)
+    _SET_SRC(t, src)
+    _SET_LABEL(t, label)
+    _SET_DST(t, dst)
+    _SET_POS(t, pos)
+    _SET_WORLD(t, world)
+    return t
 
 
 class Side(enum.Enum):

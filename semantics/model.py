@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Union
 
+from semantics.formula.syntax import Formula
 from semantics.span import Span
 from semantics.syntax import NamedProperty, Op, Termination
 
@@ -168,11 +169,14 @@ class ConnectionSet:
 class PropertyDecl:
     """A property of a group instance, as written; its paths are relative to ``group``.
 
-    Elaboration has checked that every path names an instance below ``group``.
+    Elaboration has checked that every path names an instance below ``group``. For a
+    ``formula "…"`` property, ``formula`` is the parsed formula with its instance patterns
+    made absolute (each matches some instance); ``None`` for the other properties.
     """
 
     group: str
     decl: NamedProperty
+    formula: Formula | None = None
 
     def resolve(self, parts: tuple[str, ...]) -> str:
         return ".".join((self.group, *parts))

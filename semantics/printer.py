@@ -1,46 +1,65 @@
-"""AST -> text: the canonical layout of DCA specs (``dca fmt``).
+"""AST -> text: the one printer of DCA terms, properties and specs.
 
 Public API::
 
-    format_spec(spec)     -> str   # a whole file, ending in one newline
-    format_term(term)     -> str   # an event-action term on one line
-    format_formula(state) -> str   # a state formula of a property
+    format_spec(spec)                -> str        # a whole file, ending in one newline (``dca fmt``)
+    term_lines(term, indent)         -> list[str]  # a term laid out to WIDTH columns
+    print_term(term, style)          -> str        # an event-action term on one line
+    print_formula(state, style)      -> str        # a state formula of a property
+    print_property(prop, style)      -> str        # a property, without its name and ``;``
+    format_term / format_formula / format_property # the same in Style.CANONICAL
+    show_term / show_property        -> str        # the same in Style.SHORT, as messages quote
+    subterm_texts(term)              -> list[str]  # every subterm's text, abbreviated
+    format_string(value) / format_arg(arg)         # literals
 
-The layout: items separated by a blank line; 4-space indentation; one declaration, clause,
-connection or property per line; the underscore spellings of the section keywords; the
-event-action term on one line inside its section when it fits in 100 columns, else one
-operand of its top-level chain a line (:func:`term_lines`); strings re-escaped (``\\"``
-``\\\\`` ``\\n`` ``\\t``); numbers as written.
+The one-line forms and the two styles live in :mod:`semantics.oneline` (re-exported
+here); this module lays out whole specs. Parsed and elaborated terms print the same.
 
-Parentheses are the fewest that keep the tree: a child is parenthesised when it binds
-looser than its parent, or equally tight on the side against the associativity
-(``a, (b, c)`` keeps its parentheses because ``,`` groups to the left; ``(a : b) : c``
-because ``:`` groups to the right). Hence, for every AST whose names are identifiers,
-``parse(format_spec(ast)) == ast`` and formatting is idempotent.
+The layout: items separated by a blank line; 4-space indentation; one declaration,
+clause, connection or property per line; the underscore spellings of the section
+keywords; the event-action term on one line inside its section when it fits in 100
+columns, else one operand of its top-level chain a line (:func:`term_lines`); strings
+re-escaped (``\\"`` ``\\\\`` ``\\n`` ``\\t``); numbers as written.
 
-Printing is iterative (an explicit stack), so terms and formulas of any depth print
-without recursion: a 100,000-long chain ``a, a, a, ...`` is fine.
+Parentheses (:attr:`Style.CANONICAL`) are the fewest that keep the tree, so, for every
+AST whose names are identifiers, ``parse(format_spec(ast)) == ast`` and formatting is
+idempotent. Printing is iterative, so terms and formulas of any depth print without
+recursion: a 100,000-long chain ``a, a, a, ...`` is fine.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
-from typing import Any
+from collections.abc import Iterator
+from typing import assert_never
 
+from semantics.oneline import (
+    RIGHT_ASSOC,
+    SEPARATOR,
+    AnyTerm,
+    Style,
+    format_arg,
+    format_formula,
+    format_property,
+    format_string,
+    format_term,
+    leaf_text,
+    needs_parens,
+    print_formula,
+    print_property,
+    print_term,
+    show_property,
+    show_term,
+    subterm_texts,
+)
+from semantics.operators import Op
 from semantics.syntax import (
     Alias,
-    Always,
-    Arg,
     BinOp,
-    BoolBin,
-    BoolOp,
     ConnectionsSection,
     ControllerClause,
     ControllerDecl,
     EventActionsSection,
-    EventPat,
     ExternalIoSection,
-    Formula,
     HostSection,
     Ident,
     Import,
@@ -48,123 +67,47 @@ from semantics.syntax import (
     InstancesSection,
     MayFailClause,
     NamedProperty,
-    Never,
-    Not,
-    Op,
-    PathRef,
     PortsClause,
-    Precedence,
     ProcessDecl,
     PropertiesSection,
-    Property,
     Ref,
-    Response,
-    Running,
-    RunsForever,
     Section,
     Spec,
-    StateFormula,
-    StringLit,
     Term,
     TerminationClause,
 )
 
 __all__ = [
+    "WIDTH",
+    "AnyTerm",
+    "Style",
     "format_arg",
     "format_formula",
     "format_property",
     "format_spec",
     "format_string",
     "format_term",
+    "print_formula",
+    "print_property",
+    "print_term",
+    "show_property",
+    "show_term",
+    "subterm_texts",
     "term_lines",
 ]
 
 INDENT = "    "
 
-# Op.precedence and Op.right_assoc, looked up once (the properties build a dict per call).
-_PREC = {op: op.precedence for op in Op}
-_RIGHT = {op: op.right_assoc for op in Op}
-_SPACED = {Op.PAR: ", ", Op.SEQ: " ; ", Op.DIS: " # ", Op.COND: " : ", Op.REC: " :; "}
 
-#: Binding strength of the state-formula operators (``!`` binds tightest, then atoms).
-_BOOL_PREC = {BoolOp.IMPLIES: 0, BoolOp.OR: 1, BoolOp.AND: 2}
-_NOT_PREC = 3
-
-
-def format_string(value: str) -> str:
-    """A string literal whose decoded value is ``value``."""
-    escaped = value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\t", "\\t")
-    return f'"{escaped}"'
-
-
-def format_arg(arg: Arg) -> str:
-    if isinstance(arg, Ident):
-        return arg.name
-    if isinstance(arg, StringLit):
-        return format_string(arg.value)
-    return arg.text
-
-
-# ---------------------------------------------------------------- terms
-def _ref(r: Ref) -> str:
-    if r.labels:
-        return f"{r.name.name}[{', '.join(x.name for x in r.labels)}]"
-    return r.name.name
+# ---------------------------------------------------------------- term layout
+#: The width the event actions are laid out to (the section's indentation included).
+WIDTH = 100
+_SUFFIX = {op: text.rstrip() for op, text in SEPARATOR.items()}
+_MAX_BREAK_DEPTH = 20  # deeper groups stay on one line (and nothing recurses further)
 
 
 def _term_paren(parent: Op, child: Term, right: bool) -> bool:
-    """Whether ``child`` (left or right operand of ``parent``) needs parentheses."""
-    if not isinstance(child, BinOp):
-        return False
-    p, c = _PREC[parent], _PREC[child.op]
-    if c != p:
-        return c < p
-    # Same level: keep parentheses on the side against the associativity.
-    return right != _RIGHT[parent]
-
-
-def _walk(root: Any, expand: Callable[[Any], list[Any]]) -> str:
-    """Print iteratively: ``expand(node)`` gives the pieces of a node, strings and child
-    nodes, left to right; an explicit stack replaces recursion."""
-    out: list[str] = []
-    stack: list[Any] = [root]
-    while stack:
-        x = stack.pop()
-        if isinstance(x, str):
-            out.append(x)
-        else:
-            stack.extend(reversed(expand(x)))
-    return "".join(out)
-
-
-def _term_pieces(t: Any) -> list[Any]:
-    if isinstance(t, Ref):
-        return [_ref(t)]
-    assert isinstance(t, BinOp), t
-    pieces: list[Any] = []
-    if _term_paren(t.op, t.left, right=False):
-        pieces += ["(", t.left, ")"]
-    else:
-        pieces.append(t.left)
-    pieces.append(_SPACED[t.op])
-    if _term_paren(t.op, t.right, right=True):
-        pieces += ["(", t.right, ")"]
-    else:
-        pieces.append(t.right)
-    return pieces
-
-
-def format_term(term: Term) -> str:
-    """An event-action term on one line, with the fewest parentheses that keep its tree."""
-    if isinstance(term, Ref):
-        return _ref(term)
-    return _walk(term, _term_pieces)
-
-
-#: The width the event actions are laid out to (the section's indentation included).
-WIDTH = 100
-_SUFFIX = {Op.PAR: ",", Op.SEQ: " ;", Op.DIS: " #", Op.COND: " :", Op.REC: " :;"}
-_MAX_BREAK_DEPTH = 20  # deeper groups stay on one line (and nothing recurses further)
+    return needs_parens(parent, child, right)
 
 
 def _operands(t: BinOp) -> list[tuple[Term, bool, str]]:
@@ -172,7 +115,7 @@ def _operands(t: BinOp) -> list[tuple[Term, bool, str]]:
     left-grouping operator the left spine of the same operator, for ``:``/``:;`` the right
     spine of that level. Each with whether it needs parentheses and the operator after it."""
     out: list[tuple[Term, bool, str]] = []
-    if not _RIGHT[t.op]:
+    if not RIGHT_ASSOC[t.op]:
         node: Term = t
         rights: list[Term] = []
         while isinstance(node, BinOp) and node.op is t.op:
@@ -184,7 +127,7 @@ def _operands(t: BinOp) -> list[tuple[Term, bool, str]]:
     else:
         node = t
         parent = t.op
-        while isinstance(node, BinOp) and _RIGHT[node.op]:
+        while isinstance(node, BinOp) and RIGHT_ASSOC[node.op]:
             out.append((node.left, _term_paren(node.op, node.left, right=False), _SUFFIX[node.op]))
             parent = node.op
             node = node.right
@@ -204,9 +147,9 @@ def _flat_lengths(term: Term) -> dict[int, int]:
     while stack:
         node, done = stack.pop()
         if isinstance(node, Ref):
-            lengths[id(node)] = len(_ref(node))
+            lengths[id(node)] = len(leaf_text(node))
         elif done:
-            n = lengths[id(node.left)] + len(_SPACED[node.op]) + lengths[id(node.right)]
+            n = lengths[id(node.left)] + len(SEPARATOR[node.op]) + lengths[id(node.right)]
             n += 2 * _term_paren(node.op, node.left, right=False)
             lengths[id(node)] = n + 2 * _term_paren(node.op, node.right, right=True)
         else:
@@ -240,68 +183,6 @@ def _lines(term: Term, indent: int, lengths: dict[int, int], depth: int) -> list
     return lines
 
 
-# ---------------------------------------------------------------- properties
-def _path(p: PathRef) -> str:
-    return ".".join(x.name for x in p.parts)
-
-
-def _event(e: EventPat) -> str:
-    return f"{e.kind.value}({_path(e.path)})"
-
-
-def _prec(f: StateFormula) -> int:
-    if isinstance(f, BoolBin):
-        return _BOOL_PREC[f.op]
-    if isinstance(f, Not):
-        return _NOT_PREC
-    return _NOT_PREC + 1
-
-
-def _formula_pieces(f: Any) -> list[Any]:
-    if isinstance(f, Running):
-        return [f"running({_path(f.path)})"]
-    if isinstance(f, Not):
-        if _prec(f.operand) < _NOT_PREC:
-            return ["!(", f.operand, ")"]
-        return ["!", f.operand]
-    assert isinstance(f, BoolBin), f
-    p = _BOOL_PREC[f.op]
-    right_assoc = f.op is BoolOp.IMPLIES
-    pieces: list[Any] = []
-    lp = _prec(f.left)
-    if lp < p or (lp == p and right_assoc):
-        pieces += ["(", f.left, ")"]
-    else:
-        pieces.append(f.left)
-    pieces.append(f" {f.op.value} ")
-    rp = _prec(f.right)
-    if rp < p or (rp == p and not right_assoc):
-        pieces += ["(", f.right, ")"]
-    else:
-        pieces.append(f.right)
-    return pieces
-
-
-def format_formula(formula: StateFormula) -> str:
-    """A state formula (``never``/``always``) with the fewest parentheses that keep its tree."""
-    return _walk(formula, _formula_pieces)
-
-
-def format_property(prop: Property) -> str:
-    if isinstance(prop, RunsForever):
-        return "runs forever"
-    if isinstance(prop, Never):
-        return f"never {format_formula(prop.formula)}"
-    if isinstance(prop, Always):
-        return f"always {format_formula(prop.formula)}"
-    if isinstance(prop, Response):
-        return f"after {_event(prop.trigger)} eventually {_event(prop.response)}"
-    if isinstance(prop, Precedence):
-        return f"{_event(prop.event)} only after {_event(prop.after)}"
-    assert isinstance(prop, Formula), prop
-    return f"formula {format_string(prop.text.value)}"
-
-
 def _named(p: NamedProperty) -> str:
     body = format_property(p.prop)
     return f"{p.name.name}: {body};" if p.name is not None else f"{body};"
@@ -329,8 +210,9 @@ def _clause(c: ControllerClause) -> str:
         return f"{c.keyword} {', '.join(n.name for n in c.names)};"
     if isinstance(c, TerminationClause):
         return f"{c.termination.value};"
-    assert isinstance(c, MayFailClause), c
-    return "may fail;"
+    if isinstance(c, MayFailClause):
+        return "may fail;"
+    assert_never(c)
 
 
 def _instance(d: InstanceDecl) -> str:
@@ -356,9 +238,10 @@ def _section(s: Section, depth: int) -> Iterator[str]:
     elif isinstance(s, EventActionsSection):
         body = [] if s.term is None else term_lines(s.term, len(INDENT) * (depth + 1))
         yield from _block("internal_event_actions", body, depth)
-    else:
-        assert isinstance(s, PropertiesSection), s
+    elif isinstance(s, PropertiesSection):
         yield from _block("properties", [_named(p) for p in s.properties], depth)
+    else:
+        assert_never(s)
 
 
 _Item = Import | ProcessDecl | ControllerDecl
@@ -370,8 +253,7 @@ def _item(item: _Item) -> Iterator[str]:
     elif isinstance(item, ControllerDecl):
         yield from _block(f"controller {item.name.name}({_params(item.params)})",
                           [_clause(c) for c in item.clauses], 0)
-    else:
-        assert isinstance(item, ProcessDecl), item
+    elif isinstance(item, ProcessDecl):
         head = f"process {item.name.name}({_params(item.params)})"
         if not item.sections:
             yield f"{head} {{}}"
@@ -380,6 +262,8 @@ def _item(item: _Item) -> Iterator[str]:
         for s in item.sections:
             yield from _section(s, 1)
         yield "}"
+    else:
+        assert_never(item)
 
 
 def format_spec(spec: Spec) -> str:

@@ -50,9 +50,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import assert_never
 
 from semantics.lts import LabelKind, Side
-from semantics.syntax import Op
+from semantics.operators import Op
 from semantics.terms import (
     FAILED,
     IDLE,
@@ -111,17 +112,25 @@ class Reactor:
             K_CTRL: self.react_controller,
             K_GROUP: self.react_group,
         }
-        per_op: dict[Op, Callable[[int], int]] = {
-            Op.PAR: self.react_par,
-            Op.SEQ: self.react_seq,
-            Op.DIS: self.react_dis,
-            Op.COND: self.react_cond,
-            Op.REC: self.react_rec,
-        }
-        assert set(per_op) == set(Op), "one rule per operator"
-        for op, fn in per_op.items():
-            rules[OP_KIND[op]] = fn
+        for op in Op:
+            rules[OP_KIND[op]] = self._rule_of(op)
         self._rule = [rules[k] for k in range(len(rules))]
+
+    def _rule_of(self, op: Op) -> Callable[[int], int]:
+        """The rule of an operator (exhaustive: mypy names an operator left out)."""
+        match op:
+            case Op.PAR:
+                return self.react_par
+            case Op.SEQ:
+                return self.react_seq
+            case Op.DIS:
+                return self.react_dis
+            case Op.COND:
+                return self.react_cond
+            case Op.REC:
+                return self.react_rec
+            case _:
+                assert_never(op)
 
     # ------------------------------------------------------------ entry points
     def initial(self) -> bytes:
@@ -168,7 +177,7 @@ class Reactor:
 
     def _mark(self, n: int) -> None:
         """Mark ``n`` and its ancestors dirty, across group boundaries to the root."""
-        lay, d, s = self.lay, self.d, self.s
+        lay, d = self.lay, self.d
         up, owner = lay.up, lay.owner
         while n >= 0 and not d[n]:
             d[n] = 1
@@ -177,7 +186,7 @@ class Reactor:
                 g = owner[n]
                 if g >= 0:
                     for m in lay.inst_leaves[g]:
-                        if s[m] == RUNNING:
+                        if self._live(m):
                             self._mark(m)
                 return
             n = p
@@ -191,9 +200,14 @@ class Reactor:
             s[n + 1 : e] = self._zeros[n + 1 : e]
         return status
 
+    def _live(self, n: int) -> bool:
+        """Whether node ``n`` is running. Every read that only asks this goes through here
+        (the memo of :mod:`semantics.reaction_memo` then keys such nodes on running-or-not
+        rather than on their exact status)."""
+        return self.s[n] == RUNNING
+
     def _running(self, inst: int) -> bool:
-        s = self.s
-        return any(s[m] == RUNNING for m in self.lay.inst_leaves[inst])
+        return any(self._live(m) for m in self.lay.inst_leaves[inst])
 
     def _end_instance(self, inst: int, status: int, current: int) -> None:
         """Instance ``inst`` ended (``status``): every leaf bound to it ends likewise; the ones
@@ -206,7 +220,7 @@ class Reactor:
                 e = lay.region_end[inst]
                 s[r:e] = self._zeros[r:e]
         for m in lay.inst_leaves[inst]:
-            if s[m] == RUNNING:
+            if self._live(m):
                 s[m] = status
                 if m != current:
                     # Re-mark from the leaf itself so that the walk reaches its operators
@@ -324,9 +338,9 @@ class Reactor:
     def abort(self, n: int) -> None:
         """``stop(x)`` for every running instance in the subtree of ``n``, post-order, left to right.
         Idle parts stay idle (the caller ends the enclosing node, so they never start)."""
-        lay, s = self.lay, self.s
-        if s[n] != RUNNING:
+        if not self._live(n):
             return
+        lay, s = self.lay, self.s
         k = lay.kind[n]
         if k == K_CTRL:
             self._emit(LabelKind.STOP, n)
@@ -337,7 +351,7 @@ class Reactor:
             r = lay.term_root[g]
             if r >= 0:
                 self.abort(r)
-            if s[n] == RUNNING:  # a concurrent use may have stopped it meanwhile
+            if self._live(n):  # a concurrent use may have stopped it meanwhile
                 self._emit(LabelKind.STOP, n)
                 self._end_instance(g, FAILED, n)
                 s[n] = FAILED

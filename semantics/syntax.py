@@ -1,8 +1,11 @@
-"""The abstract syntax of DCA specs (``shared/dca-language.md`` §2), as frozen dataclasses.
+"""The abstract syntax of DCA specs (``docs/language.md`` §2), as frozen dataclasses.
 
 Every node carries the :class:`~semantics.span.Span` it was parsed from. Spans are
 excluded from equality and hashing, so ``parse(print(ast)) == ast`` compares structure
 only. Lists are tuples so that every node is immutable and hashable.
+
+The composition operators (:class:`Op`) and the facts about them live in
+:mod:`semantics.operators`; ``Op`` is re-exported here, where the terms use it.
 
 Spellings that the language accepts in two forms (``instantiated_processes`` and
 ``instantiated-processes``) are not recorded: the canonical printer writes underscores.
@@ -14,6 +17,7 @@ import enum
 from dataclasses import dataclass, field
 from typing import Union
 
+from semantics.operators import Op
 from semantics.span import Span
 
 _NOWHERE = Span.unknown()
@@ -22,29 +26,6 @@ _NOWHERE = Span.unknown()
 def _span() -> Span:
     """A span field: excluded from equality, hashing and repr (see the module docs)."""
     return field(default=_NOWHERE, compare=False, hash=False, repr=False)  # type: ignore[no-any-return]
-
-
-class Op(enum.Enum):
-    """The composition operators of event-action terms, loosest first."""
-
-    PAR = ","   #: concurrent composition
-    SEQ = ";"   #: sequential composition
-    DIS = "#"   #: disabling composition
-    COND = ":"  #: conditional composition
-    REC = ":;"  #: synchronous recurrent composition
-
-    @property
-    def precedence(self) -> int:
-        """Binding strength: higher binds tighter (``:`` and ``:;`` share the top level)."""
-        return _PRECEDENCE[self]
-
-    @property
-    def right_assoc(self) -> bool:
-        """``:`` and ``:;`` associate to the right; ``,`` ``;`` ``#`` are associative (parsed left)."""
-        return self in (Op.COND, Op.REC)
-
-
-_PRECEDENCE: dict[Op, int] = {Op.PAR: 0, Op.SEQ: 1, Op.DIS: 2, Op.COND: 3, Op.REC: 3}
 
 
 class Termination(enum.Enum):
@@ -181,7 +162,7 @@ class EventActionsSection:
 
 # ------------------------------------------------- properties (extension)
 class EventKind(enum.Enum):
-    """The observable event kinds of ``shared/dca-language.md`` §3 (``tau`` excluded)."""
+    """The observable event kinds of ``docs/language.md`` §3 (``tau`` excluded)."""
 
     START = "start"
     STOP = "stop"

@@ -1,4 +1,4 @@
-"""Configurations of the operational semantics (``shared/dca-language.md`` §4.1), integer-coded.
+"""Configurations of the operational semantics (``docs/language.md`` §4.1), integer-coded.
 
 A configuration is the term tree of every running group with the status of every
 node, plus the root's status. It is stored as one ``bytes`` value, a *status vector*,
@@ -20,9 +20,11 @@ The vector is kept canonical so that equal behaviour gives equal bytes: a region
 all ``IDLE`` while its group is not running, and the descendants of an ended node are
 reset to ``IDLE`` (an ended node's subtree is never consulted again).
 
-Chains of ``,``, ``;`` and ``:`` (``a1, a2, …, a1000``) are laid out as balanced trees:
-their nesting changes no reaction, and a balanced chain keeps every walk from a leaf to
-the root logarithmic. ``#`` keeps its nesting (it fixes the order of an abort's stops).
+Chains of a reassociable operator (``,``, ``;`` and ``:``, per
+:data:`semantics.operators.OPERATORS`; ``a1, a2, …, a1000``) are laid out as balanced
+trees: their nesting changes no reaction, and a balanced chain keeps every walk from a
+leaf to the root logarithmic. ``#`` keeps its nesting (it fixes the order of an abort's
+stops).
 
 The phase of every operator is derived from its children's statuses (``P ; Q`` is in
 ``Q`` once ``P`` has ended), so no other state is needed. ``P :; Q`` restarts by
@@ -35,9 +37,10 @@ in :mod:`semantics.rules`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import assert_never
 
 from semantics.model import Bin, Kind, Leaf, Model, TermNode
-from semantics.syntax import Op
+from semantics.operators import Op
 
 #: Node statuses in a status vector.
 IDLE = 0
@@ -45,7 +48,7 @@ RUNNING = 1
 OK = 2
 FAILED = 3
 
-#: Node kinds. Leaves first; operator kinds follow :class:`semantics.syntax.Op`.
+#: Node kinds. Leaves first; operator kinds follow :class:`semantics.operators.Op`.
 K_CTRL = 0  #: a leaf naming a controller instance
 K_GROUP = 1  #: a leaf naming a group instance (flat node 0, the root, is one)
 K_PAR = 2
@@ -54,9 +57,27 @@ K_DIS = 4
 K_COND = 5
 K_REC = 6
 
-#: The kind code of each operator; exhaustive over :class:`Op` (checked at import).
-OP_KIND: dict[Op, int] = {Op.PAR: K_PAR, Op.SEQ: K_SEQ, Op.DIS: K_DIS, Op.COND: K_COND, Op.REC: K_REC}
-assert set(OP_KIND) == set(Op), "every operator needs a kind code"
+
+
+def _kind_of(op: Op) -> int:
+    """The kind code of an operator (exhaustive: mypy names an operator left out)."""
+    match op:
+        case Op.PAR:
+            return K_PAR
+        case Op.SEQ:
+            return K_SEQ
+        case Op.DIS:
+            return K_DIS
+        case Op.COND:
+            return K_COND
+        case Op.REC:
+            return K_REC
+        case _:
+            assert_never(op)
+
+
+#: The kind code of each operator.
+OP_KIND: dict[Op, int] = {op: _kind_of(op) for op in Op}
 
 STATUS_NAMES = ("idle", "running", "ok", "failed")
 
@@ -133,13 +154,6 @@ class Layout:
             if config[n] != IDLE:
                 parts.append(f"n{n}[{self.kind[n]}]={STATUS_NAMES[config[n]]}")
         return " ".join(parts)
-
-
-#: Operators whose nesting does not change any reaction (labels, order, result), so that a
-#: chain of them is laid out as a balanced tree: ``a1, ..., a1000`` is then 10 deep, not
-#: 1,000, and a reaction walks O(log n) nodes. ``#`` is not among them: its nesting fixes
-#: the order of the ``stop``s of an abort.
-_REASSOCIABLE = frozenset({Op.PAR, Op.SEQ, Op.COND})
 
 
 def _balanced(node: Bin, synthetic: dict[int, Bin]) -> Bin:
@@ -228,7 +242,10 @@ def build_layout(model: Model, root: str) -> Layout:
                 inst_leaves[child].append(n)
             else:
                 assert isinstance(node, Bin)
-                if node.op in _REASSOCIABLE and id(node) not in synthetic:
+                # A chain of an operator whose nesting changes no reaction (the table's
+                # `reassociable`) is laid out balanced: ``a1, ..., a1000`` is then 10
+                # deep, not 1,000, and a reaction walks O(log n) nodes.
+                if node.op.reassociable and id(node) not in synthetic:
                     node = _balanced(node, synthetic)
                 kind[n] = OP_KIND[node.op]
                 labels.append(())

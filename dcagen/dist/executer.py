@@ -186,7 +186,7 @@ class Executer:
                 with open(log_path, "wb") as fh:
                     proc = subprocess.Popen(
                         argv, cwd=cwd, stdin=subprocess.DEVNULL, stdout=fh, stderr=fh,
-                        start_new_session=True, env=_child_env(),
+                        start_new_session=True,
                     )  # fmt: skip
                 fut.set_result(proc)
             except OSError as e:
@@ -235,14 +235,6 @@ class Executer:
             self._token.undeclare()
             self._q.undeclare()
         self.session.close()
-
-
-def _child_env() -> dict[str, str]:
-    env = dict(os.environ)
-    # The node must import this toolkit exactly as the executer does.
-    here = str(Path(__file__).resolve().parents[2])
-    env["PYTHONPATH"] = here + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-    return env
 
 
 # ====================================================================== the client side
@@ -362,21 +354,26 @@ def executer_main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--log-dir", default=None, help="where node logs go (default: a temp directory)")
     p.add_argument("-v", "--verbose", action="store_true")
     args = p.parse_args(argv)
+    return serve(args.deploy, args.host, log_dir=args.log_dir, verbose=args.verbose)
+
+
+def serve(deploy: str, host: str, *, log_dir: str | None = None, verbose: bool = False) -> int:
+    """Be ``host``'s executer for ``deploy`` until SIGTERM/SIGINT: 0, or 2 for bad input."""
     logging.basicConfig(
-        level=logging.INFO if args.verbose else logging.WARNING, format="%(asctime)s %(name)s: %(message)s"
+        level=logging.INFO if verbose else logging.WARNING, format="%(asctime)s %(name)s: %(message)s"
     )
     try:
-        cfg = load_deploy(args.deploy)
+        cfg = load_deploy(deploy)
         if not cfg.key:
-            raise DeployError(f"{args.deploy}: no key or key_file: an executer needs the deployment key")
-        ex = Executer(cfg, args.host, log_dir=Path(args.log_dir) if args.log_dir else None)
+            raise DeployError(f"{deploy}: no key or key_file: an executer needs the deployment key")
+        ex = Executer(cfg, host, log_dir=Path(log_dir) if log_dir else None)
     except DeployError as e:
         sys.stderr.write(f"{e}\n")
         return 2
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
-    sys.stderr.write(f"executer {args.host}: ready\n")
+    sys.stderr.write(f"executer {host}: ready\n")
     sys.stderr.flush()
     try:
         while not stop.wait(0.2):

@@ -122,7 +122,7 @@ def build_deployment(spec: str, root: str | None) -> Deployment:
 
 
 def controller_table(module: str, dep: Deployment) -> dict[str, type]:
-    from dcagen.cli import controller_classes, load_module
+    from dcagen.runtime.launch import controller_classes, load_module
 
     return dict(controller_classes(load_module(module), [c.name for c in dep.controller_types]))
 

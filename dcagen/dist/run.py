@@ -81,8 +81,14 @@ class NodeCommand:
     cwd: str
 
     def argv(self, parent_pid: int) -> list[str]:
+        """The node's command line. It runs in :attr:`cwd`, the run's directory, where
+        ``--controllers`` is resolved (a ``.py`` file, or a module that
+        :func:`~dcagen.runtime.launch.load_module` imports from there); the toolkit comes
+        from the installed distribution of ``sys.executable``: ``-P`` keeps the working
+        directory out of ``sys.path`` at start-up, and nothing is put on ``PYTHONPATH``."""
         return [
             sys.executable,
+            "-P",
             "-m",
             "dcagen.dist.node",
             "--deploy", self.deploy,
@@ -307,7 +313,7 @@ def run_deployed(
     """``dca run SPEC --deploy FILE``, for the CLI: prints the merged trace (unless
     ``quiet``), writes it as JSON lines to ``trace``, and returns ``dca run``'s exit code:
     0 the root ended done, 1 it failed (or the start-up failed), 2 bad input (deployment
-    file, spec, controllers, an executer that refuses or is not there), 3 it did not end."""
+    file, spec, controllers, an executer that refuses or is not there), 5 it did not end."""
     from dcagen.dist.executer import ExecuterError
 
     out = out if out is not None else sys.stdout
@@ -327,13 +333,13 @@ def run_deployed(
     r = res.result
     why = f": {r.reason}" if r.reason else ""
     err.write(f"{res.trace[0].instance if res.trace else 'root'}: {r.status.value}{why}\n")
-    return r.exit_code if r.status is not RunStatus.HALTED else 3
+    return r.exit_code
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m dcagen.dist.run SPEC --deploy FILE --controllers MODULE [--json OUT]``:
     a distributed run through the deployment's executers; prints the trace, exit code as
-    ``dca run`` (0 done, 1 fail, 3 did not end)."""
+    ``dca run`` (0 done, 1 fail, 5 did not end)."""
     import argparse
     import json
 

@@ -40,9 +40,11 @@ instead of keeping what was pushed.
 from __future__ import annotations
 
 import enum
+import inspect
 import json
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, ClassVar, final, overload
 
 from dcagen.runtime.clock import TimerHandle
@@ -54,6 +56,48 @@ def describe_exception(exc: BaseException) -> str:
     """``"ValueError: bad gain"`` — the reason kept when a hook raises."""
     msg = str(exc)
     return f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
+
+
+_RUNTIME_DIR = Path(__file__).resolve().parent
+
+
+def _in_runtime(filename: str) -> bool:
+    try:
+        return Path(filename).resolve().is_relative_to(_RUNTIME_DIR)
+    except (OSError, ValueError):
+        return False
+
+
+def user_location(exc: BaseException, cls: type | None = None) -> str | None:
+    """Where in the user's code ``exc`` comes from, as ``file:line``: the innermost frame of its
+    traceback outside the runtime; failing that (``cls(...)`` with the wrong arguments raises
+    before any of the user's lines runs), where ``cls`` defines its ``__init__``, or ``cls``
+    itself. ``None`` when nothing of it is the user's."""
+    where: str | None = None
+    tb = exc.__traceback__
+    while tb is not None:
+        code = tb.tb_frame.f_code
+        if not _in_runtime(code.co_filename):
+            where = f"{code.co_filename}:{tb.tb_lineno}"
+        tb = tb.tb_next
+    if where is not None or cls is None:
+        return where
+    for klass in cls.__mro__:
+        init_code = getattr(klass.__dict__.get("__init__"), "__code__", None)
+        if init_code is not None and not _in_runtime(init_code.co_filename):
+            return f"{init_code.co_filename}:{init_code.co_firstlineno}"
+    try:
+        lines, first = inspect.getsourcelines(cls)
+        source = inspect.getsourcefile(cls)
+    except (OSError, TypeError):
+        return None
+    return f"{source}:{first}" if source is not None and lines else None
+
+
+def located(exc: BaseException, cls: type | None = None) -> str:
+    """:func:`describe_exception` with the place in the user's code, if there is one."""
+    where = user_location(exc, cls)
+    return describe_exception(exc) + (f" (at {where})" if where else "")
 
 
 class InputPort:
@@ -314,7 +358,7 @@ class ControllerProcess:
         try:
             self.impl.init()
         except Exception as exc:  # a user hook: any exception is the user's failure
-            return Ready(self.path, 0, f"{self.path}: init() raised {describe_exception(exc)}")
+            return Ready(self.path, 0, f"{self.path}: init() raised {located(exc, type(self.impl))}")
         self.state = LifeCycle.READY
         return Ready(self.path)
 

@@ -25,7 +25,13 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 from dcagen.runtime.clock import Clock, SimClock
-from dcagen.runtime.controller import CalcRecord, Controller, ControllerProcess
+from dcagen.runtime.controller import (
+    CalcRecord,
+    Controller,
+    ControllerProcess,
+    describe_exception,
+    user_location,
+)
 from dcagen.runtime.interp import ReactionLivelock
 from dcagen.runtime.messages import Ended, Init, Ready, Reply, Report, Request, Start, Started, Stop
 from dcagen.runtime.supervisor import Child, ChildKind, ConcurrentUse, Supervisor
@@ -39,6 +45,27 @@ RUNTIME_ADDRESS = ""
 
 class DeploymentError(ValueError):
     """The deployment cannot be built: a missing controller class, a missing port, a bad name."""
+
+
+class ControllerError(DeploymentError):
+    """A controller class raised when the runtime made an instance of it: the user's error,
+    with the place in the user's file (:func:`~dcagen.runtime.controller.user_location`)."""
+
+    def __init__(self, inst: InstanceDecl, factory: object, exc: Exception) -> None:
+        cls = factory if isinstance(factory, type) else None
+        name = getattr(factory, "__name__", type(factory).__name__)
+        where = user_location(exc, cls)
+        hint = ""
+        if isinstance(exc, TypeError) and cls is not None:
+            hint = (
+                "; the runtime makes each controller with no arguments "
+                "(the spec's arguments are in self.params)"
+            )
+        super().__init__(
+            f"{where + ': ' if where else ''}error: {name}() raised {describe_exception(exc)} "
+            f"while making {inst.path} ({inst.type_name}){hint}"
+        )
+
 
 
 # ---------------------------------------------------------------- description
@@ -141,14 +168,16 @@ class RunResult:
 
     @property
     def exit_code(self) -> int:
-        """0 done, 1 fail (or init failed), 3 did not end, 4 halted."""
+        """The exit code of ``dca run`` for this result (the values of ``dcacli``'s
+        ``ExitCode``, which the runtime does not import): 0 done, 1 fail, 2 an ``init()``
+        raised (the user's controller code), 5 did not end."""
         return {
             RunStatus.DONE: 0,
             RunStatus.FAILED: 1,
-            RunStatus.INIT_FAILED: 1,
-            RunStatus.TIMEOUT: 3,
-            RunStatus.STALLED: 3,
-            RunStatus.HALTED: 4,
+            RunStatus.INIT_FAILED: 2,
+            RunStatus.TIMEOUT: 5,
+            RunStatus.STALLED: 5,
+            RunStatus.HALTED: 5,
         }[self.status]
 
 
@@ -244,7 +273,10 @@ class Runtime:
                 self.transport.bind(inst.path, sup)
             elif inst.kind == "controller":
                 factory = controllers[inst.type_name]
-                impl = factory() if isinstance(factory, type) else factory(inst)
+                try:
+                    impl = factory() if isinstance(factory, type) else factory(inst)
+                except Exception as exc:  # the user's class: its error, located in its file
+                    raise ControllerError(inst, factory, exc) from exc
                 if not isinstance(impl, Controller):
                     raise DeploymentError(
                         f"the implementation of {inst.type_name} made a {type(impl).__name__}, no Controller"

@@ -1,20 +1,21 @@
-"""The reaction of one group's term (``shared/dca-language.md`` §4.2), incremental.
+"""The reaction of one group's term (``docs/language.md`` §4.2), incremental.
 
 :class:`Interpreter` holds the static :class:`~dcagen.runtime.term.CompiledTerm` and the
 two callbacks through which it acts on the group's children (start a leaf, stop a
 leaf); :class:`TermState` is the mutable state of one activation of the group (a
 fresh one each time the group starts).
 
-Equivalence with §4.2's ``react`` from the root: in a stable configuration every
-active leaf is running, so ``react`` emits nothing for any part of the term that did
-not change. After one leaf ends, only its ancestors can change; :meth:`Interpreter.leaf_ended`
-walks up from it and stops at the first ancestor that does not end, doing on the way
-exactly what ``react`` would do there: start the next operand of ``;`` / ``:`` (a
-fresh start, in which an operand that ends at once — an empty group — makes the
-walk continue), abort the losers of ``#`` (post-order, left to right), restart ``P``
-of ``P :; Q``. Starting a fresh operand (:meth:`Interpreter.start`) is ``react`` of
-an idle term: leaves left to right, ``#`` stopping at the first operand that ends at
-once (the others never start, the started ones are aborted), ``:`` stopping on ✗.
+Equivalence with §4.2's ``react`` from the root: in a stable configuration every active
+leaf is running, so ``react`` emits nothing for any part of the term that did not
+change. After one leaf ends (recorded by :meth:`Interpreter.mark_ended`), only its
+ancestors can change; :meth:`Interpreter.walk_up` walks up from it and stops at the
+first ancestor that does not end, doing on the way exactly what ``react`` would do
+there: start the next operand of ``;`` / ``:`` (a fresh start, in which an operand that
+ends at once — an empty group — makes the walk continue), abort the losers of ``#``
+(post-order, left to right), restart ``P`` of ``P :; Q``. Starting a fresh operand
+(:meth:`Interpreter.start`) is ``react`` of an idle term: leaves left to right, ``#``
+stopping at the first operand that ends at once (the others never start, the started
+ones are aborted), ``:`` stopping on ✗.
 """
 
 from __future__ import annotations
@@ -22,8 +23,9 @@ from __future__ import annotations
 import enum
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import assert_never
 
-from dcagen.runtime.term import LEAF, CompiledTerm, Op
+from dcagen.runtime.term import CompiledTerm, Op
 
 
 class Status(enum.IntEnum):
@@ -90,7 +92,7 @@ class Interpreter:
         """Start ``node`` fresh (``react`` of an idle term); its outcome if it ended at once."""
         t = self.term
         op = t.ops[node]
-        if op == LEAF:
+        if not isinstance(op, Op):  # a leaf (LEAF)
             st.status[node] = Status.RUNNING
             st.outcome[node] = None
             out = self._start_leaf(node, value)
@@ -102,32 +104,31 @@ class Interpreter:
         st.outcome[node] = None
         for k in kids:
             st.status[k] = Status.IDLE
-        if op is Op.PAR:
-            st.ended[node] = 0
-            for k in kids:
-                if self.start(st, k, value) is not None:
-                    st.ended[node] += 1
-            if st.ended[node] == len(kids):
-                return self._finish(st, node, self._par_outcome(st, node))
-            return None
-        if op is Op.SEQ or op is Op.COND:
-            return self._run_chain(st, node, 0, value)
-        if op is Op.DIS:
-            for i, k in enumerate(kids):
-                out = self.start(st, k, value)
-                if out is not None:
-                    for j in range(i):
-                        self.abort(st, kids[j])
-                    return self._finish(st, node, out)
-            return None
-        return self._rec_round(st, node, value)
+        match op:
+            case Op.PAR:
+                st.ended[node] = 0
+                for k in kids:
+                    if self.start(st, k, value) is not None:
+                        st.ended[node] += 1
+                if st.ended[node] == len(kids):
+                    return self._finish(st, node, self._par_outcome(st, node))
+                return None
+            case Op.SEQ | Op.COND:
+                return self._run_chain(st, node, 0, value)
+            case Op.DIS:
+                for i, k in enumerate(kids):
+                    out = self.start(st, k, value)
+                    if out is not None:
+                        for j in range(i):
+                            self.abort(st, kids[j])
+                        return self._finish(st, node, out)
+                return None
+            case Op.REC:
+                return self._rec_round(st, node, value)
+            case _:
+                assert_never(op)
 
     # ------------------------------------------------------------ walk up
-    def leaf_ended(self, st: TermState, node: int, out: Outcome) -> Outcome | None:
-        """The child of leaf ``node`` ended with ``out``: react; the whole term's outcome if it ended."""
-        self._finish(st, node, out)
-        return self.walk_up(st, node)
-
     def mark_ended(self, st: TermState, node: int, out: Outcome) -> None:
         """Record that leaf ``node`` ended, without reacting yet (see :meth:`walk_up`)."""
         self._finish(st, node, out)
@@ -148,49 +149,46 @@ class Interpreter:
             if par < 0:
                 return out
             op = t.ops[par]
+            assert isinstance(op, Op), "a parent is an operator node"
             i = t.index[node]
             kids = t.children[par]
             nxt: Outcome | None
-            if op is Op.PAR:
-                st.ended[par] += 1
-                if st.ended[par] < len(kids):
-                    return None
-                nxt = self._par_outcome(st, par)
-            elif op is Op.SEQ or op is Op.COND:
-                if op is Op.COND and not out.ok:
-                    nxt = out
-                elif i + 1 == len(kids):
-                    nxt = out
-                else:
-                    nxt = self._run_chain(st, par, i + 1, out.value if op is Op.COND else "null")
-                    if nxt is None:
+            match op:
+                case Op.PAR:
+                    st.ended[par] += 1
+                    if st.ended[par] < len(kids):
                         return None
-                    node, out = par, nxt
-                    continue
-            elif op is Op.DIS:
-                for j, k in enumerate(kids):
-                    if j != i:
-                        self.abort(st, k)
-                nxt = out
-            else:  # REC
-                if i == 0:
-                    if not out.ok:
+                    nxt = self._par_outcome(st, par)
+                case Op.SEQ | Op.COND:
+                    if (op is Op.COND and not out.ok) or i + 1 == len(kids):
                         nxt = out
                     else:
-                        st.cursor[par] = 1
-                        if self.start(st, kids[1], out.value) is None:
+                        nxt = self._run_chain(st, par, i + 1, out.value if op is Op.COND else "null")
+                        if nxt is None:
                             return None
+                        node, out = par, nxt
+                        continue
+                case Op.DIS:
+                    for j, k in enumerate(kids):
+                        if j != i:
+                            self.abort(st, k)
+                    nxt = out
+                case Op.REC:
+                    if i == 0 and not out.ok:
+                        nxt = out
+                    else:
+                        if i == 0:  # P ended ✓: Q starts with P's value
+                            st.cursor[par] = 1
+                            if self.start(st, kids[1], out.value) is None:
+                                return None
+                        # Q ended (or started and ended at once): a fresh round from P.
                         nxt = self._rec_round(st, par, "null")
                         if nxt is None:
                             return None
                         node, out = par, nxt
                         continue
-                else:
-                    nxt = self._rec_round(st, par, "null")
-                    if nxt is None:
-                        return None
-                    node, out = par, nxt
-                    continue
+                case _:
+                    assert_never(op)
             self._finish(st, par, nxt)
             node, out = par, nxt
 
@@ -199,15 +197,12 @@ class Interpreter:
         """Stop every running instance under ``node``: post-order, left to right."""
         if st.status[node] is not Status.RUNNING:
             return
-        if self.term.ops[node] == LEAF:
+        if not isinstance(self.term.ops[node], Op):  # a leaf (LEAF)
             self._stop_leaf(node)
         else:
             for k in self.term.children[node]:
                 self.abort(st, k)
         st.status[node] = Status.STOPPED
-
-    def running_leaves(self, st: TermState) -> list[int]:
-        return [i for i in self.term.leaves() if st.status[i] is Status.RUNNING]
 
     # ------------------------------------------------------------ helpers
     def _finish(self, st: TermState, node: int, out: Outcome) -> Outcome:

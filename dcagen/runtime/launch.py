@@ -3,7 +3,9 @@
 A generated package's ``__main__`` calls :func:`main` with its deployments, so a
 robot that runs the supervisors needs only ``dcagen.runtime`` (no spec, no front end,
 no verifier). The options and exit codes are those of ``dca run`` (without
-``--monitor``, which needs the LTS): 0 done, 1 failed, 2 bad input, 3 did not end.
+``--monitor``, which needs the LTS, and without its gate: the package was generated from a
+verified spec): 0 done, 1 failed, 2 bad input (a controller module or class, or a
+controller that raised while starting), 5 did not end, 130 interrupted.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from types import ModuleType
 
 from dcagen.runtime.clock import Clock, SimClock, WallClock
 from dcagen.runtime.controller import Controller
-from dcagen.runtime.deployment import Deployment, DeploymentError, RunStatus, Runtime
+from dcagen.runtime.deployment import Deployment, DeploymentError, Runtime
 from dcagen.runtime.trace import JsonlWriter, TraceEvent, TraceSink, format_event
 
 
@@ -114,14 +116,10 @@ def main(deployments: Mapping[str, Deployment], argv: Sequence[str] | None = Non
         except KeyboardInterrupt:
             rt.shutdown()
             sys.stderr.write("interrupted: every running controller was stopped\n")
-            return 3
+            return 130
     finally:
         if stream is not None:
             stream.close()
     why = f": {res.reason}" if res.reason else ""
     sys.stderr.write(f"{root}: {res.status.value}{why}\n")
-    if res.status is RunStatus.DONE:
-        return 0
-    if res.status in (RunStatus.FAILED, RunStatus.INIT_FAILED):
-        return 1
-    return 3
+    return res.exit_code

@@ -6,7 +6,7 @@ events of its children, and reports exactly its group's events (its end) to its
 parent. It starts and stops children by request through the transport, and switches
 connection sets; it never touches data.
 
-Which labels it records (``shared/dca-language.md`` §3): ``start(c)`` before
+Which labels it records (``docs/language.md`` §3): ``start(c)`` before
 starting a child, ``stop(c)`` after a child confirmed its stop (so a group's ``stop``
 comes after its children's: post-order), ``done(c)``/``fail(c)`` of a controller
 child when it handles the event, and ``done``/``fail`` of its own group when its term

@@ -13,17 +13,24 @@ three children, whatever the parser's nesting), which keeps the depth small. The
 flattening is exact: ``,``, ``;`` and ``:`` are associative with the same reaction
 order in either nesting; ``#`` is flattened only along its **left** spine, because
 ``P # (Q # R)`` aborts in a different order than ``(P # Q) # R`` when ``Q`` wins
-(``shared/dca-language.md`` §4.2).
+(``docs/language.md`` §4.2).
 """
 
 from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from typing import assert_never
 
 
 class Op(enum.Enum):
-    """The composition operators (``shared/dca-language.md`` §2)."""
+    """The composition operators (``docs/language.md`` §2).
+
+    The runtime may not import the compiler, so it keeps this copy of
+    :class:`semantics.operators.Op`: the same members with the same symbols
+    (``tests/semantics/test_operator_table.py`` checks it, and that :func:`flatten`
+    merges a nested operand exactly for the operators the compiler's table calls
+    reassociable)."""
 
     PAR = ","  #: concurrent: ends when every child has; ✓ iff all ✓
     SEQ = ";"  #: sequential: each child after the previous one ended, however it ended
@@ -81,19 +88,24 @@ def flatten(term: Term) -> Term:
 
 
 def _merge(term: Node, kids: list[Term]) -> Term:
-    if term.op in (Op.PAR, Op.SEQ, Op.COND):
-        merged: list[Term] = []
-        for k in kids:
-            if isinstance(k, Node) and k.op is term.op:
-                merged.extend(k.children)
-            else:
-                merged.append(k)
-        return Node(term.op, tuple(merged), term.pos)
-    if term.op is Op.DIS:
-        first = kids[0]
-        if isinstance(first, Node) and first.op is Op.DIS:
-            return Node(Op.DIS, (*first.children, *kids[1:]), term.pos)
-    return Node(term.op, tuple(kids), term.pos)
+    match term.op:
+        case Op.PAR | Op.SEQ | Op.COND:  # associative, with the same reaction in any nesting
+            merged: list[Term] = []
+            for k in kids:
+                if isinstance(k, Node) and k.op is term.op:
+                    merged.extend(k.children)
+                else:
+                    merged.append(k)
+            return Node(term.op, tuple(merged), term.pos)
+        case Op.DIS:  # only the left spine: the nesting fixes the order of an abort's stops
+            first = kids[0]
+            if isinstance(first, Node) and first.op is Op.DIS:
+                return Node(Op.DIS, (*first.children, *kids[1:]), term.pos)
+            return Node(term.op, tuple(kids), term.pos)
+        case Op.REC:  # binary
+            return Node(term.op, tuple(kids), term.pos)
+        case _:
+            assert_never(term.op)
 
 
 @dataclass(frozen=True)
@@ -118,9 +130,6 @@ class CompiledTerm:
     @property
     def size(self) -> int:
         return len(self.ops)
-
-    def leaves(self) -> list[int]:
-        return [i for i, op in enumerate(self.ops) if op == LEAF]
 
 
 def compile_term(term: Term) -> CompiledTerm:

@@ -17,7 +17,7 @@ from typing import IO
 
 
 class EventKind(enum.Enum):
-    """The observable event kinds (``shared/dca-language.md`` §3)."""
+    """The observable event kinds (``docs/language.md`` §3)."""
 
     START = "start"  #: a supervisor activated the instance
     STOP = "stop"  #: a supervisor aborted the instance (it was preempted)

@@ -1,4 +1,4 @@
-"""Concurrent use (``shared/dca-language.md`` §4.6): an instance started while it is
+"""Concurrent use (``docs/language.md`` §4.6): an instance started while it is
 already running, as in ``a, a``.
 
 The explorer records every such ``start(x)`` (:attr:`semantics.lts.Lts.concurrent_starts`).
@@ -9,8 +9,10 @@ declaration.
 
 from __future__ import annotations
 
-from dcaverify.checks._support import PARTIAL, Witness, analysis, partial_pass, pos_span, result
+from dcaverify.checks.outcome import more_may_exist, partial_pass, result
+from dcaverify.graph.analysis import analysis
 from dcaverify.verdict import CheckName, CheckResult, Status
+from dcaverify.witness import Witness, pos_span
 from semantics.lts import Lts
 from semantics.model import Model
 
@@ -55,7 +57,5 @@ def check_concurrent_use(model: Model, lts: Lts) -> list[CheckResult]:
             )
         )
     if not lts.complete:
-        results.append(
-            result(model, lts, CheckName.CONCURRENT_USE, Status.WARN, lts.root, f"{PARTIAL}: more may exist")
-        )
+        results.append(more_may_exist(model, lts, CheckName.CONCURRENT_USE))
     return results

@@ -1,4 +1,4 @@
-"""Dead code (``shared/dca-language.md`` §4.6): an instantiated process that is never
+"""Dead code (``docs/language.md`` §4.6): an instantiated process that is never
 started on any run (no ``start(x)`` in the LTS). Reported as ``warn``: the spec is
 still correct, but part of it never runs.
 
@@ -9,7 +9,7 @@ the state limit, so the warning says so.
 
 from __future__ import annotations
 
-from dcaverify.checks._support import PARTIAL, partial_pass, result
+from dcaverify.checks.outcome import PARTIAL, partial_pass, result
 from dcaverify.verdict import CheckName, CheckResult, Status
 from semantics.lts import LabelKind, Lts
 from semantics.model import Model
@@ -34,7 +34,19 @@ def check_dead_code(model: Model, lts: Lts) -> list[CheckResult]:
                 msg += f"; the event actions of `{parent}` never reach it"
             if not lts.complete:
                 msg += f" ({PARTIAL})"
-            results.append(result(model, lts, CheckName.DEAD_CODE, Status.WARN, path, msg, None, [inst.span]))
+            results.append(
+                result(
+                    model,
+                    lts,
+                    CheckName.DEAD_CODE,
+                    Status.WARN,
+                    path,
+                    msg,
+                    None,
+                    [inst.span],
+                    partial=not lts.complete,
+                )
+            )
             return
         for child in model.instances[path].children:
             visit(child)

@@ -1,4 +1,4 @@
-"""Deadlock (``shared/dca-language.md`` §4.6).
+"""Deadlock (``docs/language.md`` §4.6).
 
 A **deadlock** is a reachable stable configuration whose root has not ended, in which
 no controller event is enabled, and in which some running controller is blocked on an
@@ -18,15 +18,10 @@ nearest first), each with the shortest trace to such a configuration; otherwise 
 
 from __future__ import annotations
 
-from dcaverify.checks._support import (
-    PARTIAL,
-    Witness,
-    analysis,
-    partial_pass,
-    pos_span,
-    result,
-)
+from dcaverify.checks.outcome import more_may_exist, partial_pass, result
+from dcaverify.graph.analysis import analysis
 from dcaverify.verdict import CheckName, CheckResult, Status
+from dcaverify.witness import Witness, pos_span
 from semantics.lts import Lts
 from semantics.model import Kind, Model
 
@@ -113,9 +108,5 @@ def check_deadlock(model: Model, lts: Lts) -> list[CheckResult]:
             )
         )
     if not lts.complete:
-        results.append(
-            result(
-                model, lts, CheckName.DEADLOCK, Status.WARN, lts.root, f"{PARTIAL}: more deadlocks may exist"
-            )
-        )
+        results.append(more_may_exist(model, lts, CheckName.DEADLOCK, "more deadlocks may exist"))
     return results

@@ -1,4 +1,4 @@
-"""Non-termination (``shared/dca-language.md`` §4.6), both forms.
+"""Non-termination (``docs/language.md`` §4.6), both forms.
 
 **(a) the root can never end.** ``D`` is the set of reachable states from which no
 final state is reachable (backward reachability from the final states). ``D`` is
@@ -10,7 +10,7 @@ for a cycle, a lasso — and the message says at which step the root's fate was 
 none of them can end.
 
 **(b) a weakly fair run never ends the root** although it could still end. Fair runs
-are defined in :mod:`dcaverify.checks._support`: the infinite runs that take every
+are defined in :mod:`dcaverify.graph.fairness`: the infinite runs that take every
 ``done(x)`` of a ``terminates`` controller that stays enabled, and the runs that stay
 for ever in a *quiescent* stable configuration — one where no such ``done(x)`` is
 enabled (only ``may terminate`` / ``may fail`` / ``runs forever`` controllers can act,
@@ -31,35 +31,36 @@ both kinds exist, both are reported, so the report separates what is intended fr
 what is a defect. Deadlocks are bottoms too (the root cannot end); the deadlock check
 reports them in addition, with the blocked port.
 
-On a partial LTS, form (a) cannot be decided (unexplored states look stuck), and only
-the fair cycles found are reported, with a ``warn`` saying the result is partial.
+**Divergent reactions.** A cycle of ``D`` without a stable state is a reaction that
+never ends (``docs/decisions.md``, "Divergent reactions"): the supervisors livelock, and
+no controller event can take part (controllers act only in stable configurations), so
+the message says so instead of naming what a controller could do.
+
+On a partial LTS the unexplored frontier counts as "may still end": ``D`` is then the set
+of states that reach neither a final state nor the frontier (all they reach has been
+explored, so what is found there is real), which leaves out the stuck configurations
+(they cannot be told from unexplored ones). The findings are reported, then a partial
+``warn`` saying that more may exist.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 
-from dcaverify.checks._support import (
-    PARTIAL,
-    Analysis,
-    Witness,
-    analysis,
-    bfs_path,
-    fair_cycle,
-    fair_events,
-    pos_span,
-    recurrences,
-    result,
-    sccs,
-    show_term,
-    unfair_obligations,
-    why_running,
-)
+from dcaverify.checks.outcome import PARTIAL, more_may_exist, result
+from dcaverify.checks.term_walk import recurrences
+from dcaverify.graph.analysis import Analysis, analysis
+from dcaverify.graph.fairness import fair_cycle, fair_events, unfair_obligations
+from dcaverify.graph.reaction import is_divergent
+from dcaverify.graph.scc import sccs
+from dcaverify.graph.search import bfs_path
 from dcaverify.verdict import CheckName, CheckResult, Status
+from dcaverify.witness import Witness, pos_span
 from semantics.lts import Label, Lts
 from semantics.model import Kind, Model
+from semantics.printer import show_term
 from semantics.span import Span
-from semantics.syntax import RunsForever
+from semantics.syntax import RunsForever, Termination
 
 __all__ = ["check_nontermination"]
 
@@ -115,8 +116,23 @@ def _unexplained(model: Model, lts: Lts, states: Iterable[int], declared: frozen
     return _uncovered(controllers, groups)
 
 
+def why_running(model: Model, lts: Lts, state: int, path: str) -> str:
+    """Why controller ``path``, running in stable ``state``, does not end there (for messages)."""
+    ct = model.controller_type_of(path)
+    info = lts.states[state]
+    if ct.termination is Termination.RUNS_FOREVER:
+        return "runs forever"
+    unfed = [p for p in ct.needs if f"{path}.{p}" not in info.fed]
+    if unfed and info.stable:
+        return f"needs input {', '.join(unfed)}, which is not fed"
+    if ct.termination is Termination.MAY_TERMINATE:
+        return "may terminate, and need not"
+    return "can end"
+
+
 def _describe_running(model: Model, lts: Lts, states: Iterable[int]) -> str:
-    """The controllers running throughout ``states`` and why they do not end."""
+    """The controllers running throughout ``states`` and why they do not end. In a divergent
+    reaction (no stable state) no controller can act at all, whatever its type."""
     common: set[str] | None = None
     for s in states:
         running = {p for p in lts.states[s].running if model.instances[p].kind is Kind.CONTROLLER}
@@ -124,8 +140,10 @@ def _describe_running(model: Model, lts: Lts, states: Iterable[int]) -> str:
     if not common:
         return ""
     stable = next((s for s in states if lts.states[s].stable), None)
-    ref = stable if stable is not None else next(iter(states))
-    parts = [f"`{c}` ({why_running(model, lts, ref, c)})" for c in sorted(common)]
+    if stable is None:
+        parts = [f"`{c}`" for c in sorted(common)]
+        return "still running, and unable to act while the reaction goes on: " + ", ".join(parts)
+    parts = [f"`{c}` ({why_running(model, lts, stable, c)})" for c in sorted(common)]
     return "still running: " + ", ".join(parts)
 
 
@@ -166,10 +184,7 @@ def check_nontermination(model: Model, lts: Lts) -> list[CheckResult]:
     declared = _declared(model, root)
     fair = fair_events(model, root)
     results: list[CheckResult] = []
-    doomed: frozenset[int] = frozenset()
-
-    if lts.complete:
-        doomed = frozenset(range(lts.n_states)) - an.can_end
+    doomed = frozenset(range(lts.n_states)) - an.may_end
     if doomed:
         results.extend(_form_a(model, lts, an, doomed, declared))
 
@@ -196,12 +211,11 @@ def check_nontermination(model: Model, lts: Lts) -> list[CheckResult]:
                     Status.WARN,
                     root,
                     f"{PARTIAL}: no weakly fair cycle that never ends `{root}` in the explored part",
+                    partial=True,
                 )
             )
     elif not lts.complete:
-        results.append(
-            result(model, lts, CheckName.NON_TERMINATION, Status.WARN, root, f"{PARTIAL}: more may exist")
-        )
+        results.append(more_may_exist(model, lts, CheckName.NON_TERMINATION))
     return results
 
 
@@ -230,7 +244,13 @@ def _form_a(
         when = "on any run" if sealed == 0 else f"after step {sealed} of the witness"
         msg = f"`{root}` can never end {when}"
         spans: list[Span | None] = []
-        if is_cycle:
+        if is_cycle and is_divergent(lts, comp):
+            note, spans = _recurrence_note(model, lts, comp)
+            msg += (
+                ": the supervisors livelock, repeating a reaction for ever with no controller event "
+                "taking part" + (f" ({note})" if note else "")
+            )
+        elif is_cycle:
             note, spans = _recurrence_note(model, lts, comp)
             msg += ": the run cycles for ever" + (f" ({note})" if note else "")
         else:
@@ -293,7 +313,10 @@ def _form_b(
             running = _describe_running(model, lts, comp)
             if running:
                 msg += f"; {running}"
-        msg += f", although `{root}` could still end from there"
+        if entry in an.can_end:
+            msg += f", although `{root}` could still end from there"
+        else:
+            msg += f", although `{root}` might still end from there (beyond the explored part)"
         out.append(
             _finding(
                 model, lts, msg, comp, declared, want_intended, Witness(tuple(path), tuple(cycle)), spans

@@ -1,4 +1,4 @@
-"""Preemption (``shared/dca-language.md`` §4.6): for each ``P # Q``, which side can win.
+"""Preemption (``docs/language.md`` §4.6): for each ``P # Q``, which side can win.
 
 One result per ``#`` composite of every group instance below the root (the term of a
 group *type* is shared by its instances, so the subject is ``instance: text``):
@@ -15,9 +15,13 @@ group *type* is shared by its instances, so the subject is ``instance: text``):
   other side ends first, or it is blocked (an unfed input it ``needs``). That is usually
   a bug. The witness is the shortest run on which the other side wins;
 * when **neither** side ever wins the composite never ends: one result, ``fail`` when
-  something is sequenced after it in the group's term (``;``, ``:``, ``:;``), since that
-  part can then never start, and ``warn`` otherwise (two activities that run for ever).
-  The witness is the shortest run that starts the composite.
+  something sequenced after it in the group's term (``;``, ``:``, ``:;``) never starts
+  on any run — judged on the LTS, not on the term: what follows may still start when an
+  enclosing ``#`` cuts the composite short (``(a # b) # c ; d``: ``d`` starts once ``c``
+  wins) — and ``warn`` otherwise (two activities that run for ever). The witness is the
+  shortest run that starts the composite, followed to the end of its reaction; when that
+  reaction never ends (a divergence: the supervisors livelock, no controller event takes
+  part), the witness is a lasso ending at the cycle, and the message says so.
 
 *Can end by itself* is decided on the term, from the declarations alone: a controller
 can end ✓ if its type can terminate and ✗ if it ``may fail``; ``P , Q`` ends when both
@@ -36,22 +40,19 @@ specification a distributed runtime is tested against.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import assert_never
 
-from dcaverify.checks._support import (
-    PARTIAL,
-    Analysis,
-    Witness,
-    analysis,
-    leaves,
-    nodes,
-    pos_span,
-    result,
-    show_term,
-)
+from dcaverify.checks.outcome import PARTIAL, result
+from dcaverify.checks.term_walk import leaves, nodes
+from dcaverify.graph.analysis import Analysis, analysis
+from dcaverify.graph.reaction import chain_from, settle
 from dcaverify.verdict import CheckName, CheckResult, Status
+from dcaverify.witness import Witness, pos_span
 from semantics.lts import LabelKind, Lts, Preemption, Side
 from semantics.model import Bin, Kind, Leaf, Model, TermNode
+from semantics.printer import show_term
 from semantics.span import Span
 from semantics.syntax import Op
 
@@ -86,19 +87,22 @@ def _can_end(model: Model, group: str, node: TermNode | None) -> _Ends:
             return _Ends(ct.can_terminate, ct.may_fail)
         return _can_end(model, path, model.term_of(path))
     p, q = _can_end(model, group, node.left), _can_end(model, group, node.right)
-    if node.op is Op.PAR:
+    op = node.op
+    if op is Op.PAR:
         return _Ends(p.ok and q.ok, (p.fail and q.any) or (q.fail and p.any))
-    if node.op is Op.SEQ:
+    if op is Op.SEQ:
         return _Ends(p.any and q.ok, p.any and q.fail)
-    if node.op is Op.COND:
+    if op is Op.COND:
         return _Ends(p.ok and q.ok, p.fail or (p.ok and q.fail))
-    if node.op is Op.DIS:
+    if op is Op.DIS:
         return _Ends(p.ok or q.ok, p.fail or q.fail)
-    return _Ends(False, p.fail)  # Op.REC: never ends ✓; ends ✗ when P fails
+    if op is Op.REC:
+        return _Ends(False, p.fail)  # never ends ✓; ends ✗ when P fails
+    assert_never(op)
 
 
 def _text(model: Model, node: TermNode) -> str:
-    del model  # the text is rebuilt from the term (parenthesised where precedence needs it)
+    del model  # the text is rebuilt from the term (the short form check messages quote)
     return show_term(node)
 
 
@@ -109,21 +113,6 @@ def _side_instances(model: Model, group: str, node: TermNode) -> set[str]:
     return out
 
 
-def _chain(lts: Lts, first: int) -> list[int]:
-    """The transitions of the reaction chain that begins with transition ``first``."""
-    chain = [first]
-    cur = lts.transitions[first].dst
-    seen = {cur}
-    while not lts.states[cur].stable and lts.out[cur]:
-        ti = lts.out[cur][0]
-        chain.append(ti)
-        cur = lts.transitions[ti].dst
-        if cur in seen:
-            break
-        seen.add(cur)
-    return chain
-
-
 def rule_violations(model: Model, lts: Lts, pre: Preemption, bin_node: Bin) -> list[str]:
     """What breaks the winner/loser rule in the chain of decision ``pre`` (empty: it holds)."""
     win_node = bin_node.left if pre.winner is Side.LEFT else bin_node.right
@@ -131,7 +120,7 @@ def rule_violations(model: Model, lts: Lts, pre: Preemption, bin_node: Bin) -> l
     winners = _side_instances(model, pre.group, win_node)
     losers = _side_instances(model, pre.group, lose_node) - winners
     win_children = {f"{pre.group}.{leaf.child}" for leaf in leaves(win_node)}
-    chain = _chain(lts, pre.transition)
+    chain = chain_from(lts, pre.transition)
     labels = [lts.transitions[ti].label for ti in chain]
     first_stop = next(
         (k for k, lab in enumerate(labels) if lab.kind is LabelKind.STOP and lab.instance in losers),
@@ -226,18 +215,21 @@ def _one(
     def starts(n: TermNode) -> list[int]:
         return [ti for leaf in leaves(n) for ti in started_at.get((g, leaf.pos), [])]
 
+    partial = not lts.complete  # every claim below but a broken rule is about what never happens
     if not starts(node):
         msg = f"`{_text(model, node)}` in `{g}` is never reached on any run"
-        if not lts.complete:
+        if partial:
             msg += f" ({PARTIAL})"
-        return [result(model, lts, CheckName.PREEMPTION, Status.WARN, subject, msg, None, [span])]
+        return [
+            result(model, lts, CheckName.PREEMPTION, Status.WARN, subject, msg, None, [span], partial=partial)
+        ]
 
     out: list[CheckResult] = []
     # The winner/loser rule on every decision.
     for pre in sorted(decided, key=lambda p: (an.bfs[0][lts.transitions[p.transition].src], p.transition)):
         problems = rule_violations(model, lts, pre, node)
         if problems:
-            chain = _chain(lts, pre.transition)
+            chain = chain_from(lts, pre.transition)
             path = [*an.path_to(lts.transitions[pre.transition].src), *chain]
             out.append(
                 result(
@@ -269,11 +261,12 @@ def _one(
                     f"the loser is stopped at once in all {len(decided)} decisions",
                     None,
                     [span],
+                    partial=partial,
                 )
             )
         return out
     if not won:
-        out.append(_undecided(model, lts, an, g, node, starts(node), subject, span))
+        out.append(_undecided(model, lts, an, g, node, starts, subject, span))
         return out
 
     for side in (Side.LEFT, Side.RIGHT):
@@ -289,9 +282,8 @@ def _one(
             first = min(
                 wins_other, key=lambda p: (an.bfs[0][lts.transitions[p.transition].src], p.transition)
             )
-            witness = Witness(
-                tuple([*an.path_to(lts.transitions[first.transition].src), *_chain(lts, first.transition)])
-            )
+            src = lts.transitions[first.transition].src
+            witness = Witness((*an.path_to(src), *chain_from(lts, first.transition)))
         if not starts(n):
             status = Status.WARN
             msg = f"the {side.value} side `{text}` never starts: `{other_text}` always ends at once"
@@ -309,8 +301,29 @@ def _one(
             )
             if not lts.complete:
                 msg += f" ({PARTIAL})"
-        out.append(result(model, lts, CheckName.PREEMPTION, status, subject, msg, witness, [side_span, span]))
+        out.append(
+            result(
+                model,
+                lts,
+                CheckName.PREEMPTION,
+                status,
+                subject,
+                msg,
+                witness,
+                [side_span, span],
+                partial=partial,
+            )
+        )
     return out
+
+
+def _sequences(op: Op) -> bool:
+    """Whether ``P op Q`` starts ``Q`` only once ``P`` has ended."""
+    if op is Op.SEQ or op is Op.COND or op is Op.REC:
+        return True
+    if op is Op.PAR or op is Op.DIS:
+        return False
+    assert_never(op)
 
 
 def _after(term: TermNode | None, target: Bin) -> list[TermNode]:
@@ -323,8 +336,7 @@ def _after(term: TermNode | None, target: Bin) -> list[TermNode]:
             return True
         if isinstance(n, Leaf):
             return False
-        later = [n.right, *pending] if n.op in (Op.SEQ, Op.COND, Op.REC) else pending
-        return walk(n.left, later) or walk(n.right, pending)
+        return walk(n.left, [n.right, *pending] if _sequences(n.op) else pending) or walk(n.right, pending)
 
     if term is not None:
         walk(term, [])
@@ -337,32 +349,41 @@ def _undecided(
     an: Analysis,
     g: str,
     node: Bin,
-    starts: list[int],
+    starts: Callable[[TermNode], list[int]],
     subject: str,
     span: Span | None,
 ) -> CheckResult:
-    """Neither side ever wins: the composite never ends. A defect when something is sequenced
-    after it (that part never starts); otherwise a warning (an activity that runs for ever)."""
+    """Neither side ever wins: the composite never ends. A defect when something sequenced
+    after it never starts on any run (the LTS has no transition that starts it); otherwise a
+    warning (an activity that runs for ever, or one that only an enclosing ``#`` ends)."""
     parts = []
     for side, n in (("left", node.left), ("right", node.right)):
         how = "can end by itself" if _can_end(model, g, n).any else "cannot end by itself"
         parts.append(f"the {side} side `{_text(model, n)}` {how}")
     msg = f"neither side ever wins, so `{_text(model, node)}` never ends ({'; '.join(parts)})"
     later = _after(model.term_of(g), node)
+    never = [n for n in later if not starts(n)]
     status = Status.WARN
-    if later:
+    if never:
         status = Status.FAIL if lts.complete else Status.WARN
-        msg += f"; what follows it never starts: {', '.join(f'`{_text(model, n)}`' for n in later)}"
+        msg += f"; what follows it never starts: {', '.join(f'`{_text(model, n)}`' for n in never)}"
+    elif later:
+        msg += (
+            "; what follows it still starts, on runs where an enclosing `#` cuts it short or it is "
+            f"not reached: {', '.join(f'`{_text(model, n)}`' for n in later)}"
+        )
+    witness = None
+    first = an.nearest_transition(starts(node))
+    if first is not None:
+        rest = settle(lts, lts.transitions[first].dst)
+        witness = Witness((*an.path_through(first), *rest.path), rest.cycle)
+        if rest.diverges:
+            msg += (
+                "; once it starts, the supervisors livelock: the witness ends in a reaction that repeats "
+                "for ever with no controller event taking part"
+            )
     if not lts.complete:
         msg += f" ({PARTIAL})"
-    witness = None
-    first = an.nearest_transition(starts)
-    if first is not None:
-        path = an.path_through(first)
-        cur = lts.transitions[first].dst
-        while not lts.states[cur].stable and lts.out[cur] and len(path) < 10_000:
-            ti = lts.out[cur][0]
-            path.append(ti)
-            cur = lts.transitions[ti].dst
-        witness = Witness(tuple(path))
-    return result(model, lts, CheckName.PREEMPTION, status, subject, msg, witness, [span])
+    return result(
+        model, lts, CheckName.PREEMPTION, status, subject, msg, witness, [span], partial=not lts.complete
+    )

@@ -9,12 +9,11 @@ its text when unnamed):
 * ``after E1 eventually E2`` — under weak fairness; ``fail`` with the shortest trace that
   does E1 and then, without E2, reaches a dead end, a quiescent configuration (nothing has
   to happen), or a fair cycle (a lasso);
-* ``formula "…"`` — a formula of :mod:`dcaverify.logic`, relative paths resolved as
-  :mod:`dcaverify.logic.patterns` says; ``fail`` with the counterexample of
-  :func:`dcaverify.logic.checker.counterexample` (possibly empty: then the message says
-  that no single finite trace shows it). A formula that does not parse, or names no
-  instance, is a ``fail`` located at the offending text (:func:`formula_diagnostics` gives
-  the same as diagnostics, for the front end's report).
+* ``formula "…"`` — the formula that elaboration parsed, validated and made absolute
+  (:attr:`semantics.model.PropertyDecl.formula`; a formula that does not parse or names
+  no instance is a located front-end error, E0212 / E0210, so it never reaches a check);
+  ``fail`` with the counterexample of :func:`dcaverify.logic.checker.counterexample_run`
+  (possibly empty: then the message says that no single finite trace shows it).
 
 The pattern checks are the direct algorithms of :mod:`dcaverify.logic.patterns`; their
 translations into the logic agree with them (tested). On a partial LTS a violation found
@@ -23,58 +22,22 @@ is real (``fail``); "holds" becomes ``warn`` (partial), and formulas always ``wa
 
 from __future__ import annotations
 
-from dcaverify.checks._support import PARTIAL, Witness, fair_events, result
+from dcaverify.checks.outcome import PARTIAL, result
+from dcaverify.graph.fairness import fair_events
 from dcaverify.logic import patterns as pat
-from dcaverify.logic.checker import ModelChecker, counterexample_run, glob_regex
-from dcaverify.logic.parser import FormulaError, Origin, parse_formula
-from dcaverify.logic.syntax import Formula
+from dcaverify.logic.checker import ModelChecker, counterexample_run
 from dcaverify.verdict import CheckName, CheckResult, Status
+from dcaverify.witness import Witness
 from semantics import syntax as ast
-from semantics.diagnostics import Diagnostic, error
 from semantics.lts import Lts
 from semantics.model import Model, PropertyDecl
 
-__all__ = ["check_properties", "compile_formula", "formula_diagnostics"]
+__all__ = ["check_properties"]
 
 
 def _subject(p: PropertyDecl) -> str:
     name = p.decl.name.name if p.decl.name is not None else pat.show_property(p.decl.prop)
     return f"{p.group}: {name}"
-
-
-def compile_formula(model: Model, p: PropertyDecl, root: str) -> Formula:
-    """The absolute formula of a ``formula "…"`` property; raises :class:`FormulaError` (located)
-    when it does not parse or a pattern names no instance of the model."""
-    prop = p.decl.prop
-    assert isinstance(prop, ast.Formula)
-    sp = prop.text.span
-    origin = Origin(sp.file, sp.line, sp.column + 1)  # after the opening quote
-    f = pat.resolve(parse_formula(prop.text.value, origin), p.group, root)
-    names = list(model.instances)
-    for pattern, node in pat.patterns_of(f):
-        rx = glob_regex(pattern)
-        if not any(rx.fullmatch(n) for n in names):
-            raise FormulaError(
-                f"`{pattern}` names no instance of the spec",
-                node.span,
-                f"paths are relative to `{p.group}`; write e.g. `{p.group}.…` in full, or use `*`",
-            )
-    return f
-
-
-def formula_diagnostics(model: Model) -> list[Diagnostic]:
-    """E0212 / E0210 diagnostics for the ``formula "…"`` properties that cannot be checked."""
-    out: list[Diagnostic] = []
-    for p in model.properties:
-        if not isinstance(p.decl.prop, ast.Formula):
-            continue
-        root = p.group.split(".")[0]
-        try:
-            compile_formula(model, p, root)
-        except FormulaError as e:
-            code = "E0210" if "names no instance" in e.message else "E0212"
-            out.append(error(code, e.message, e.span, e.hint))
-    return out
 
 
 def check_properties(model: Model, lts: Lts) -> list[CheckResult]:
@@ -106,6 +69,7 @@ def _check_one(model: Model, lts: Lts, p: PropertyDecl) -> CheckResult:
                 f"{PARTIAL}: {holds} in the explored part",
                 None,
                 where,
+                partial=True,
             )
         return result(model, lts, CheckName.PROPERTY, Status.PASS, subject, holds, None, where)
 
@@ -145,11 +109,9 @@ def _check_one(model: Model, lts: Lts, p: PropertyDecl) -> CheckResult:
             f"`{text}` holds (under weak fairness)",
         )
     assert isinstance(prop, ast.Formula)
-    try:
-        f = compile_formula(model, p, lts.root)
-    except FormulaError as e:
-        msg = f"cannot check `{text}`: {e.message}" + (f" (hint: {e.hint})" if e.hint else "")
-        return result(model, lts, CheckName.PROPERTY, Status.FAIL, subject, msg, None, [e.span, *where])
+    f = p.formula
+    if f is None:  # elaboration sets it for every formula property
+        raise ValueError(f"property `{subject}`: the model carries no parsed formula (not elaborated?)")
     mc = ModelChecker(lts)
     if mc.holds(f):
         if not lts.complete:
@@ -162,6 +124,7 @@ def _check_one(model: Model, lts: Lts, p: PropertyDecl) -> CheckResult:
                 f"{PARTIAL}: the formula holds on the explored part",
                 None,
                 where,
+                partial=True,
             )
         return result(model, lts, CheckName.PROPERTY, Status.PASS, subject, "the formula holds", None, where)
     path, cycle_start = counterexample_run(mc, f)
@@ -177,4 +140,5 @@ def _check_one(model: Model, lts: Lts, p: PropertyDecl) -> CheckResult:
         msg = f"{PARTIAL}: {msg}"
     cut = len(path) if cycle_start is None else cycle_start
     witness = Witness(tuple(path[:cut]), tuple(path[cut:]))
-    return result(model, lts, CheckName.PROPERTY, status, subject, msg, witness, where)
+    partial = not lts.complete
+    return result(model, lts, CheckName.PROPERTY, status, subject, msg, witness, where, partial=partial)

@@ -1,4 +1,4 @@
-"""Resource conflict (``shared/dca-language.md`` §4.6): two running controllers whose
+"""Resource conflict (``docs/language.md`` §4.6): two running controllers whose
 types ``use`` the same exclusive resource, in some reachable state.
 
 Every state counts, the states inside a reaction chain included: a chain is the order in
@@ -11,10 +11,12 @@ from __future__ import annotations
 
 from itertools import combinations
 
-from dcaverify.checks._support import PARTIAL, Witness, analysis, controllers_below, partial_pass, result
+from dcaverify.checks.outcome import more_may_exist, partial_pass, result
+from dcaverify.graph.analysis import analysis
 from dcaverify.verdict import CheckName, CheckResult, Status
+from dcaverify.witness import Witness
 from semantics.lts import Lts
-from semantics.model import Model
+from semantics.model import Kind, Model
 from semantics.span import Span
 
 __all__ = ["check_resource_conflict"]
@@ -23,7 +25,9 @@ __all__ = ["check_resource_conflict"]
 def check_resource_conflict(model: Model, lts: Lts) -> list[CheckResult]:
     """Pairs of running controllers that use the same resource; see the module docstring."""
     users: dict[str, set[str]] = {}
-    for c in controllers_below(model, lts.root):
+    for c in model.descendants(lts.root):
+        if model.instances[c].kind is not Kind.CONTROLLER:
+            continue
         for r in model.controller_type_of(c).uses:
             users.setdefault(r, set()).add(c)
     shared = {r: frozenset(u) for r, u in users.items() if len(u) > 1}
@@ -79,9 +83,5 @@ def check_resource_conflict(model: Model, lts: Lts) -> list[CheckResult]:
             )
         )
     if not lts.complete:
-        results.append(
-            result(
-                model, lts, CheckName.RESOURCE_CONFLICT, Status.WARN, lts.root, f"{PARTIAL}: more may exist"
-            )
-        )
+        results.append(more_may_exist(model, lts, CheckName.RESOURCE_CONFLICT))
     return results

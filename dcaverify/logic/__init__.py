@@ -1,7 +1,9 @@
-"""The verifier's temporal logic: syntax, parser (``formula.lark``), model checker, patterns.
+"""The verifier's temporal logic: model checker and patterns, over the front end's formulas.
 
-* :mod:`dcaverify.logic.syntax`   — action, regular and state formulas (frozen);
-* :mod:`dcaverify.logic.parser`   — ``parse_formula(text, origin) -> Formula``, located errors;
+* :mod:`dcaverify.logic.syntax`   — action, regular and state formulas (frozen), re-exported
+  from :mod:`semantics.formula.syntax` (elaboration parses and validates the formulas);
+* :mod:`dcaverify.logic.parser`   — ``parse_formula(text, origin) -> Formula``, located errors,
+  re-exported from :mod:`semantics.formula.parse`;
 * :mod:`dcaverify.logic.checker`  — ``ModelChecker(lts).sat(f)``, ``counterexample``;
 * :mod:`dcaverify.logic.patterns` — the spec's property patterns: translations and direct checks.
 """

@@ -21,7 +21,7 @@ For response, a maximal run after E1 avoids E2 when it reaches a dead end (the r
 ended, or nothing can happen), stays for ever in a *quiescent* stable configuration
 (no controller that ``terminates`` can do ``done``: nothing has to happen), or is
 infinite and weakly fair
-(:mod:`dcaverify.checks._support`)::
+(:mod:`dcaverify.graph.fairness`)::
 
     V = (mu W. [true]false || Q || <!E2>W) || Fair
     Q = stable && [e1]false && … && [en]false          (e1 … en: the fair done events)
@@ -37,7 +37,8 @@ alternation depth 2, which the checker evaluates by nested iteration. Without fa
 **Paths in formulas.** An instance pattern in a ``formula "…"`` is relative to the
 declaring group, like the paths of the other patterns, except that one starting with
 the root's name (``main`` or ``main.…``) is absolute; ``*`` matches any characters,
-dots included (``done(*)`` is any ``done`` below the group).
+dots included (``done(*)`` is any ``done`` below the group). Elaboration resolves them
+(:mod:`semantics.formula.paths`) and stores the absolute formula in the model.
 """
 
 from __future__ import annotations
@@ -45,18 +46,15 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable
 
-from dcaverify.checks._support import (
-    Witness,
-    analysis,
-    backward_closure,
-    bfs_path,
-    fair_cycle,
-    sccs,
-    unfair_obligations,
-)
+from dcaverify.graph.analysis import analysis
+from dcaverify.graph.fairness import fair_cycle, unfair_obligations
+from dcaverify.graph.scc import sccs
+from dcaverify.graph.search import backward_closure, bfs_path
 from dcaverify.logic import syntax as s
+from dcaverify.witness import Witness
 from semantics import syntax as ast
 from semantics.lts import Label, LabelKind, Lts, StateInfo
+from semantics.printer import show_property  # re-exported: the text messages quote
 
 __all__ = [
     "check_precedence",
@@ -65,8 +63,6 @@ __all__ = [
     "event_label",
     "invariant_formula",
     "precedence_formula",
-    "resolve",
-    "resolve_pattern",
     "response_formula",
     "show_property",
     "state_formula",
@@ -74,126 +70,6 @@ __all__ = [
 ]
 
 _TRUE = s.RAct(s.ATrue())
-
-
-# ------------------------------------------------------------ paths
-def resolve_pattern(pattern: str, group: str, root: str) -> str:
-    """The absolute pattern of ``pattern`` written in group ``group`` (see the module docstring)."""
-    if pattern == root or pattern.startswith(root + "."):
-        return pattern
-    return f"{group}.{pattern}"
-
-
-def _resolve_action(a: s.Action, group: str, root: str) -> s.Action:
-    if isinstance(a, s.ALabel):
-        return s.ALabel(a.kind, resolve_pattern(a.pattern, group, root), a.span)
-    if isinstance(a, s.ANot):
-        return s.ANot(_resolve_action(a.operand, group, root), a.span)
-    if isinstance(a, s.AAnd):
-        return s.AAnd(_resolve_action(a.left, group, root), _resolve_action(a.right, group, root), a.span)
-    if isinstance(a, s.AOr):
-        return s.AOr(_resolve_action(a.left, group, root), _resolve_action(a.right, group, root), a.span)
-    return a
-
-
-def _resolve_regex(r: s.Regex, group: str, root: str) -> s.Regex:
-    if isinstance(r, s.RAct):
-        return s.RAct(_resolve_action(r.action, group, root), r.span)
-    if isinstance(r, s.RSeq):
-        return s.RSeq(_resolve_regex(r.left, group, root), _resolve_regex(r.right, group, root), r.span)
-    if isinstance(r, s.RAlt):
-        return s.RAlt(_resolve_regex(r.left, group, root), _resolve_regex(r.right, group, root), r.span)
-    if isinstance(r, s.RStar):
-        return s.RStar(_resolve_regex(r.operand, group, root), r.span)
-    return s.RPlus(_resolve_regex(r.operand, group, root), r.span)
-
-
-def resolve(f: s.Formula, group: str, root: str) -> s.Formula:
-    """``f`` with every instance pattern made absolute."""
-    if isinstance(f, s.FRunning):
-        return s.FRunning(resolve_pattern(f.pattern, group, root), f.span)
-    if isinstance(f, s.FNot):
-        return s.FNot(resolve(f.operand, group, root), f.span)
-    if isinstance(f, (s.FAnd, s.FOr, s.FImplies)):
-        return type(f)(resolve(f.left, group, root), resolve(f.right, group, root), f.span)
-    if isinstance(f, (s.FBox, s.FDiamond)):
-        return type(f)(_resolve_regex(f.regex, group, root), resolve(f.operand, group, root), f.span)
-    if isinstance(f, (s.FMu, s.FNu)):
-        return type(f)(f.var, resolve(f.body, group, root), f.span)
-    return f
-
-
-def patterns_of(f: s.Formula) -> list[tuple[str, s.FRunning | s.ALabel]]:
-    """Every instance pattern in ``f`` with the node that holds it."""
-    out: list[tuple[str, s.FRunning | s.ALabel]] = []
-
-    def act(a: s.Action) -> None:
-        if isinstance(a, s.ALabel):
-            out.append((a.pattern, a))
-        elif isinstance(a, s.ANot):
-            act(a.operand)
-        elif isinstance(a, (s.AAnd, s.AOr)):
-            act(a.left)
-            act(a.right)
-
-    def rx(r: s.Regex) -> None:
-        if isinstance(r, s.RAct):
-            act(r.action)
-        elif isinstance(r, (s.RSeq, s.RAlt)):
-            rx(r.left)
-            rx(r.right)
-        else:
-            rx(r.operand)
-
-    def walk(g: s.Formula) -> None:
-        if isinstance(g, s.FRunning):
-            out.append((g.pattern, g))
-        elif isinstance(g, s.FNot):
-            walk(g.operand)
-        elif isinstance(g, (s.FAnd, s.FOr, s.FImplies)):
-            walk(g.left)
-            walk(g.right)
-        elif isinstance(g, (s.FBox, s.FDiamond)):
-            rx(g.regex)
-            walk(g.operand)
-        elif isinstance(g, (s.FMu, s.FNu)):
-            walk(g.body)
-
-    walk(f)
-    return out
-
-
-# ------------------------------------------------------------ printing the spec's properties
-def _show_path(p: ast.PathRef) -> str:
-    return ".".join(i.name for i in p.parts)
-
-
-def _show_state(f: ast.StateFormula, top: bool = True) -> str:
-    if isinstance(f, ast.Running):
-        return f"running({_show_path(f.path)})"
-    if isinstance(f, ast.Not):
-        return f"!{_show_state(f.operand, False)}"
-    text = f"{_show_state(f.left, False)} {f.op.value} {_show_state(f.right, False)}"
-    return text if top else f"({text})"
-
-
-def _show_event(e: ast.EventPat) -> str:
-    return f"{e.kind.value}({_show_path(e.path)})"
-
-
-def show_property(p: ast.Property) -> str:
-    """The text of a property as a spec writes it (without its name and ``;``)."""
-    if isinstance(p, ast.RunsForever):
-        return "runs forever"
-    if isinstance(p, ast.Never):
-        return f"never {_show_state(p.formula)}"
-    if isinstance(p, ast.Always):
-        return f"always {_show_state(p.formula)}"
-    if isinstance(p, ast.Response):
-        return f"after {_show_event(p.trigger)} eventually {_show_event(p.response)}"
-    if isinstance(p, ast.Precedence):
-        return f"{_show_event(p.event)} only after {_show_event(p.after)}"
-    return f'formula "{p.text.value}"'
 
 
 # ------------------------------------------------------------ translations

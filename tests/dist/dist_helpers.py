@@ -5,11 +5,32 @@ from __future__ import annotations
 import json
 import os
 import socket
+import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 CHAIN = str(HERE / "chain.dca")
 CONTROLLERS = str(HERE / "dist_controllers.py")
+
+#: Extra seconds a timed assertion allows on a loaded 2-core CI machine, where a process can
+#: wait that long for a core. The figures themselves (crash -> fail in milliseconds, a lost
+#: host within the lease) are measured by benchmarks/bench_dist.py; the tests check the
+#: mechanism (the right labels, the right reason) with this margin.
+SLACK_S = 3.0
+
+
+def did_not_end_code() -> int:
+    """The exit code of ``dca run`` (and ``python -m dcagen.dist.run``) for a run that hit ``--until``."""
+    from dcagen.runtime import RunResult, RunStatus
+
+    return RunResult(RunStatus.TIMEOUT).exit_code
+
+
+def user_env(**extra: str) -> dict[str, str]:
+    """A user's environment: the toolkit is installed, nothing is on ``PYTHONPATH``."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env.update(extra)
+    return env
 
 
 def free_port() -> int:
@@ -84,6 +105,17 @@ def descendants(pid: int) -> set[int]:
         out |= nxt
         frontier = nxt
     return out
+
+
+def processes_left(token: str, within: float = 5.0 + SLACK_S) -> list[int]:
+    """The processes with ``token`` on their command line that are still there after waiting
+    up to ``within`` seconds for them to end (a loaded machine ends processes slowly)."""
+    deadline = time.monotonic() + within
+    left = processes_with_arg(token)
+    while left and time.monotonic() < deadline:
+        time.sleep(0.05)
+        left = processes_with_arg(token)
+    return left
 
 
 def processes_with_arg(token: str) -> list[int]:

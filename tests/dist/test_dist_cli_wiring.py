@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from dcaverify.cli import dca_main
+from dcacli.main import dca_main
 
 HERE = Path(__file__).resolve().parent
 

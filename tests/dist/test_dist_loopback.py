@@ -17,6 +17,7 @@ from tests.dist.dist_helpers import (
     loopback_deploy,
     node_stats,
     processes_with_arg,
+    user_env,
 )
 
 
@@ -76,7 +77,7 @@ def test_nodes_die_with_the_launcher_process(tmp_path: Path) -> None:
         "print(p.pid, flush=True); time.sleep(0.5); os._exit(0)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=30,
-                         cwd=os.getcwd(), env={**os.environ, "PYTHONPATH": os.getcwd()})  # fmt: skip
+                         cwd=os.getcwd(), env=user_env())  # fmt: skip
     child = int(out.stdout.split()[0])
     deadline = time.monotonic() + 5
     while time.monotonic() < deadline and os.path.exists(f"/proc/{child}"):
@@ -92,7 +93,7 @@ def test_nodes_die_with_the_launcher_process(tmp_path: Path) -> None:
 
 
 def test_the_same_generated_package_runs_embedded_and_on_zenoh(tmp_path: Path) -> None:
-    from dcagen.cli import gen_main
+    from dcacli.main import gen_main
     from dcagen.dist.node import build_deployment, controller_table
     from dcagen.runtime import Runtime
 

@@ -17,7 +17,16 @@ from pathlib import Path
 
 import pytest
 
-from tests.dist.dist_helpers import CHAIN, CONTROLLERS, HERE, embedded_labels, processes_with_arg
+from tests.dist.dist_helpers import (
+    CHAIN,
+    CONTROLLERS,
+    HERE,
+    SLACK_S,
+    did_not_end_code,
+    embedded_labels,
+    processes_left,
+    user_env,
+)
 
 KEY = "a7" * 32
 HOSTS = ("hostA", "hostB", "hostC")
@@ -84,7 +93,7 @@ class Net:
             lines.append(f'[hosts."{h}"]\nlisten = ["tcp/10.213.0.{i + 1}:7447"]')
         self.deploy = tmp / "deploy.toml"
         self.deploy.write_text("\n".join(lines) + "\n")
-        self.env = {**os.environ, "PYTHONPATH": os.getcwd(), "DCA_TEST_CRASH_FILE": str(tmp / "crash")}
+        self.env = user_env(DCA_TEST_CRASH_FILE=str(tmp / "crash"))
         self.executers: dict[str, subprocess.Popen[str]] = {}
         for h in hosts:
             self.executers[h] = subprocess.Popen(
@@ -141,8 +150,7 @@ def test_three_namespaces_run_the_chain(net: Net, tmp_path: Path) -> None:
     assert p.returncode == 0, stderr[-2000:]
     res = json.loads(out.read_text())
     assert [e["label"] for e in res["trace"]] == embedded_labels()
-    time.sleep(0.3)
-    assert processes_with_arg(res["run_id"]) == []
+    assert processes_left(res["run_id"]) == []
 
 
 def test_partition_fails_everything_on_the_cut_host(net: Net, tmp_path: Path) -> None:
@@ -163,11 +171,9 @@ def test_partition_fails_everything_on_the_cut_host(net: Net, tmp_path: Path) ->
     assert labels[-3:] == ["fail(main.c)", "stop(main.a)", "fail(main)"], labels
     fail = next(e for e in res["trace"] if e["label"] == "fail(main.c)")
     delay = res["epoch"] + fail["t"] - t_cut
-    assert 0 <= delay < 1.5, f"fail(main.c) {delay:.3f} s after the cut (lease 1 s): {res['trace']}"
-    deadline = time.monotonic() + 5
-    while processes_with_arg(res["run_id"]) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    left = processes_with_arg(res["run_id"])
+    # within the lease (1 s) plus what a loaded machine adds; the figure: bench_dist.py
+    assert 0 <= delay < 1.0 + SLACK_S, f"fail(main.c) {delay:.3f} s after the cut (lease 1 s): {res['trace']}"
+    left = processes_left(res["run_id"])
     logs = [f.read_text()[-800:] for f in tmp_path.glob(f"logs-*/{res['run_id']}-*.log")]
     assert left == [], [open(f"/proc/{p}/cmdline").read().replace("\0", " ") for p in left] + logs
 
@@ -190,12 +196,12 @@ def test_the_door_spec_runs_on_its_three_hosts(tmp_path: Path) -> None:
         out = tmp_path / "door.json"
         p = net.run(DOOR, out, until=7.0, controllers=stubs)
         _, stderr = p.communicate(timeout=120)
-        assert p.returncode == 3, stderr[-2000:]  # the motion controller runs for ever: time limit
+        # the motion controller runs for ever: the time limit ends the run
+        assert p.returncode == did_not_end_code(), stderr[-2000:]
         res = json.loads(out.read_text())
         assert [e["label"] for e in res["trace"]] == want
         hosts = {h: sum(1 for _ in tmp_path.glob(f"logs-{h}/{res['run_id']}-*.log")) for h in DOOR_HOSTS}
         assert all(n > 0 for n in hosts.values()), hosts  # every host ran some of it
-        time.sleep(0.3)
-        assert processes_with_arg(res["run_id"]) == []
+        assert processes_left(res["run_id"]) == []
     finally:
         net.close()

@@ -159,7 +159,8 @@ def test_placement_and_argv(tmp_path: Path) -> None:
         "hostC": {"main.pipe.sink", "main.guard"},
     }
     argv = NodeCommand(per_host[0], "r1", "d.toml", CHAIN, "m", "main", 1.5, "/").argv(7)
-    assert argv[1:3] == ["-m", "dcagen.dist.node"] and all(isinstance(a, str) for a in argv)
+    # the toolkit as installed: no working directory on sys.path at start-up, no PYTHONPATH
+    assert argv[1:4] == ["-P", "-m", "dcagen.dist.node"] and all(isinstance(a, str) for a in argv)
 
 
 def test_executer_refuses_to_start_without_a_key_or_with_an_unknown_host(

@@ -17,12 +17,11 @@ import json
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
-from tests.dist.dist_helpers import HERE, processes_with_arg
+from tests.dist.dist_helpers import HERE, did_not_end_code, processes_left
 from tests.dist.test_dist_netns import WHY, Net
 
 netns = pytest.mark.skipif(bool(WHY), reason=WHY or "ok")
@@ -114,7 +113,7 @@ def test_door_spec_with_physics_on_one_host(tmp_path: Path, monkeypatch: pytest.
         )  # fmt: skip
         stdout, stderr = p.communicate(timeout=75)
         # The motion controller runs for ever: the run ends at the time limit.
-        assert p.returncode == 3, stdout[-3000:] + stderr[-2000:] + _logs(tmp_path)
+        assert p.returncode == did_not_end_code(), stdout[-3000:] + stderr[-2000:] + _logs(tmp_path)
         res = json.loads(out.read_text())
         labels = [e["label"] for e in res["trace"]]
         # Visual servoing (c1) until the laser's detector (c2) ends it, then the approach (c3).
@@ -158,11 +157,8 @@ def test_door_spec_with_physics_on_one_host(tmp_path: Path, monkeypatch: pytest.
         assert received[C2] > 0 and received[C3] > 0, received  # type: ignore[operator]
 
         # No process of the run is left, on any host; the world service is gone too.
-        deadline = time.monotonic() + 5
-        while processes_with_arg(res["run_id"]) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert processes_with_arg(res["run_id"]) == []
-        assert processes_with_arg(str(summary)) == []
+        assert processes_left(res["run_id"]) == []
+        assert processes_left(str(summary)) == []
     finally:
         for proc in (p, world):
             if proc is not None and proc.poll() is None:

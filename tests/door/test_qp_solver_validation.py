@@ -3,6 +3,7 @@
 Several bundled CasADi conic plugins report success on wrong answers for this problem
 class; the ones the redundancy resolution uses (VALIDATED_SOLVERS) are checked here
 against the box-QP optimality conditions and, unconstrained, against numpy's lstsq.
+The README's table of every plugin is printed by ``benchmarks/bench_qp_solvers.py``.
 """
 
 from __future__ import annotations
@@ -19,28 +20,14 @@ from examples.door.control.qp import (
     box_qp_kkt_error,
     box_qp_solver,
 )
+from examples.door.control.qp_validation import WRONG_TOL, validate_solver
 from models.kinematics import Kinematics
-
-
-def _random_box_qp(rng: np.random.Generator, n: int = 9) -> tuple[np.ndarray, ...]:
-    jac = rng.normal(size=(6, n))
-    h = jac.T @ jac + 1e-3 * np.eye(n)
-    g = rng.normal(size=n) * 3.0
-    lb = -rng.uniform(0.05, 1.0, n)
-    ub = rng.uniform(0.05, 1.0, n)
-    return h, g, lb, ub
 
 
 @pytest.mark.parametrize("name", VALIDATED_SOLVERS)
 def test_validated_solvers_meet_the_kkt_conditions_on_random_box_qps(name: str) -> None:
-    solver = box_qp_solver(name, 9)
-    rng = np.random.default_rng(1)
-    for _ in range(100):
-        h, g, lb, ub = _random_box_qp(rng)
-        res = solver(h=h, g=g, lbx=lb, ubx=ub, a=ca.DM(0, 9))
-        assert solver.stats()["success"]
-        x = np.asarray(res["x"]).ravel()
-        assert box_qp_kkt_error(h, g, lb, ub, x) < 1e-6
+    v = validate_solver(name, problems=100, seed=1)
+    assert v.reported_success == 100 and v.wrong == 0 and v.max_kkt_error < WRONG_TOL
 
 
 @pytest.mark.parametrize("name", VALIDATED_SOLVERS)
@@ -62,15 +49,8 @@ def test_validated_solvers_match_least_squares_when_no_bound_is_active(name: str
 
 def test_the_kkt_check_catches_a_solver_that_reports_success_on_a_wrong_answer() -> None:
     """The check is not vacuous: OSQP at default tolerances is caught on this class."""
-    solver = box_qp_solver("osqp", 9)
-    rng = np.random.default_rng(0)
-    wrong = 0
-    for _ in range(30):
-        h, g, lb, ub = _random_box_qp(rng)
-        res = solver(h=h, g=g, lbx=lb, ubx=ub, a=ca.DM(0, 9))
-        if solver.stats()["success"] and box_qp_kkt_error(h, g, lb, ub, np.asarray(res["x"]).ravel()) > 1e-4:
-            wrong += 1
-    assert wrong > 0
+    v = validate_solver("osqp", problems=30, seed=0)
+    assert v.reported_success == 30 and v.wrong > 0
 
 
 def test_redundancy_qp_realises_a_feasible_twist_and_respects_joint_limit_bounds() -> None:

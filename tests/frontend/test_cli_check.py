@@ -9,12 +9,15 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any
 
 import pytest
 
-from dcaverify import cli
+from dcacli import check, main, spec
+from dcacli.guard import Outcome
+from dcacli.registry import Subcommand
+from dcaverify.verdict import CheckName, CheckResult, Status
+from dcaverify.verify import VerifyReport
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
@@ -33,11 +36,15 @@ BROKEN = (
 )
 
 
+def _no_checks(model: Any, args: argparse.Namespace) -> VerifyReport:
+    return VerifyReport({}, {})
+
+
 @pytest.fixture(autouse=True)
 def _front_end_only(monkeypatch: pytest.MonkeyPatch) -> None:
-    """These tests are about the front end: the verifier's checks (once they plug in through
-    ``dcaverify.checks``) are left out, except where a test plugs in its own."""
-    monkeypatch.setattr(cli, "_checks_module", lambda: None)
+    """These tests are about the front end: the verifier's checks are left out (they have
+    their own tests), except where a test plugs in its own verifier."""
+    monkeypatch.setattr(check, "verify", _no_checks)
 
 
 def _spec(tmp_path: Path, text: str | bytes, name: str = "spec.dca") -> str:
@@ -50,7 +57,7 @@ def _spec(tmp_path: Path, text: str | bytes, name: str = "spec.dca") -> str:
 
 
 def _run(capsys: pytest.CaptureFixture[str], argv: list[str]) -> tuple[int, str, str]:
-    code = cli.check_main(argv)
+    code = main.check_main(argv)
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -134,34 +141,36 @@ def test_json_for_unreadable_or_broken_input(
     assert obj["ok"] is False and obj["diagnostics"]
 
 
-# ---------------------------------------------------------------- the checks extension point
-def test_checks_plug_in_through_run_checks(
+# ---------------------------------------------------------------- the verifier's report
+def test_the_verifiers_report_decides_the_exit_code(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     seen: list[Any] = []
 
-    def run_checks(model: Any, args: argparse.Namespace) -> list[dict[str, Any]]:
+    def verify(model: Any, args: argparse.Namespace) -> VerifyReport:
         seen.append((model.roots, args.spec))
-        return [{"check": "deadlock", "status": "fail", "subject": "main", "message": "stuck", "trace": []}]
+        stuck = CheckResult(CheckName.DEADLOCK, Status.FAIL, "main", "stuck")
+        return VerifyReport({"main": (stuck,)}, {"main": {"states": 3, "transitions": 2}})
 
-    monkeypatch.setattr(cli, "_checks_module", lambda: SimpleNamespace(run_checks=run_checks))
+    monkeypatch.setattr(check, "verify", verify)
     path = _spec(tmp_path, CLEAN)
     code, out, _ = _run(capsys, ["--json", path])
     assert code == 1
     obj = json.loads(out)
-    assert obj["checks"][0]["check"] == "deadlock" and obj["ok"] is False
+    assert obj["checks"][0]["check"] == "deadlock" and obj["ok"] is False and obj["complete"] is True
+    assert obj["lts"] == {"states": 3, "transitions": 2}
     assert seen == [(("main",), path)]
     code, out, _ = _run(capsys, [path])
-    assert code == 1 and "deadlock: main stuck" in out
+    assert code == 1 and "✗ deadlock" in out and "main: stuck" in out and "1 failed, 0 passed" in out
 
 
 def test_checks_do_not_run_on_a_spec_with_errors(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    def boom(model: Any, args: Any) -> list[dict[str, Any]]:
+    def boom(model: Any, args: Any) -> VerifyReport:
         raise AssertionError("must not run")
 
-    monkeypatch.setattr(cli, "_checks_module", lambda: SimpleNamespace(run_checks=boom))
+    monkeypatch.setattr(check, "verify", boom)
     code, _, _ = _run(capsys, [_spec(tmp_path, BROKEN)])
     assert code == 2
 
@@ -173,21 +182,21 @@ def test_internal_error_exits_3_with_a_bug_report_hint(
     def explode(path: str) -> None:
         raise RuntimeError("kaboom")
 
-    monkeypatch.setattr(cli, "load_file", explode)
+    monkeypatch.setattr(spec, "load_file", explode)
     monkeypatch.delenv("DCA_DEBUG", raising=False)
     code, out, err = _run(capsys, [_spec(tmp_path, CLEAN)])
     assert code == 3
     assert "internal error: RuntimeError: kaboom" in err and "please report it" in err
     assert "Traceback" not in err + out
-    assert cli.dca_main(["check", _spec(tmp_path, CLEAN)]) == 3
+    assert main.dca_main(["check", _spec(tmp_path, CLEAN)]) == 3
 
 
 def test_usage_errors_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as e:
-        cli.check_main([])
+        main.check_main([])
     assert e.value.code == 2
     with pytest.raises(SystemExit) as e:
-        cli.dca_main(["no-such-command"])
+        main.dca_main(["no-such-command"])
     assert e.value.code == 2
     capsys.readouterr()
 
@@ -243,7 +252,7 @@ def test_hostile_inputs_give_diagnostics_not_tracebacks(
 def test_python_dash_m_and_console_script(tmp_path: Path) -> None:
     path = _spec(tmp_path, BROKEN)
     proc = subprocess.run(
-        [sys.executable, "-m", "dcaverify", "check", "--json", path],
+        [sys.executable, "-m", "dcacli", "check", "--json", path],
         capture_output=True,
         text=True,
         cwd=ROOT,
@@ -257,27 +266,25 @@ def test_python_dash_m_and_console_script(tmp_path: Path) -> None:
         assert proc.returncode == 2 and "error[E0201]" in proc.stdout
 
 
-def test_subcommands_are_a_registry(
-    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
-) -> None:
-    monkeypatch.setattr(cli, "SUBCOMMANDS", dict(cli.SUBCOMMANDS))
+def test_subcommands_are_a_registry(capsys: pytest.CaptureFixture[str]) -> None:
     calls: list[str] = []
 
     def configure(p: argparse.ArgumentParser) -> None:
         p.add_argument("name")
 
-    def run(args: argparse.Namespace) -> int:
+    def run(args: argparse.Namespace, outcome: Outcome) -> int:
         calls.append(args.name)
         return 5
 
-    cli.register(cli.Subcommand("hello", "say hello", configure, run))
-    assert cli.dca_main(["hello", "world"]) == 5
+    commands = {**main.SUBCOMMANDS, "hello": Subcommand("hello", "say hello", configure, run)}
+    assert main.dca_main(["hello", "world"], commands) == 5
     assert calls == ["world"]
-    assert list(cli.SUBCOMMANDS)[:2] == ["check", "fmt"]
+    assert list(main.SUBCOMMANDS)[:2] == ["check", "fmt"]
     with pytest.raises(SystemExit):
-        cli.dca_main(["--help"])
+        main.dca_main(["--help"], commands)
     out = capsys.readouterr().out
     assert "hello" in out and "check" in out and "fmt" in out
+    assert "hello" not in main.SUBCOMMANDS  # the registry itself is not changed
 
 
 def test_files_over_the_size_limit_are_not_read(

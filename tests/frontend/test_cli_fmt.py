@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from dcaverify import cli
+from dcacli.fmt import has_comments
+from dcacli.main import dca_main
 from semantics.parse import parse
 from semantics.printer import format_spec
 
@@ -32,7 +33,7 @@ def _file(tmp_path: Path, name: str, text: str) -> str:
 
 def test_fmt_prints_the_canonical_form(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = _file(tmp_path, "messy.dca", MESSY)
-    assert cli.dca_main(["fmt", path]) == 0
+    assert dca_main(["fmt", path]) == 0
     out = capsys.readouterr().out
     assert out == _canonical(MESSY)
     assert "instantiated_processes {" in out
@@ -44,9 +45,9 @@ def test_fmt_check_names_the_files_that_are_not_canonical(
 ) -> None:
     messy = _file(tmp_path, "messy.dca", MESSY)
     tidy = _file(tmp_path, "tidy.dca", _canonical(MESSY))
-    assert cli.dca_main(["fmt", "--check", tidy]) == 0
+    assert dca_main(["fmt", "--check", tidy]) == 0
     assert capsys.readouterr().out == ""
-    assert cli.dca_main(["fmt", "--check", tidy, messy]) == 1
+    assert dca_main(["fmt", "--check", tidy, messy]) == 1
     out = capsys.readouterr().out
     assert f"would reformat {messy}" in out and tidy not in out
     assert "1 file not in canonical form" in out
@@ -54,11 +55,11 @@ def test_fmt_check_names_the_files_that_are_not_canonical(
 
 def test_fmt_in_place_rewrites_and_is_idempotent(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = _file(tmp_path, "messy.dca", MESSY)
-    assert cli.dca_main(["fmt", "-i", path]) == 0
+    assert dca_main(["fmt", "-i", path]) == 0
     assert f"reformatted {path}" in capsys.readouterr().out
     first = Path(path).read_text(encoding="utf-8")
     assert first == _canonical(MESSY)
-    assert cli.dca_main(["fmt", "--in-place", path]) == 0
+    assert dca_main(["fmt", "--in-place", path]) == 0
     assert capsys.readouterr().out == ""
     assert Path(path).read_text(encoding="utf-8") == first
 
@@ -66,33 +67,33 @@ def test_fmt_in_place_rewrites_and_is_idempotent(tmp_path: Path, capsys: pytest.
 def test_fmt_in_place_refuses_to_drop_comments(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     text = "// the title\n" + MESSY
     path = _file(tmp_path, "commented.dca", text)
-    assert cli.dca_main(["fmt", "-i", path]) == 1
+    assert dca_main(["fmt", "-i", path]) == 1
     assert "has comments" in capsys.readouterr().err
     assert Path(path).read_text(encoding="utf-8") == text
-    assert cli.dca_main(["fmt", "-i", "--drop-comments", path]) == 0
+    assert dca_main(["fmt", "-i", "--drop-comments", path]) == 0
     assert Path(path).read_text(encoding="utf-8") == _canonical(MESSY)
 
 
 def test_comment_detection_ignores_strings() -> None:
-    assert cli.has_comments("a // b")
-    assert cli.has_comments("a /* b */")
-    assert not cli.has_comments('x instof T("http://host");')
-    assert not cli.has_comments('x instof T("a\\"//");')
+    assert has_comments("a // b")
+    assert has_comments("a /* b */")
+    assert not has_comments('x instof T("http://host");')
+    assert not has_comments('x instof T("a\\"//");')
 
 
 def test_fmt_reports_syntax_errors_and_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     bad = _file(tmp_path, "bad.dca", "process main( {\n")
     good = _file(tmp_path, "good.dca", MESSY)
-    assert cli.dca_main(["fmt", bad, good]) == 2
+    assert dca_main(["fmt", bad, good]) == 2
     captured = capsys.readouterr()
     assert "error[E01" in captured.err and f"{bad}:1:" in captured.err
     assert captured.out == _canonical(MESSY)  # the good file is still printed
-    assert cli.dca_main(["fmt", str(tmp_path / "missing.dca")]) == 2
+    assert dca_main(["fmt", str(tmp_path / "missing.dca")]) == 2
     assert "error[E0001]" in capsys.readouterr().err
 
 
 def test_fmt_check_and_in_place_are_exclusive(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as e:
-        cli.dca_main(["fmt", "--check", "-i", _file(tmp_path, "x.dca", MESSY)])
+        dca_main(["fmt", "--check", "-i", _file(tmp_path, "x.dca", MESSY)])
     assert e.value.code == 2
     capsys.readouterr()

@@ -310,6 +310,46 @@ def test_a_name_close_to_a_declared_controller_stays_a_warning() -> None:
     assert d.code == "W0001" and d.hint is not None and "`PlaceA`" in d.hint
 
 
+def test_a_misspelt_controller_type_beside_a_declared_one_gets_a_did_you_mean() -> None:
+    text = (
+        "controller Step(h) { terminates; }\n"
+        'process main() { instantiated_processes { a instof Step("h"); b instof Stpe("h"); } '
+        "internal_event_actions { a ; b } }\n"
+    )
+    (d,) = _diags(text)
+    assert (d.code, d.span.line, d.span.column) == ("W0001", 2, 72)
+    assert d.hint == "did you mean `Step` (the controller declared at t.dca:1:12)? If not, declare `Stpe` too"
+
+
+def test_a_misspelt_controller_type_beside_one_other_instances_use_gets_a_did_you_mean() -> None:
+    """Undeclared controllers are "declared" by their use: the spelling more instances use
+    (or, as many, the one used first) is the one meant; it gets no hint itself."""
+    text = (
+        'process main() { instantiated_processes { a instof Step("h"); b instof Step("h"); '
+        'c instof Stpe("h"); } internal_event_actions { a ; b ; c } }\n'
+    )
+    by_type = {d.message.split("`")[1]: d for d in _diags(text)}
+    assert set(by_type) == {"Step", "Stpe"}
+    assert by_type["Stpe"].hint == (
+        "did you mean `Step` (the controller type of `a` and `b`)? If not, declare `Stpe` too"
+    )
+    assert by_type["Step"].hint is not None and by_type["Step"].hint.startswith("declare it")
+    tie = (
+        'process main() { instantiated_processes { a instof Step("h"); c instof Stpe("h"); } '
+        "internal_event_actions { a ; c } }\n"
+    )
+    hints = {d.message.split("`")[1]: d.hint for d in _diags(tie)}
+    assert hints["Stpe"] is not None and hints["Stpe"].startswith("did you mean `Step`")
+    assert hints["Step"] is not None and hints["Step"].startswith("declare it")
+
+
+def test_a_swap_of_two_letters_counts_as_close() -> None:
+    assert elab_hints.transposed("Stpe", "Step") and not elab_hints.transposed("Step", "Step")
+    assert not elab_hints.transposed("Spet", "Step")  # two swaps apart
+    assert elab_hints.similarity("Stpe", "Step") >= elab_hints.TYPE_CUTOFF
+    assert elab_hints.closest("Stpe", ["Step", "Stop"], elab_hints.TYPE_CUTOFF) == "Step"
+
+
 def test_a_process_name_with_another_arity_is_not_a_misspelling() -> None:
     text = (
         "process DistanceDetector(a, b) { internal_event_actions { } }\n"

@@ -17,14 +17,16 @@ Run with ``DCA_UPDATE_GOLDEN=1`` to rewrite the expected files from the current 
 
 from __future__ import annotations
 
-import contextlib
 import io
 import os
 from pathlib import Path
 
 import pytest
 
-from dcaverify import cli
+from dcacli.check import run_check
+from dcacli.guard import Outcome
+from dcacli.main import build_dca_parser
+from dcaverify.verify import VerifyReport
 from semantics.frontend import load_file
 from semantics.model import Model
 
@@ -74,16 +76,11 @@ def golden_text(case: Path) -> str:
 
 
 def rendered_text(case: Path) -> str:
-    """What ``dca check`` prints for the case, front end only (the verifier's checks, once
-    they plug in, have their own golden corpus)."""
+    """What ``dca check`` prints for the case, front end only (the verifier's checks have
+    their own golden corpus): the command runs with a verifier that finds nothing."""
+    args = build_dca_parser().parse_args(["check", "--color", "never", str(case)])
     out = io.StringIO()
-    saved = cli._checks_module
-    cli._checks_module = lambda: None  # type: ignore[assignment]
-    try:
-        with contextlib.redirect_stdout(out):
-            cli.dca_main(["check", "--color", "never", str(case)])
-    finally:
-        cli._checks_module = saved  # type: ignore[assignment]
+    run_check(args, Outcome(), out, verifier=lambda _model, _args: VerifyReport(results={}, lts_sizes={}))
     return out.getvalue().replace(str(case.parent) + os.sep, "")
 
 

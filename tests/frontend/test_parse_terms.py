@@ -28,7 +28,7 @@ a, b, c, d, e = (R(x) for x in "abcde")
 
 
 def test_the_reference_example_of_precedence() -> None:
-    # shared/dca-language.md §2: `a, b ; c # d : e` is `a, (b ; (c # (d : e)))`.
+    # docs/language.md §2: `a, b ; c # d : e` is `a, (b ; (c # (d : e)))`.
     assert term("a, b ; c # d : e") == B(",", a, B(";", b, B("#", c, B(":", d, e))))
 
 

@@ -14,11 +14,12 @@ from pathlib import Path
 
 import pytest
 
+from dcacli.main import dca_main, gen_main
 from dcagen.build import deployment_of
-from dcagen.cli import gen_main
 from dcagen.generate import SpecInfo, render_package
 from dcagen.runtime import Controller, RunStatus, Runtime, SimClock
-from dcaverify.cli import dca_main
+from semantics.frontend import load_file
+from semantics.model import Model
 from tests.runtime.runtime_helpers import model_of
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -44,12 +45,19 @@ def _accept_all(spec: Path) -> list[str]:
     (the examples' verdicts are the verifier's business and may change as it grows)."""
     from dcaverify.verify import run_checks
 
-    report = run_checks(model_of(spec.read_text()))
+    report = run_checks(_model_of_file(spec))
     out: list[str] = []
     for r in report.all_results:
         if r.failed:
             out += ["--accept", f"{r.check.value}:{r.subject}"]
     return out
+
+
+def _model_of_file(spec: Path) -> Model:
+    """The model of the spec at ``spec``, its imports resolved next to it."""
+    model = load_file(str(spec)).model
+    assert model is not None, spec
+    return model
 
 
 def _gen_ok(spec: Path, out: Path, *extra: str) -> int:
@@ -114,6 +122,8 @@ def test_output_is_byte_identical_and_check_only_detects_staleness(tmp_path: Pat
     # a changed spec makes the package stale
     spec2 = tmp_path / "door_opening.dca"
     spec2.write_text((EXAMPLES / "door_opening.dca").read_text() + "\n// changed\n")
+    (tmp_path / "door").mkdir()  # what the door spec imports
+    shutil.copy(EXAMPLES / "door" / "door_declarations.dca", tmp_path / "door")
     assert _gen(spec2, a, "--check-only", *acc) == 1
     assert _gen(door, tmp_path / "missing", "--check-only", *acc) == 1
 
@@ -200,7 +210,7 @@ def test_generated_deployment_equals_the_model_and_skeletons_run(tmp_path: Path)
     assert _gen_ok(spec, out) == 0
     pkg = _import(out, "door_pkg")
     skel = importlib.import_module("door_pkg.skeletons")
-    model = model_of(spec.read_text())
+    model = _model_of_file(spec)
     info = SpecInfo.of(str(spec), spec.read_text())
     assert pkg.DEPLOYMENT == deployment_of(model, spec=info.name, sha256=info.sha256)
     assert set(skel.CONTROLLERS) == set(model.controller_types)
@@ -248,7 +258,7 @@ def test_the_generated_package_runs_without_the_compiler(tmp_path: Path) -> None
         "import sys\n"
         "class _Block:\n"
         "    def find_spec(self, name, path=None, target=None):\n"
-        "        if name.split('.')[0] in ('semantics', 'dcaverify', 'lark'):\n"
+        "        if name.split('.')[0] in ('semantics', 'dcaverify', 'dcacli', 'lark'):\n"
         "            raise ImportError('blocked: ' + name)\n"
         "sys.meta_path.insert(0, _Block())\n"
     )

@@ -2,17 +2,31 @@
 
 from __future__ import annotations
 
+import contextlib
 import io
 from pathlib import Path
 
-from dcaverify.equiv import equiv_main, minimise_main
+from dcacli.main import dca_main
 from dcaverify.formats import read_aut, write_aut
 from tests.lts.lts_helpers import lts
 
 
+def command(name: str, argv: list[str], out: io.StringIO, err: io.StringIO) -> int:
+    """``dca NAME ARGV`` with its output in ``out`` and ``err``; usage errors return their code."""
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            return dca_main([name, *argv])
+        except SystemExit as e:  # argparse's usage errors
+            return int(e.code or 0)
+
+
+def minimise_main(argv: list[str], out: io.StringIO, err: io.StringIO) -> int:
+    return command("minimise", argv, out, err)
+
+
 def run(*argv: str) -> tuple[int, str, str]:
     out, err = io.StringIO(), io.StringIO()
-    code = equiv_main(list(argv), out=out, err=err)
+    code = command("equiv", list(argv), out, err)
     return code, out.getvalue(), err.getvalue()
 
 

@@ -1,290 +1,424 @@
-"""An independent, deliberately simple reference implementation of §4 of
-``shared/dca-language.md``, written from the language document only (not from
-``semantics/terms.py``, ``rules.py`` or ``explore.py``), to cross-check ``semantics.explore``.
+"""The one reference interpreter of the DCA semantics (§4 of ``docs/language.md``),
+written from the language document and ``docs/decisions.md`` only — not from
+``semantics/terms.py``, ``rules.py`` or ``explore.py`` — to cross-check ``semantics.explore``.
 
-It is a direct recursive interpreter over the model's term trees. A configuration is a
-nested tuple (hashable, compared structurally):
+It is deliberately naive: a configuration is a mutable tree of :class:`Node` objects,
+deep-copied for every controller event; every walk visits the whole tree; a reaction
+repeats whole walks from the root until one changes nothing; configurations are keyed
+by their full text (:meth:`Node.key`). Nothing is cached, balanced or dirty-marked.
 
-* ``("leaf", path, labels, st)`` — an occurrence of instance ``path`` in a term, with the
-  connection-set labels it activates; ``st`` is ``"idle"``, ``"run"`` (a controller) or
-  ``("grp", sub)`` (a running group and the configuration of its fresh term, ``None`` for
-  an empty one);
-* ``("end", ok)`` — a term that has ended, ✓ (``True``) or ✗ (``False``); a compound term
-  that ends collapses to this, since nothing in it can act any more (§4.2);
-* ``(op, left, right)`` for ``op`` in ``, ; : #`` — a started binary term; the right side of
-  ``;`` and ``:`` is the unstarted fresh copy until the left side has ended;
-* ``("rec", p, q, group)`` — an unstarted ``p :; q`` (model term nodes, and the group path
-  that names their leaves); reacting it unfolds it into ``p : (q ; (p :; q))`` (§4.2),
-  one copy at a time.
+§4 leaves one thing open: how two running occurrences of one instance interact
+(*concurrent use*, ``a, a``). That is the :class:`Policy` parameter:
 
-Decisions where §4 leaves a choice (documented so a disagreement can be traced):
+* :attr:`Policy.SHARED` — the explorer's decision (``docs/decisions.md``, "Concurrent
+  use"): an instance is *one* process. A second ``start(x)`` while x runs is emitted and
+  binds the new leaf to the running process; a group's term is not restarted (the new
+  leaf shares the running term). Every event of the process ends every leaf bound to it
+  at once: its ``done``/``fail`` (a controller's event, or a group's term ending) ends
+  them ✓/✗, and a ``stop`` reaching any of them ends them all ✗, emitted once. A leaf
+  ended that way behind the walk is seen by its operators on the next walk from the root
+  (the reaction repeats walks until nothing changes); one ahead of the walk is simply
+  found ended.
+* :attr:`Policy.INDEPENDENT` — each leaf occurrence is a process of its own (a group
+  occurrence has its own copy of the term). A controller's ``done(x)``/``fail(x)`` is an
+  event of the instance and ends every running occurrence of x at once; an abort ends
+  only the occurrences in the aborted part (``stop(x)`` once per instance); a group
+  occurrence's term ending ends only that occurrence.
 
-* A controller event is an event of the *instance* (§4.3: "a running controller x may do
-  done(x) … the event ends x"): ``done(x)`` / ``fail(x)`` ends every running occurrence
-  of ``x`` at once, and is one transition however many occurrences run (``a, a``).
-* An abort (§4.2) emits ``stop(x)`` once for each running instance in the aborted part
-  ("for every running instance x in it"), in post-order, left to right.
-* Occurrences stay independent otherwise: an occurrence of ``x`` outside an aborted part
-  keeps running when ``x`` is stopped inside it. §4 does not say how two running
-  occurrences of one instance interact (that is the *concurrent use* the checker reports),
-  so :attr:`Reference.concurrent_use` records whether a spec ever starts an instance that
-  is already running, and the cross-check does not hold such specs to agreement.
-* The root is an instance like any group: the initial state is the idle root, and the
-  root's ``done``/``fail`` leads to a final state with no successors (§4.5).
-* States inside a chain are fresh (never shared); stable configurations are shared.
+Without concurrent use the two policies coincide (a test holds them to it).
+
+Other decisions, as §4 states them:
+
+* the reaction rules of §4.2, one per operator, ``P :; Q`` read as ``P : (Q ; (P :; Q))``;
+* an abort emits ``stop(x)`` for every running instance in the aborted part, in
+  post-order (a group's running children before the group), left to right;
+* a controller event is enabled as §4.3/§4.4 say; the root is an instance like any
+  group: the initial state is the idle root, and its ``done``/``fail`` leads to a final
+  state (one per outcome) without successors (§4.5);
+* states inside a chain are fresh (never shared); stable configurations are shared;
+* a reaction that never ends (a ``:;`` whose sides both end at once, for ever) is found
+  when one visit of a ``:;`` restarts from a configuration it restarted from before:
+  the labels since then repeat for ever, and the chain closes into that cycle.
 """
 
 from __future__ import annotations
 
+import copy
+import enum
 from collections import deque
-from typing import Any
+from dataclasses import dataclass, field
 
 from dcaverify.bisim.generic import GenericLts
 from semantics.model import Bin, Kind, Leaf, Model, PortRef, TermNode
-from semantics.syntax import Op
+from semantics.operators import Op
 
-Config = Any  # nested tuples as described above
-
-MAX_REACTION = 10_000  # labels in one reaction; more means an instantaneous loop
+MAX_WALKS = 1_000  # walks of one reaction; more means the fixed point is never reached
 
 
 class ReferenceError_(Exception):
-    """The reference interpreter cannot go on (state limit, instantaneous loop)."""
+    """The reference interpreter cannot go on (state limit, a reaction without fixed point)."""
+
+
+class Policy(enum.Enum):
+    """How two running occurrences of one instance interact (see the module docstring)."""
+
+    SHARED = "shared"  #: one process per instance (the explorer's, docs/decisions.md)
+    INDEPENDENT = "independent"  #: one process per leaf occurrence
+
+
+class Status(enum.Enum):
+    """A node's status: not started, running, ended ✓ or ended ✗."""
+
+    IDLE = "idle"
+    RUN = "run"
+    OK = "ok"
+    FAIL = "fail"
+
+    @property
+    def ended(self) -> bool:
+        return self is Status.OK or self is Status.FAIL
+
+
+IDLE, RUN, OK, FAIL = Status.IDLE, Status.RUN, Status.OK, Status.FAIL
+
+
+@dataclass(eq=False)
+class Node:
+    """A node of a configuration: a leaf (``op is None``) or a binary operator.
+
+    A leaf names instance ``path`` with the connection-set ``labels`` it activates; a
+    running group leaf holds its term's configuration in ``sub`` (``None`` for an empty
+    term). An operator keeps the model node it was made from (``term``) and the group
+    whose term it belongs to, so that ``:;`` can make fresh copies. An ended node drops
+    its children: nothing in it can act any more.
+    """
+
+    op: Op | None
+    term: TermNode
+    group: str
+    status: Status = IDLE
+    left: Node | None = None
+    right: Node | None = None
+    path: str = ""
+    labels: tuple[str, ...] = ()
+    is_group: bool = False
+    sub: Node | None = None
+
+    def __deepcopy__(self, memo: dict[int, object]) -> Node:
+        # The model's term nodes are immutable: share them; copy only the configuration
+        # (``memo`` keeps a term shared by several leaves shared in the copy).
+        clone = copy.copy(self)
+        memo[id(self)] = clone
+        for name in ("left", "right", "sub"):
+            child = getattr(self, name)
+            if child is not None:
+                setattr(clone, name, copy.deepcopy(child, memo))
+        return clone
+
+    def key(self) -> str:
+        """The full text of this configuration (equal texts, equal configurations)."""
+        if self.status.ended:
+            return self.status.value
+        if self.op is None:
+            inner = self.sub.key() if self.sub is not None else ""
+            return f"{self.path}[{','.join(self.labels)}]:{self.status.value}{{{inner}}}"
+        assert self.left is not None and self.right is not None
+        return f"({self.left.key()} {self.op.value} {self.right.key()})"
+
+    def leaves(self) -> list[Node]:
+        """Every leaf in this configuration, group terms included, pre-order."""
+        out: list[Node] = []
+        todo = [self]
+        seen: set[int] = set()  # a shared term is reached through every leaf bound to it
+        while todo:
+            n = todo.pop()
+            if id(n) in seen:
+                continue
+            seen.add(id(n))
+            if n.op is None:
+                out.append(n)
+                if n.sub is not None:
+                    todo.append(n.sub)
+            else:
+                todo.extend(c for c in (n.right, n.left) if c is not None)
+        return out
+
+
+class Divergent(Exception):
+    """The reaction repeats for ever: its labels from index ``cycle_start`` on repeat."""
+
+    def __init__(self, cycle_start: int) -> None:
+        super().__init__(cycle_start)
+        self.cycle_start = cycle_start
+
+
+@dataclass
+class _Reaction:
+    """One reaction in progress on configuration ``top``."""
+
+    top: Node
+    labels: list[str] = field(default_factory=list)
 
 
 class Reference:
-    """The reference semantics of one model and root."""
+    """The reference semantics of one model and root, under one concurrent-use policy."""
 
-    def __init__(self, model: Model, root: str | None = None) -> None:
+    def __init__(self, model: Model, root: str | None = None, policy: Policy = Policy.SHARED) -> None:
         self.model = model
         self.root = root if root is not None else model.roots[0]
-        self.concurrent_use = False  # set by lts(): an instance was started while running
+        self.policy = policy
+        self.concurrent_use = False  # set when an instance is started while it runs
 
     # ------------------------------------------------------------ fresh terms
-    def fresh(self, node: TermNode, group: str) -> Config:
-        """The idle configuration of a term node of group ``group``."""
-        if isinstance(node, Leaf):
-            return ("leaf", f"{group}.{node.child}", tuple(node.labels), "idle")
-        assert isinstance(node, Bin)
-        if node.op is Op.REC:
-            return ("rec", node.left, node.right, group)
-        return (node.op.value, self.fresh(node.left, group), self.fresh(node.right, group))
+    def fresh(self, term: TermNode, group: str) -> Node:
+        """The idle configuration of a term of group ``group`` (a fresh copy, §4.1)."""
+        if isinstance(term, Leaf):
+            path = f"{group}.{term.child}"
+            is_group = self.model.instances[path].kind is Kind.GROUP
+            return Node(None, term, group, path=path, labels=tuple(term.labels), is_group=is_group)
+        assert isinstance(term, Bin)
+        left, right = self.fresh(term.left, group), self.fresh(term.right, group)
+        return Node(term.op, term, group, left=left, right=right)
+
+    # ------------------------------------------------------------ ending instances
+    def _running_leaves(self, r: _Reaction, path: str) -> list[Node]:
+        return [n for n in r.top.leaves() if n.path == path and n.status is RUN]
+
+    def _end_leaf(self, n: Node, status: Status) -> None:
+        n.status = status
+        n.sub = None
+
+    def _end_process(self, r: _Reaction, leaf: Node, status: Status) -> None:
+        """The process bound to ``leaf`` has ended (its term ended, or it was stopped)."""
+        if self.policy is Policy.SHARED:
+            for m in self._running_leaves(r, leaf.path):
+                self._end_leaf(m, status)
+        else:
+            self._end_leaf(leaf, status)
+
+    def _end_instance(self, r: _Reaction, path: str, ok: bool) -> None:
+        """A controller event of instance ``path`` (§4.3): every running occurrence ends."""
+        for m in self._running_leaves(r, path):
+            self._end_leaf(m, OK if ok else FAIL)
 
     # ------------------------------------------------------------ §4.2 reaction
-    def react(self, t: Config, out: list[str]) -> Config:
-        if len(out) > MAX_REACTION:
-            raise ReferenceError_("a reaction that never ends (an instantaneous loop)")
-        kind = t[0]
-        if kind == "end":
-            return t
-        if kind == "leaf":
-            return self._react_leaf(t, out)
-        if kind == "rec":
-            _, p, q, group = t
-            unfolded = (":", self.fresh(p, group), (";", self.fresh(q, group), ("rec", p, q, group)))
-            return self.react(unfolded, out)
-        _, left, right = t
-        if kind == ",":
-            left = self.react(left, out)
-            right = self.react(right, out)
-            if left[0] == "end" and right[0] == "end":
-                return ("end", left[1] and right[1])
-            return (",", left, right)
-        if kind == ";":
-            left = self.react(left, out)
-            if left[0] == "end":
-                return self.react(right, out)  # however P ended, the whole continues as Q
-            return (";", left, right)
-        if kind == ":":
-            left = self.react(left, out)
-            if left[0] == "end":
-                return self.react(right, out) if left[1] else ("end", False)
-            return (":", left, right)
-        if kind == "#":
-            left = self.react(left, out)
-            if left[0] == "end":
-                self.abort(right, out)
-                return left
-            right = self.react(right, out)
-            if right[0] == "end":
-                self.abort(left, out)
-                return right
-            return ("#", left, right)
-        raise AssertionError(f"unknown configuration {t!r}")
+    def react(self, r: _Reaction, n: Node) -> Status:
+        """React node ``n``; its status afterwards."""
+        if n.status.ended:
+            return n.status
+        if n.op is None:
+            return self._react_leaf(r, n)
+        assert n.left is not None and n.right is not None
+        if n.op is Op.PAR:
+            a = self.react(r, n.left)
+            b = self.react(r, n.right)
+            if a.ended and b.ended:
+                return self._end(n, OK if a is OK and b is OK else FAIL)
+            n.status = RUN
+        elif n.op is Op.SEQ:
+            if self.react(r, n.left).ended:  # however P ended, the whole continues as Q
+                b = self.react(r, n.right)
+                if b.ended:
+                    return self._end(n, b)
+            n.status = RUN
+        elif n.op is Op.COND:
+            a = self.react(r, n.left)
+            if a is FAIL:
+                return self._end(n, FAIL)  # Q never starts
+            if a is OK:
+                b = self.react(r, n.right)
+                if b.ended:
+                    return self._end(n, b)
+            n.status = RUN
+        elif n.op is Op.DIS:
+            a = self.react(r, n.left)
+            if a.ended:
+                self.abort(r, n.right)
+                return self._end(n, a)
+            b = self.react(r, n.right)
+            if b.ended:
+                self.abort(r, n.left)
+                return self._end(n, b)
+            n.status = RUN
+        elif n.op is Op.REC:
+            return self._react_rec(r, n)
+        else:  # pragma: no cover - every operator is handled above
+            raise AssertionError(f"unknown operator {n.op}")
+        return n.status
 
-    def _react_leaf(self, t: Config, out: list[str]) -> Config:
-        _, path, labels, st = t
-        inst = self.model.instances[path]
-        if inst.kind is Kind.CONTROLLER:
-            if st == "idle":
-                out.append(f"start({path})")
-                return ("leaf", path, labels, "run")
-            return t
-        if st == "idle":
-            out.append(f"start({path})")
-            node = self.model.term_of(path)
-            sub = None if node is None else self.fresh(node, path)
-        else:
-            sub = st[1]
-        if sub is not None:
-            sub = self.react(sub, out)
-        if sub is None or sub[0] == "end":
-            ok = True if sub is None else sub[1]
-            out.append(f"{'done' if ok else 'fail'}({path})")
-            return ("end", ok)
-        return ("leaf", path, labels, ("grp", sub))
+    def _react_rec(self, r: _Reaction, n: Node) -> Status:
+        """``P :; Q`` = ``P : (Q ; (P :; Q))``: each time Q ends, a fresh copy of the whole."""
+        assert isinstance(n.term, Bin)
+        restarts: dict[str, int] = {}
+        while True:
+            assert n.left is not None and n.right is not None
+            a = self.react(r, n.left)
+            if a is FAIL:
+                return self._end(n, FAIL)
+            if a is RUN:
+                n.status = RUN
+                return RUN
+            if self.react(r, n.right) is RUN:
+                n.status = RUN
+                return RUN
+            n.left = self.fresh(n.term.left, n.group)
+            n.right = self.fresh(n.term.right, n.group)
+            n.status = RUN
+            # Within this visit everything outside ``n`` is as it was (the walk is inside
+            # n), so the whole configuration and this point of the walk determine the rest.
+            key = r.top.key()
+            if key in restarts:
+                raise Divergent(restarts[key])
+            restarts[key] = len(r.labels)
 
-    def abort(self, t: Config, out: list[str]) -> None:
-        """``stop(x)`` for every running instance in ``t``, children before their group."""
-        labels: list[str] = []
-        self._abort(t, labels)
-        seen: set[str] = set()
-        for label in labels:
-            if label not in seen:
-                seen.add(label)
-                out.append(label)
+    def _end(self, n: Node, status: Status) -> Status:
+        n.status = status
+        n.left = n.right = n.sub = None
+        return status
 
-    def _abort(self, t: Config, out: list[str]) -> None:
-        kind = t[0]
-        if kind in ("end", "rec"):
-            return
-        if kind == "leaf":
-            _, path, _labels, st = t
-            if st == "idle":
+    def _react_leaf(self, r: _Reaction, n: Node) -> Status:
+        model = self.model
+        if n.status is IDLE:
+            bound = self._running_leaves(r, n.path)
+            if bound:
+                self.concurrent_use = True
+            r.labels.append(f"start({n.path})")
+            n.status = RUN
+            if n.is_group:
+                if bound and self.policy is Policy.SHARED:
+                    n.sub = bound[0].sub  # the running process's term, not restarted
+                else:
+                    term = model.term_of(n.path)
+                    n.sub = None if term is None else self.fresh(term, n.path)
+                    if term is None:  # an empty term ends ✓ at once
+                        r.labels.append(f"done({n.path})")
+                        self._end_process(r, n, OK)
+                        return n.status
+        if not n.is_group:
+            return n.status
+        assert n.sub is not None
+        ts = self.react(r, n.sub)
+        if ts.ended and n.status is RUN:
+            r.labels.append(f"{'done' if ts is OK else 'fail'}({n.path})")
+            self._end_process(r, n, ts)
+        return n.status
+
+    def abort(self, r: _Reaction, n: Node) -> None:
+        """``stop(x)`` for every running instance in ``n``, post-order, left to right;
+        whatever in it has not started never starts (its enclosing node ends)."""
+        stopped: set[str] = set()
+
+        def walk(m: Node) -> None:
+            if m.status is not RUN:
                 return
-            if st != "run" and st[1] is not None:
-                self._abort(st[1], out)
-            out.append(f"stop({path})")
-            return
-        self._abort(t[1], out)
-        self._abort(t[2], out)
+            if m.op is not None:
+                assert m.left is not None and m.right is not None
+                walk(m.left)
+                walk(m.right)
+                return
+            if m.sub is not None:
+                walk(m.sub)
+            if m.status is not RUN:  # a shared process, stopped through another leaf
+                return
+            if m.path not in stopped:
+                stopped.add(m.path)
+                r.labels.append(f"stop({m.path})")
+            self._end_process(r, m, FAIL)
 
-    # ------------------------------------------------------------ §4.3 / §4.4
-    def running(self, t: Config, acc: list[Config]) -> None:
-        """The running leaf occurrences of ``t`` (groups and controllers), pre-order."""
-        kind = t[0]
-        if kind in ("end", "rec"):
-            return
-        if kind == "leaf":
-            st = t[3]
-            if st != "idle":
-                acc.append(t)
-                if st != "run" and st[1] is not None:
-                    self.running(st[1], acc)
-            return
-        self.running(t[1], acc)
-        self.running(t[2], acc)
+        walk(n)
 
-    def events(self, config: Config) -> list[str]:
-        """The enabled controller events of a stable configuration, sorted."""
-        leaves: list[Config] = []
-        self.running(config, leaves)
-        running = {leaf[1] for leaf in leaves}
-        controllers = {p for p in running if self.model.instances[p].kind is Kind.CONTROLLER}
+    def settle(self, r: _Reaction) -> None:
+        """Walk from the root until a walk changes nothing (or the root has ended)."""
+        for _ in range(MAX_WALKS):
+            before = (r.top.key(), len(r.labels))
+            self.react(r, r.top)
+            if r.top.status.ended or (r.top.key(), len(r.labels)) == before:
+                return
+        raise ReferenceError_(f"a reaction with no fixed point after {MAX_WALKS} walks")
+
+    # ------------------------------------------------------------ §4.3 / §4.4 events
+    def events(self, top: Node) -> list[tuple[str, bool]]:
+        """The enabled controller events of a stable configuration: (path, done?)."""
+        leaves = [n for n in top.leaves() if n.status is RUN]
+        running = {n.path for n in leaves}
         fed: set[PortRef] = set()
-        sets = self.model.sets_by_owner
-        for leaf in leaves:
-            for label in leaf[2]:
-                cs = sets.get((leaf[1], label))
-                if cs is None:
-                    continue
-                for conn in cs.connections:
-                    if conn.src.instance in controllers:
-                        fed.add(conn.dst)
-        result: list[str] = []
-        for x in sorted(controllers):
+        for cs in self.model.connection_sets:
+            if not any(n.path == cs.owner and cs.label in n.labels for n in leaves):
+                continue
+            for conn in cs.connections:
+                if conn.src.instance in running:
+                    fed.add(conn.dst)
+        result: list[tuple[str, bool]] = []
+        for x in sorted(running):
+            if self.model.instances[x].kind is not Kind.CONTROLLER:
+                continue
             ct = self.model.controller_type_of(x)
             if ct.can_terminate and all(PortRef(x, q) in fed for q in ct.needs):
-                result.append(f"done({x})")
+                result.append((x, True))
             if ct.may_fail:
-                result.append(f"fail({x})")
+                result.append((x, False))
         return result
-
-    def fire(self, config: Config, event: str) -> tuple[Config, list[str]]:
-        """Apply a controller event, then the reaction from the root: the next stable
-        configuration and the chain's labels after the event."""
-        ok = event.startswith("done(")
-        path = event[event.index("(") + 1 : -1]
-        ended = self._end_instance(config, path, ok)
-        out: list[str] = []
-        return self.react(ended, out), out
-
-    def _end_instance(self, t: Config, path: str, ok: bool) -> Config:
-        kind = t[0]
-        if kind in ("end", "rec"):
-            return t
-        if kind == "leaf":
-            st = t[3]
-            if st == "run" and t[1] == path:
-                return ("end", ok)
-            if st != "idle" and st != "run" and st[1] is not None:
-                return ("leaf", t[1], t[2], ("grp", self._end_instance(st[1], path, ok)))
-            return t
-        return (kind, self._end_instance(t[1], path, ok), self._end_instance(t[2], path, ok))
 
     # ------------------------------------------------------------ §4.5 the LTS
     def lts(self, max_states: int = 100_000) -> GenericLts:
         """The LTS: state 0 the idle root; chains of fresh states between stable
         configurations; the root's end leads to a state without successors."""
         transitions: list[tuple[int, str, int]] = []
-        n = 1
-        index: dict[Config, int] = {}
+        index: dict[str, int] = {}
+        n_states = 1
+        queue: deque[tuple[int, Node]] = deque()
 
-        def chain(src: int, labels: list[str], dst_config: Config, before: set[str]) -> bool:
-            nonlocal n
-            is_new = dst_config not in index
-            if is_new:
-                index[dst_config] = n
-                n += 1
-            self._note_concurrent_use(before, labels)
+        def run(src: int, top: Node, event: tuple[str, bool] | None) -> None:
+            nonlocal n_states
+            r = _Reaction(top)
+            first: list[str] = []
+            if event is not None:
+                path, ok = event
+                first = [f"{'done' if ok else 'fail'}({path})"]
+                self._end_instance(r, path, ok)
+            cycle: int | None = None
+            try:
+                self.settle(r)
+            except Divergent as dv:
+                cycle = dv.cycle_start + len(first)
+            labels = first + r.labels
+            after: list[int] = []  # the state after each label
             cur = src
             for i, label in enumerate(labels):
-                if i == len(labels) - 1:
-                    nxt = index[dst_config]
+                if i < len(labels) - 1:
+                    nxt = n_states
+                    n_states += 1
+                elif cycle is not None:  # back to the state after the cycle's first labels
+                    nxt = after[cycle - 1] if cycle > 0 else src
                 else:
-                    nxt = n
-                    n += 1
+                    key = top.key()
+                    if key not in index:
+                        index[key] = n_states
+                        n_states += 1
+                        queue.append((index[key], top))
+                    nxt = index[key]
                 transitions.append((cur, label, nxt))
+                after.append(nxt)
                 cur = nxt
-            return is_new
 
-        idle_root: Config = ("leaf", self.root, (), "idle")
-        first_labels: list[str] = []
-        first = self.react(idle_root, first_labels)
-        queue: deque[Config] = deque()
-        if chain(0, first_labels, first, set()):
-            queue.append(first)
+        top = Node(None, Leaf(-1, self.root), "", path=self.root, is_group=True)
+        run(0, top, None)
         while queue:
-            config = queue.popleft()
-            if n > max_states:
+            if n_states > max_states:
                 raise ReferenceError_(f"more than {max_states} states")
-            if config[0] == "end":
+            src, config = queue.popleft()
+            if config.status.ended:
                 continue  # the root has ended: a final state
-            src = index[config]
-            leaves: list[Config] = []
-            self.running(config, leaves)
             for event in self.events(config):
-                nxt, labels = self.fire(config, event)
-                if chain(src, [event, *labels], nxt, {leaf[1] for leaf in leaves}):
-                    queue.append(nxt)
-        return GenericLts(0, n, tuple(transitions))
+                run(src, copy.deepcopy(config), event)
+        return GenericLts(0, n_states, tuple(transitions))
 
 
-    def _note_concurrent_use(self, running: set[str], labels: list[str]) -> None:
-        """Replay a chain on the set of running instances; a ``start`` of one that runs
-        already is concurrent use (§4.6)."""
-        running = set(running)
-        for label in labels:
-            kind, _, rest = label.partition("(")
-            path = rest[:-1]
-            if kind == "start":
-                if path in running:
-                    self.concurrent_use = True
-                running.add(path)
-            else:
-                running.discard(path)
-
-
-def reference_lts(model: Model, root: str | None = None, max_states: int = 100_000) -> GenericLts:
+def reference_lts(
+    model: Model, root: str | None = None, policy: Policy = Policy.SHARED, max_states: int = 100_000
+) -> GenericLts:
     """The reference LTS of ``model`` for ``root`` (default: its first root)."""
-    return Reference(model, root).lts(max_states)
+    return Reference(model, root, policy).lts(max_states)
+
+
+__all__ = ["Divergent", "Node", "Policy", "Reference", "ReferenceError_", "Status", "reference_lts"]

@@ -1,14 +1,11 @@
-"""Cross-check: ``semantics.explore`` against the independent reference semantics.
+"""Cross-check: ``semantics.explore`` against the reference interpreter, with no exemption.
 
 §4.5: "two correct implementations give LTSs that are equal modulo branching
 bisimulation". Both follow §4.5's chain construction, so they are in fact expected to be
-strongly bisimilar; both are checked. On a disagreement the spec and the distinguishing
-trace are printed, so the culprit can be found.
-
-Specs with *concurrent use* (an instance started while it is already running, e.g.
-``(a # b), a``) are compared too but not held to agreement: §4 does not say how two
-running occurrences of one instance interact, and the two implementations read it
-differently (see ``reference_semantics``); the checker reports such specs as defects.
+strongly bisimilar, and that is what is checked (twice: see ``agreement``). Concurrent
+use is compared too: the reference follows the explorer's documented policy
+(``Policy.SHARED``, docs/decisions.md "Concurrent use"), so every spec must agree. On a
+disagreement the spec and the distinguishing trace are printed.
 """
 
 from __future__ import annotations
@@ -16,39 +13,71 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, given, settings
 
-from dcaverify.minimise import Equivalence, equivalent, from_lts
+from dcaverify.bisim.generic import from_lts
 from semantics.explore import explore
 from semantics.frontend import load_file, load_text
-from tests.reference.reference_semantics import Reference
+from tests.reference.agreement import assert_agrees, deterministic_bisimilar, disagreement
+from tests.reference.reference_semantics import Policy, Reference
 from tests.support.strategies import GeneratedSpec, specs
 
-
-def compare(spec_text: str, equivalence: Equivalence) -> None:
-    result = load_text(spec_text)
-    assert result.model is not None, [d.message for d in result.diagnostics]
-    ours = explore(result.model, max_states=20_000)
-    assert ours.complete
-    reference = Reference(result.model)
-    ref = reference.lts()
-    r = equivalent(ref, from_lts(ours), equivalence, names=("the reference", "semantics.explore"))
-    if reference.concurrent_use:
-        event(f"concurrent use, {'agree' if r.equivalent else 'differ'}")
-        return
-    assert r.equivalent, (
-        f"\n{spec_text}\nnot equal modulo {equivalence.description}:\n"
-        f"  trace: {r.trace}\n  {r.explanation}"
-    )
+# ~1200 random specs of the shared strategy (nested groups, exports, group-owned sets,
+# concurrent use) take ~15 s on one core.
+CROSS_CHECK = settings(
+    max_examples=1200, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 
 
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+def explore_agrees_with_the_reference(spec: GeneratedSpec) -> None:
+    """The property of the random cross-check (the quality tests run it on mutants)."""
+    assert_agrees(spec.text, Policy.SHARED)
+
+
+@CROSS_CHECK
 @given(specs())
 def test_explore_agrees_with_the_reference(spec: GeneratedSpec) -> None:
-    # Branching bisimilarity is §4.5's contract; strong bisimilarity is what two exact
-    # implementations of the chain construction give, and it holds too.
-    compare(spec.text, Equivalence.BRANCHING)
-    compare(spec.text, Equivalence.STRONG)
+    explore_agrees_with_the_reference(spec)
+
+
+@settings(max_examples=400, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(specs())
+def test_the_two_policies_coincide_without_concurrent_use(spec: GeneratedSpec) -> None:
+    model = load_text(spec.text).model
+    assert model is not None
+    shared = Reference(model, policy=Policy.SHARED)
+    a = shared.lts()
+    if shared.concurrent_use:
+        return  # where the policies differ (the test below shows how)
+    independent = Reference(model, policy=Policy.INDEPENDENT)
+    b = independent.lts()
+    assert not independent.concurrent_use
+    assert deterministic_bisimilar(a, b) is None, spec.text
+
+
+POLICY_SPEC = """
+controller A(h) { runs forever; }
+controller B(h) { terminates; }
+process main() {
+    instantiated_processes { a instof A("h"); b instof B("h"); }
+    internal_event_actions { a , (a # b) }
+}
+"""
+
+
+def test_the_policy_decides_what_a_stop_of_a_shared_instance_does() -> None:
+    model = load_text(POLICY_SPEC).model
+    assert model is not None
+    # One process: stopping `a` inside `#` ends the other leaf too, and `main` fails.
+    assert disagreement(model, policy=Policy.SHARED) is None
+    shared = Reference(model, policy=Policy.SHARED).lts()
+    assert "fail(main)" in {lab for _s, lab, _t in shared.transitions}
+    # A process per occurrence: the left `a` keeps running, so `main` never ends.
+    independent = Reference(model, policy=Policy.INDEPENDENT).lts()
+    assert not {"fail(main)", "done(main)"} & {lab for _s, lab, _t in independent.transitions}
+    trace = deterministic_bisimilar(independent, from_lts(explore(model)))
+    assert trace == ["start(main)", "start(main.a)", "start(main.a)", "start(main.b)",
+                     "done(main.b)", "stop(main.a)", "fail(main)"]
 
 
 GROUPS = """
@@ -75,8 +104,7 @@ process main() {
 
 
 def test_nested_groups_recurrence_data_flow_and_empty_groups_agree() -> None:
-    for eq in (Equivalence.STRONG, Equivalence.BRANCHING):
-        compare(GROUPS, eq)
+    assert_agrees(GROUPS)
 
 
 ROOT_DIR = Path(__file__).resolve().parents[2]
@@ -94,9 +122,5 @@ def test_the_examples_and_the_corpus_agree_strongly(path: str) -> None:
         assert result.errors
         return
     for root in result.model.roots:
-        ours = explore(result.model, root, max_states=200_000)
-        assert ours.complete
-        reference = Reference(result.model, root)
-        names = ("the reference", "explore")
-        r = equivalent(reference.lts(), from_lts(ours), Equivalence.STRONG, names=names)
-        assert r.equivalent or reference.concurrent_use, f"{path} ({root}): {r.trace}\n{r.explanation}"
+        problem = disagreement(result.model, root)
+        assert problem is None, f"{path} ({root}): {problem}"

@@ -101,8 +101,8 @@ process main() {
 class RuntimeFollowsLts(RuleBasedStateMachine):
     @initialize(data=st.data())
     def setup(self, data: st.DataObject) -> None:
-        kind = data.draw(st.sampled_from(["flat", "groups", "fixed"]), label="kind")
-        if kind == "flat":
+        kind = data.draw(st.sampled_from(["random", "groups", "fixed"]), label="kind")
+        if kind == "random":  # nested groups, exports, connection sets, concurrent use
             text = data.draw(specs(max_controllers=4), label="spec").text
         elif kind == "groups":
             text = data.draw(group_specs(), label="spec")

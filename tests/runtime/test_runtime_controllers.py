@@ -222,7 +222,7 @@ def test_timeout_and_stall_statuses() -> None:
     text = ONE.replace("{ }", "{ runs forever; }", 1)
     _, dep = deployment_of_text(text)
     res = Runtime(dep, {"A": Controller}).run()
-    assert res.status is RunStatus.STALLED and res.exit_code == 3
+    assert res.status is RunStatus.STALLED and res.exit_code == 5
     assert [e.label for e in res.trace][-2:] == ["stop(main.a)", "stop(main)"]
 
     class Ticking(Controller):

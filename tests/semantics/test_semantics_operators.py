@@ -1,4 +1,4 @@
-"""One test per rule of §4.2 (``shared/dca-language.md``), with exact expected chains.
+"""One test per rule of §4.2 (``docs/language.md``), with exact expected chains.
 
 Chains are written with the root prefix dropped (``start(a)`` is ``start(main.a)``).
 A chain is the controller event and the complete reaction it causes.

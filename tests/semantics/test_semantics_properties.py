@@ -1,15 +1,15 @@
 """Invariants of every explored LTS, over random specs, and agreement with a naive
-second implementation of §4 (``ref_semantics.py``) modulo strong bisimulation."""
+second implementation of §4 (``tests/reference``) modulo strong bisimulation."""
 
 from __future__ import annotations
 
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, given, settings
 
 from semantics.explore import explore
 from semantics.lts import LabelKind, Lts, RootStatus
 from semantics.model import Model
-from tests.semantics import ref_semantics as ref
+from tests.reference.agreement import disagreement
 from tests.support.builders import model_of
 from tests.support.strategies import GeneratedSpec, specs
 
@@ -97,12 +97,7 @@ def test_invariants_hold_on_random_specs(g: GeneratedSpec) -> None:
 @given(specs(max_controllers=3))
 def test_agrees_with_the_naive_reference_on_random_specs(g: GeneratedSpec) -> None:
     model = model_of(g.text)
-    try:
-        other = ref.reference_lts(model)
-    except ref.TooLong:
-        assume(False)
-        raise
-    assert ref.equivalent(explore(model), other), g.text
+    assert disagreement(model) is None, g.text
 
 
 GROUP_SPECS = {
@@ -143,4 +138,4 @@ def test_agrees_with_the_naive_reference_on_group_specs(name: str) -> None:
     model = model_of(GROUP_SPECS[name])
     lts = explore(model)
     check_invariants(model, lts)
-    assert ref.equivalent(lts, ref.reference_lts(model))
+    assert disagreement(model) is None

@@ -16,6 +16,7 @@ import pytest
 from dcaverify.promela import PromelaError, export, to_promela
 from dcaverify.spin import SpinError, SpinResult, SpinUnavailable, run_spin
 from semantics.explore import explore
+from semantics.frontend import load_file
 from semantics.lts import Lts
 from tests.spin.spin_support import compare, model_of
 
@@ -153,7 +154,8 @@ def test_unknown_root_is_rejected() -> None:
 @pytest.mark.parametrize("name", ["tidy_up.dca", "compliant_motion.dca", "door_opening.dca"])
 def test_paper_examples_agree(name: str, tmp_path: Path) -> None:
     text = (EXAMPLES / name).read_text()
-    model = model_of(text)
+    model = load_file(str(EXAMPLES / name)).model  # by path: door_opening.dca imports its declarations
+    assert model is not None
     lts = explore(model)
     assert lts.complete
     res = run_spin(export(model).text, workdir=tmp_path, max_errors=0)
@@ -195,9 +197,9 @@ def test_timeout_stops_pan_and_keeps_its_counts(tmp_path: Path) -> None:
 def test_big_reactions_split_into_several_d_steps(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     # SPIN bounds the size of one d_step; a big reaction runs as several inside one atomic
     # block, which must not change a single state or verdict. Force the split on small specs.
-    import dcaverify.promela as promela
+    import dcaverify.promela.reaction as reaction
 
-    monkeypatch.setattr(promela, "MAX_BRANCHES", 8)
+    monkeypatch.setattr(reaction, "MAX_BRANCHES", 8)
     texts = [
         (EXAMPLES / "tidy_up.dca").read_text(),
         spec("(a # (b , a)) :; (c ; (a # c))", a="terminates; may fail;", b="runs forever; may fail;",

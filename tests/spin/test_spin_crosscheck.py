@@ -1,7 +1,8 @@
 """SPIN against the verifier: the deadlock verdict on ≥ 200 random specs (issue 3).
 
-Each spec (``tests/support/strategies.specs``, drawn with fixed seeds so the list is the
-same on every run) goes through the front end and :func:`semantics.explore.explore`;
+Each spec (``tests/support/strategies.specs``: nested groups, exports across group
+boundaries, connection sets owned by groups, concurrent use; drawn with fixed seeds so the
+list is the same on every run) goes through the front end and :func:`semantics.explore.explore`;
 :mod:`dcaverify.checks.deadlock` gives our verdict. Its Promela export goes through SPIN.
 For every spec:
 
@@ -34,7 +35,7 @@ from tests.spin.spin_support import compare, model_of
 from tests.support.strategies import GeneratedSpec, specs
 
 SEEDS = (20261212, 7, 1789, 42)
-PER_SEED = 60  # 214 distinct specs
+PER_SEED = 60
 MIN_SPECS = 200
 
 
@@ -49,7 +50,10 @@ def _draw(seed_value: int, n: int) -> list[GeneratedSpec]:
         deadline=None,
         suppress_health_check=list(HealthCheck),
     )
-    @given(specs())
+    # Terms of at most four leaves in `main` and two below: the Promela export writes a
+    # group's term out once per occurrence, so deeper terms over repeated nested groups
+    # give megabytes of Promela (and minutes of C compilation) for tiny LTSs.
+    @given(specs(max_depth=2))
     def gather(spec: GeneratedSpec) -> None:
         found.append(spec)
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from dcaverify.cli import check_main, dca_main
+from dcacli.main import check_main, dca_main
 from dcaverify.formats import read_aut
 from dcaverify.spin import run_spin
 

@@ -1,13 +1,15 @@
 """The property patterns: their translations into the logic agree with the direct checks,
-on random specs from ``tests/support/strategies.py``, and the direct witnesses are real
-(replayed on the LTS) and as short as the logic's counterexamples."""
+on random specs from ``tests/support/strategies.py`` (nested groups, exports, connection
+sets, concurrent use), and the direct witnesses are real (replayed on the LTS) and as
+short as the logic's counterexamples. Events and state formulas name any instance below
+the root, controllers and groups at every depth."""
 
 from __future__ import annotations
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dcaverify.checks._support import fair_events
+from dcaverify.graph.fairness import fair_events
 from dcaverify.logic import patterns as pat
 from dcaverify.logic import syntax as s
 from dcaverify.logic.checker import ModelChecker, counterexample
@@ -21,12 +23,15 @@ KINDS = [LabelKind.START, LabelKind.DONE, LabelKind.FAIL, LabelKind.STOP]
 
 
 def _explored(g: GeneratedSpec) -> tuple[Lts, list[str]]:
+    """The LTS, and every instance below ``main`` (its path without the ``main.``)."""
     model = load(g.text)
-    return explore(model), [c.instance for c in g.controllers]
+    return explore(model), sorted(p.removeprefix("main.") for p in model.instances if p != "main")
 
 
 def _state_formulas(names: list[str]) -> st.SearchStrategy[ast.StateFormula]:
-    leaf = st.sampled_from(names).map(lambda n: ast.Running(ast.PathRef((ast.Ident(n),))))
+    leaf = st.sampled_from(names).map(
+        lambda n: ast.Running(ast.PathRef(tuple(ast.Ident(part) for part in n.split("."))))
+    )
     return st.recursive(
         leaf,
         lambda inner: st.one_of(

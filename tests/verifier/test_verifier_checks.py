@@ -325,6 +325,101 @@ def test_undecided_composite_fails_when_something_follows_it() -> None:
     assert r.status is Status.WARN and "neither side ever wins" in r.message
 
 
+def _followed_by_an_outer_race(term: str) -> None:
+    """``a``, ``b`` run forever, ``c``, ``d`` terminate; ``d`` follows the inner ``a # b``,
+    which never ends, but starts once ``c`` wins the outer ``#``."""
+    text = spec(STEP + FOREVER, {"a": "Forever", "b": "Forever", "c": "Step", "d": "Step"}, term)
+    model, lts = load_lts(text)
+    by_subject = {r.subject: r for r in check_preemption(model, lts)}
+    inner = by_subject["main: a # b"]
+    assert inner.status is Status.WARN, inner.message
+    assert "never starts" not in inner.message
+    assert "neither side ever wins" in inner.message
+    assert "what follows it still starts" in inner.message and "`d`" in inner.message
+    # the claim comes from the LTS: `d` is started on some run, after `c` wins
+    [outer] = [r for s, r in by_subject.items() if s != "main: a # b"]
+    tail = outer.trace[-4:]
+    assert tail == ("done(main.c)", "stop(main.a)", "stop(main.b)", "start(main.d)"), outer.trace
+    replay(lts, outer.trace)
+    assert not any(r.failed for r in check_preemption(model, lts))
+
+
+def test_what_follows_an_undecided_composite_is_judged_on_the_lts() -> None:
+    _followed_by_an_outer_race("(a # b) # c ; d")
+
+
+def test_what_follows_an_undecided_right_operand_is_judged_on_the_lts() -> None:
+    _followed_by_an_outer_race("c # (a # b) ; d")
+
+
+def test_what_follows_still_fails_when_no_run_starts_it() -> None:
+    # the same shape, but `c` runs forever too: nothing ever ends the outer race, so `d` never starts
+    insts = {"a": "Forever", "b": "Forever", "c": "Forever", "d": "Step"}
+    text = spec(FOREVER + STEP, insts, "(a # b) # c ; d")
+    model, lts = load_lts(text)
+    by_subject = {r.subject: r for r in check_preemption(model, lts)}
+    inner = by_subject["main: a # b"]
+    assert inner.status is Status.FAIL and "what follows it never starts: `d`" in inner.message
+    assert not any(t.label.instance == "main.d" for t in lts.transitions)
+
+
+_EMPTY_GROUP = "process Nothing() { internal_event_actions { } }\n"
+
+
+def _divergent(term: str) -> tuple:  # type: ignore[type-arg]
+    text = _EMPTY_GROUP + spec(STEP, {"c": "Step", "e": "Nothing", "f": "Nothing"}, term)
+    return load_lts(text.replace('Nothing("h1")', "Nothing()"))
+
+
+def test_preemption_witness_into_a_divergent_reaction_is_a_lasso() -> None:
+    model, lts = _divergent("c # (e :; f)")
+    [r] = check_preemption(model, lts)
+    assert r.status is Status.WARN and "neither side ever wins" in r.message
+    assert "livelock" in r.message and "no controller event taking part" in r.message
+    assert r.cycle_start is not None and len(r.trace) < 20, r.trace
+    assert r.trace[: r.cycle_start] == (
+        "start(main)",
+        "start(main.c)",
+        "start(main.e)",
+        "done(main.e)",
+        "start(main.f)",
+        "done(main.f)",
+    )
+    cycle = r.trace[r.cycle_start :]
+    assert cycle == ("start(main.e)", "done(main.e)", "start(main.f)", "done(main.f)")
+    # the lasso is a run of the LTS: its cycle, entirely of non-stable states, returns where it began
+    states = replay(lts, r.trace)
+    assert states[r.cycle_start] == states[-1]
+    assert not any(lts.states[s].stable for s in states[r.cycle_start :])
+
+
+def test_non_termination_in_a_divergent_reaction_says_no_controller_can_act() -> None:
+    model, lts = _divergent("c # (e :; f)")
+    [r] = check_nontermination(model, lts)
+    assert r.status is Status.FAIL and r.cycle_start is not None
+    assert "livelock" in r.message and "no controller event taking part" in r.message
+    assert "can end" not in r.message  # `c` terminates, but cannot act inside the reaction
+    assert "`main.c`" in r.message and "unable to act" in r.message
+
+
+def test_partial_verdicts_are_marked_and_real_violations_are_not() -> None:
+    from dcaverify.verify import CHECKS
+    from semantics.explore import explore
+
+    text = spec(STEP, {"a": "Step", "b": "Step", "c": "Step", "d": "Step"}, "(a # b), c, d, a")
+    model, _ = load_lts(text)
+    lts = explore(model, max_states=6)
+    assert not lts.complete
+    results = [r for check in CHECKS.values() for r in check(model, lts)]
+    # every absence claim is partial; the concurrent use of `a` found is a real run
+    for r in results:
+        assert r.partial == (r.status is not Status.FAIL), (r.check, r.status, r.message)
+    [use] = [r for r in results if r.check is CheckName.CONCURRENT_USE and r.failed]
+    replay(lts, use.trace)
+    full = [r for check in CHECKS.values() for r in check(model, explore(model))]
+    assert not any(r.partial for r in full)
+
+
 # ------------------------------------------------------------------ hand-built LTSs
 def test_checks_on_a_hand_built_lts() -> None:
     from semantics.lts import RootStatus

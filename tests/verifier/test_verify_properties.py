@@ -3,8 +3,10 @@ witnesses, relative paths, and formula errors located in the spec."""
 
 from __future__ import annotations
 
-from dcaverify.checks.properties import check_properties, formula_diagnostics
+from dcaverify.checks.properties import check_properties
+from dcaverify.logic import syntax as s
 from dcaverify.verdict import CheckName, Status
+from semantics.frontend import load_text
 from tests.verifier.verifier_support import load, load_lts, replay
 
 BASE = """controller Step(h) { terminates; }
@@ -127,17 +129,20 @@ def test_formula_failure_has_a_counterexample() -> None:
     assert got["f"][1][-1] == "start(main.c)"
 
 
-def test_formula_errors_are_located_in_the_spec() -> None:
-    text = (
-        BASE
-        % '        bad: formula "[true*] running(a) &&";\n        ghost: formula "<true*> running(zz)";\n'
-    )
-    model = load(text)
-    diags = formula_diagnostics(model)
-    assert [(d.code, d.span.line, d.span.column) for d in diags] == [("E0212", 7, 44), ("E0210", 8, 33)]
-    assert "ends too early" in diags[0].message
-    assert "`main.zz` names no instance" in diags[1].message
-    model, lts = load_lts(text)
-    results = check_properties(model, lts)
-    assert [r.status for r in results] == [Status.FAIL, Status.FAIL]
-    assert (results[0].spans[0].line, results[0].spans[0].column) == (7, 44)
+def test_formula_errors_are_front_end_errors_located_in_the_spec() -> None:
+    # Elaboration parses and resolves formulas, so no model (and no check) ever sees a bad one.
+    bad = load_text(BASE % '        bad: formula "[true*] running(a) &&";\n', "spec.dca")
+    assert bad.model is None
+    assert [(d.code, d.span.line, d.span.column) for d in bad.diagnostics] == [("E0212", 7, 44)]
+    assert "ends too early" in bad.diagnostics[0].message
+    ghost = load_text(BASE % '        ghost: formula "<true*> running(zz)";\n', "spec.dca")
+    assert ghost.model is None
+    assert [(d.code, d.span.line, d.span.column) for d in ghost.diagnostics] == [("E0210", 7, 33)]
+    assert "`main.zz` names no instance" in ghost.diagnostics[0].message
+
+
+def test_a_model_carries_each_formula_resolved() -> None:
+    model = load(BASE % '        f: formula "[true*] !running(c)";\n')
+    (p,) = model.properties
+    assert p.formula is not None
+    assert s.show(p.formula) == "[true*](!(running(main.c)))"

@@ -1,16 +1,17 @@
-"""run_checks, the human report, the JSON object, and the dca-check plug-in."""
+"""run_checks, the human report, the JSON object, partial explorations, and dca-check's options."""
 
 from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 import pytest
 
-import dcaverify.checks as plugin
+from dcacli.main import build_dca_parser, check_main
 from dcaverify.report import render_report, report_json
 from dcaverify.verdict import CheckName, CheckResult, Status
-from dcaverify.verify import CHECKS, run_checks
+from dcaverify.verify import CHECKS, Conclusion, run_checks
 from tests.verifier.verifier_support import load
 
 DEADLOCK = """controller Producer(h) { outputs Out; terminates; }
@@ -34,7 +35,7 @@ def test_every_check_appears_and_the_exit_code_follows_failures() -> None:
     report = run_checks(model)
     names = {r.check for r in report.all_results}
     assert names == set(CHECKS) - {CheckName.PROPERTY}  # no property declared: none to report
-    assert report.exit_code == 1 and report.failed
+    assert report.conclusion is Conclusion.FAILED and report.failed and report.complete
     assert report.lts_sizes == {"main": {"states": 5, "transitions": 4}}
     clean = run_checks(
         load(
@@ -42,7 +43,8 @@ def test_every_check_appears_and_the_exit_code_follows_failures() -> None:
             '{ a instof S("h"); } internal_event_actions { a } }\n'
         )
     )
-    assert clean.exit_code == 0 and all(r.status is Status.PASS for r in clean.all_results)
+    assert clean.conclusion is Conclusion.CLEAN and all(r.status is Status.PASS for r in clean.all_results)
+    assert not any(r.partial for r in clean.all_results)
 
 
 def test_only_runs_the_named_checks() -> None:
@@ -118,17 +120,76 @@ def test_check_result_json_and_names() -> None:
     assert [s.symbol for s in Status] == ["✓", "✗", "!"]
 
 
-def test_dca_check_plugin() -> None:
-    parser = argparse.ArgumentParser()
-    plugin.add_arguments(parser)
-    args = parser.parse_args(["--only", "deadlock,dead-code", "--max-states", "50"])
-    model = load(DEADLOCK)
-    checks = plugin.run_checks(model, args)
-    assert [c["check"] for c in checks] == ["deadlock", "dead-code"]
-    assert "witness 1" in plugin.render_checks(checks, model, args)
-    with pytest.raises(ValueError, match="unknown check"):
-        plugin.run_checks(model, argparse.Namespace(only=["nope"], max_states=10, progress=False))
+def test_dca_check_options() -> None:
+    def parse(*argv: str) -> argparse.Namespace:
+        return build_dca_parser().parse_args(["check", "spec.dca", *argv])
+
+    args = parse("--only", "deadlock,dead-code", "--only", "preemption", "--max-states", "50_000")
+    assert args.max_states == 50_000
+    assert set().union(*args.only) == {CheckName.DEADLOCK, CheckName.DEAD_CODE, CheckName.PREEMPTION}
     for bad in (["--only", "nope"], ["--max-states", "0"], ["--max-states", "many"]):
         with pytest.raises(SystemExit) as info:
-            parser.parse_args(bad)
+            parse(*bad)
         assert info.value.code == 2
+
+
+#: Eight controllers in parallel: 3^8 configurations, far beyond a limit of 100 states.
+WIDE = (
+    "controller S(h) { terminates; }\nprocess main() { instantiated_processes { "
+    + " ".join(f'c{i} instof S("h");' for i in range(8))
+    + " } internal_event_actions { "
+    + " , ".join(f"c{i}" for i in range(8))
+    + " } }\n"
+)
+
+
+def test_a_partial_exploration_is_inconclusive_and_says_which_verdicts_are_partial() -> None:
+    model = load(WIDE)
+    report = run_checks(model, max_states=100)
+    assert not report.complete and report.conclusion is Conclusion.INCONCLUSIVE
+    assert not report.failed and all(r.partial for r in report.all_results)
+    summary = render_report(report, model).splitlines()[-1]
+    assert "inconclusive: the state limit stopped the exploration, so these verdicts are partial:" in summary
+    assert "deadlock (main)" in summary and "non-termination (main)" in summary
+    data = report_json(report)
+    assert data["complete"] is False
+    assert all(c["partial"] is True for c in data["checks"])  # type: ignore[union-attr, index]
+    whole = run_checks(model)
+    assert whole.complete and whole.conclusion is Conclusion.CLEAN
+    assert report_json(whole)["complete"] is True
+    assert "inconclusive" not in render_report(whole, model)
+
+
+def test_a_defect_found_before_the_limit_is_real() -> None:
+    # Two controllers on the one arm, beside the eight of WIDE: the conflict shows after a few
+    # steps, long before the state limit stops the exploration.
+    text = WIDE.replace(
+        "controller S(h) { terminates; }",
+        "controller S(h) { terminates; }\ncontroller Arm(h) { terminates; uses arm; }",
+    ).replace("instantiated_processes { ", 'instantiated_processes { a instof Arm("h"); b instof Arm("h"); ')
+    text = text.replace("internal_event_actions { ", "internal_event_actions { a , b , ")
+    model = load(text)
+    report = run_checks(model, max_states=300)
+    assert not report.complete
+    assert report.conclusion is Conclusion.FAILED  # the witness is a run of the spec
+    failing = [r for r in report.all_results if r.failed]
+    assert [r.check for r in failing] == [CheckName.RESOURCE_CONFLICT] and not failing[0].partial
+    assert all(r.partial for r in report.all_results if not r.failed)
+
+
+def test_dca_check_exits_inconclusive_on_a_partial_exploration(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    spec = tmp_path / "wide.dca"
+    spec.write_text(WIDE)
+    assert check_main([str(spec), "--max-states", "100"]) == 6
+    out = capsys.readouterr().out
+    assert "(state limit reached: the LTS is partial)" in out
+    assert "verdicts are partial: deadlock (main)" in out.splitlines()[-1]
+    assert check_main([str(spec), "--max-states", "100", "--json"]) == 6
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["complete"] is False and obj["ok"] is False
+    assert {c["partial"] for c in obj["checks"]} == {True}
+    assert check_main([str(spec), "--json"]) == 0
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["complete"] is True and obj["ok"] is True and {c["partial"] for c in obj["checks"]} == {False}

@@ -12,10 +12,11 @@ the limit, so the joints slow down as they approach it and never cross it at rat
 The matrices are one CasADi ``Function`` of (q, v, qd_pref); the QP is solved by a conic
 plugin. Which plugin: :data:`VALIDATED_SOLVERS` are those whose answers were checked
 (:func:`box_qp_kkt_error` against the optimality conditions, and against least squares
-on unconstrained problems) in ``tests/door/test_qp_solver_validation.py``. On this
-problem class CasADi 3.8.2's ``osqp``, ``qrqp`` and ``proxqp`` at default tolerances
-report success on answers that violate the KKT conditions by O(1); ``daqp`` and
-``qpoases`` are exact to round-off. The default is ``daqp``.
+on unconstrained problems) in ``tests/door/test_qp_solver_validation.py``; the table of
+every plugin is ``python -m benchmarks.bench_qp_solvers``. On this problem class CasADi
+3.8.2's ``osqp``, ``qrqp`` and ``proxqp`` at default tolerances report success on answers
+that violate the KKT conditions by O(1); ``daqp`` and ``qpoases`` are exact to round-off.
+The default is ``daqp``.
 """
 
 from __future__ import annotations

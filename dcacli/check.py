@@ -1,0 +1,182 @@
+"""``dca check SPEC`` / ``dca-check SPEC``: diagnostics like a compiler, then the verifier's checks.
+
+Text: the diagnostics, a summary line, a short description of the model when it has no
+errors, then the verifier's report (:func:`dcaverify.report.render_report`). ``--json``
+prints exactly one JSON object::
+
+    {"version": 1, "spec": PATH, "ok": BOOL, "complete": BOOL,
+     "diagnostics": [{"severity", "code", "message", "file", "line", "column",
+                      "end_line", "end_column", "hint"}],
+     "checks": [{"check", "status", "subject", "message", "trace", "spans", "intended",
+                 "cycle_start", "partial", "root"}],
+     "lts": {"states", "transitions"[, "roots"]}}        # when the spec was explored
+
+``ok`` is true exactly when the exit code is 0; ``complete`` is false when an exploration
+stopped at ``--max-states`` (the verdicts marked ``partial`` could change beyond it).
+
+Exit codes: 0 clean, 1 a check failed, 2 the spec has errors, 6 inconclusive (see
+:class:`dcacli.exitcodes.ExitCode`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any, TextIO
+
+from dcacli.exitcodes import ExitCode
+from dcacli.exports import ExportError, add_export_arguments, write_exports
+from dcacli.guard import Outcome
+from dcacli.options import add_color, add_max_states, check_names, use_color
+from dcacli.registry import Subcommand
+from dcacli.spec import load_spec
+from dcaverify.report import render_report, report_json
+from dcaverify.verdict import CheckName
+from dcaverify.verify import Conclusion, VerifyReport, run_checks
+from semantics.diagnostics import Diagnostic, render
+from semantics.frontend import FrontendResult
+from semantics.model import Kind, Model
+
+__all__ = ["COMMAND", "JSON_VERSION", "Verifier", "model_summary", "run_check", "summary_line"]
+
+JSON_VERSION = 1
+
+#: What runs the verifier on a model without errors: ``(model, args) -> VerifyReport``.
+Verifier = Callable[[Model, argparse.Namespace], VerifyReport]
+
+
+def verify(model: Model, args: argparse.Namespace) -> VerifyReport:
+    """The verifier's checks with the options of ``dca check`` (``--only``, ``--max-states``,
+    ``--progress``)."""
+    only: set[CheckName] | None = None
+    if args.only:
+        only = {c for group in args.only for c in group}
+    return run_checks(model, max_states=args.max_states, progress=args.progress, only=only)
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """The arguments of ``dca check`` / ``dca-check``."""
+    parser.add_argument("spec", help="the .dca file to check")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    add_color(parser, "colour the diagnostics and the report")
+    add_max_states(parser, 1_000_000, "explore at most N states per root; beyond it the verdicts are partial")
+    parser.add_argument(
+        "--only",
+        action="append",
+        type=check_names,
+        default=None,
+        metavar="CHECK",
+        help="run only these checks (repeatable, or comma-separated): "
+        + ", ".join(c.value for c in CheckName),
+    )
+    parser.add_argument("--progress", action="store_true", help="show exploration progress on stderr")
+    add_export_arguments(parser)
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
+def summary_line(diags: Sequence[Diagnostic]) -> str:
+    """``"2 errors, 1 warning"`` (``"no errors, no warnings"`` when there are none)."""
+    errors = sum(1 for d in diags if d.is_error)
+    warnings = len(diags) - errors
+    parts = []
+    if errors:
+        parts.append(_plural(errors, "error"))
+    if warnings:
+        parts.append(_plural(warnings, "warning"))
+    return ", ".join(parts) if parts else "no errors, no warnings"
+
+
+def model_summary(model: Model) -> list[str]:
+    """A few lines describing an elaborated model: roots, instances, hosts."""
+    n_ctrl = sum(1 for i in model.instances.values() if i.kind is Kind.CONTROLLER)
+    n_group = len(model.instances) - n_ctrl
+    hosts = sorted({i.host for i in model.instances.values()})
+    undeclared = sorted(t.name for t in model.controller_types.values() if not t.declared)
+    lines = [
+        f"roots: {', '.join(model.roots)}",
+        f"instances: {len(model.instances)} ({_plural(n_ctrl, 'controller')}, {_plural(n_group, 'group')})",
+        f"controller types: {len(model.controller_types)}"
+        + (f" ({len(undeclared)} undeclared)" if undeclared else ""),
+        f"connection sets: {len(model.connection_sets)}",
+        f"hosts: {', '.join(hosts)}",
+    ]
+    if model.runs_forever:
+        lines.append(f"runs forever (intended): {', '.join(sorted(model.runs_forever))}")
+    return lines
+
+
+_CODES = {
+    Conclusion.CLEAN: ExitCode.OK,
+    Conclusion.FAILED: ExitCode.CHECK_FAILED,
+    Conclusion.INCONCLUSIVE: ExitCode.INCONCLUSIVE,
+}
+assert set(_CODES) == set(Conclusion)
+
+
+def exit_code(result: FrontendResult, report: VerifyReport | None) -> ExitCode:
+    """The exit code of ``dca check`` for what the front end and the verifier found."""
+    if not result.ok:
+        return ExitCode.SPEC_ERRORS
+    return ExitCode.OK if report is None else _CODES[report.conclusion]
+
+
+def run_check(
+    args: argparse.Namespace, outcome: Outcome, out: TextIO | None = None, verifier: Verifier | None = None
+) -> int:
+    """``dca check SPEC``: front end, then checks (``verifier``, default :func:`verify`), then
+    the report; the exit code."""
+    out = out or sys.stdout
+    result = load_spec(args.spec)
+    report: VerifyReport | None = None
+    if result.model is not None:
+        report = (verifier or verify)(result.model, args)
+        try:
+            write_exports(result.model, report, args)
+        except ExportError as e:
+            sys.stderr.write(f"error: {e}\n")
+            return outcome.settle(ExitCode.SPEC_ERRORS)
+    code = outcome.settle(exit_code(result, report))
+    if args.json:
+        obj: dict[str, Any] = {
+            "version": JSON_VERSION,
+            "spec": args.spec,
+            "ok": code is ExitCode.OK,
+            "complete": True,
+            "diagnostics": [d.to_json() for d in result.diagnostics],
+            "checks": [],
+        }
+        if report is not None:
+            obj.update(report_json(report))
+        out.write(json.dumps(obj, indent=2) + "\n")
+        return code
+    color = use_color(out, args.color)
+    for d in result.diagnostics:
+        out.write(render(d, result.source, color=color) + "\n\n")
+    out.write(f"{args.spec}: {summary_line(result.diagnostics)}\n")
+    if result.model is not None:
+        for line in model_summary(result.model):
+            out.write(f"  {line}\n")
+        if report is not None and report.results and any(report.results.values()):
+            out.write(render_report(report, result.model, color=color) + "\n")
+    return code
+
+
+COMMAND = Subcommand(
+    "check",
+    "check a spec: diagnostics, then the verifier's checks",
+    configure,
+    run_check,
+    (
+        ExitCode.OK,
+        ExitCode.CHECK_FAILED,
+        ExitCode.SPEC_ERRORS,
+        ExitCode.INTERNAL,
+        ExitCode.INCONCLUSIVE,
+        ExitCode.INTERRUPTED,
+    ),
+)

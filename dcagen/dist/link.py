@@ -1,0 +1,170 @@
+"""A node's link to the others: its Zenoh session, the run's key prefix, a hybrid logical
+clock, and synchronous queries that keep serving the node's own queries while they wait.
+
+Every part of :class:`~dcagen.dist.zenoh_transport.ZenohTransport` (control, data, trace,
+liveness) talks through one :class:`Link`:
+
+* :meth:`Link.tick` is the hybrid logical clock (Lamport's, in microseconds, kept near real
+  time) that every message carries; it orders the labels of all nodes into one sequence.
+* :meth:`Link.call` sends a query and waits for its end. While it waits it runs the work
+  that Zenoh's threads handed over with :meth:`Link.serve_soon` (requests to this node's
+  own endpoints), so a reaction that crosses nodes several times does not deadlock.
+* :meth:`Link.serve_soon` is how a Zenoh callback hands work to the clock's thread: it runs
+  either inside a waiting :meth:`call` or at the top of the clock's loop, whichever comes
+  first, and always on the thread that runs the clock.
+* :meth:`Link.keep` holds declared Zenoh entities alive until :meth:`Link.close`.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import zenoh
+
+from dcagen.dist.wire import key_chunk, path_of_chunk
+from dcagen.runtime.clock import Clock
+
+
+@dataclass
+class Call:
+    """The answers to one query: replies, error replies, and whether it has ended."""
+
+    replies: list[bytes] = field(default_factory=list)
+    errors: list[str] = field(default_factory=list)
+    done: bool = False
+
+
+class Link:
+    """One node's session and pump (see the module docs). ``system`` makes the key prefix
+    ``dca/<system>``; ``request_timeout`` bounds every :meth:`call`."""
+
+    def __init__(
+        self, session: zenoh.Session, system: str, node: str, clock: Clock, request_timeout: float
+    ) -> None:
+        self.session = session
+        self.system = system
+        self.node = node
+        self.prefix = f"dca/{system}"
+        self.clock = clock
+        self.request_timeout = request_timeout
+        self._lc = 0
+        self._lock = threading.Lock()
+        self._inbox: queue.Queue[tuple[Any, ...]] = queue.Queue()
+        self._calls: dict[int, Call] = {}
+        self._call_ids = 0
+        self._decls: list[Any] = []
+
+    # ------------------------------------------------------------ keys
+    def key(self, section: str, path: str) -> str:
+        """The key of instance ``path`` in ``section`` (``ep``, ``ev``, ``out``, ``alive``)."""
+        return f"{self.prefix}/{section}/{key_chunk(path)}"
+
+    def chunk_in(self, key: object, section: str) -> str:
+        """What follows ``<prefix>/<section>/`` in ``key`` (a Zenoh key expression)."""
+        return str(key)[len(self.prefix) + len(section) + 2 :]
+
+    def path_in(self, key: object, section: str) -> str:
+        """The instance path that ``key`` names in ``section`` (inverse of :meth:`key`)."""
+        return path_of_chunk(self.chunk_in(key, section))
+
+    # ------------------------------------------------------------ declarations
+    def keep(self, decl: Any) -> None:
+        """Hold a declared subscriber, queryable or token until :meth:`close`."""
+        self._decls.append(decl)
+
+    def close(self) -> None:
+        """Undeclare everything kept, newest first (the session itself is the caller's)."""
+        for d in reversed(self._decls):
+            try:
+                d.undeclare()
+            except Exception:  # zenoh raises if the session is already closed
+                pass
+        self._decls.clear()
+
+    # ------------------------------------------------------------ hybrid logical clock
+    def tick(self, seen: int = 0) -> int:
+        # A hybrid logical clock in microseconds: it respects causality (every message
+        # carries it) and otherwise follows real time, so that concurrent labels of
+        # different nodes keep the order in which they happened.
+        with self._lock:
+            self._lc = max(self._lc + 1, int(time.time() * 1e6), seen + 1)
+            return self._lc
+
+    # ------------------------------------------------------------ queries and the pump
+    def call(self, key: str, payload: bytes, *, all_targets: bool = False) -> Call:
+        """Send a query and wait for its end, serving this node's own queries meanwhile."""
+        with self._lock:
+            self._call_ids += 1
+            cid = self._call_ids
+        call = Call()
+        self._calls[cid] = call
+        inbox = self._inbox
+
+        def on_reply(r: zenoh.Reply) -> None:
+            if r.ok is not None:
+                inbox.put(("reply", cid, r.ok.payload.to_bytes()))
+            else:
+                err = r.err
+                inbox.put(("error", cid, err.payload.to_string() if err is not None else "error"))
+
+        def on_done() -> None:
+            inbox.put(("done", cid))
+
+        self.session.get(
+            key,
+            zenoh.handlers.Callback(on_reply, on_done),
+            payload=payload,
+            target=zenoh.QueryTarget.ALL if all_targets else zenoh.QueryTarget.BEST_MATCHING,
+            consolidation=zenoh.ConsolidationMode.NONE,
+            timeout=self.request_timeout,
+        )
+        deadline = time.monotonic() + self.request_timeout + 1.0
+        try:
+            while not call.done:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    call.errors.append(f"no answer within {self.request_timeout:g} s")
+                    break
+                try:
+                    item = inbox.get(timeout=min(left, 0.5))
+                except queue.Empty:
+                    continue
+                self._dispatch(item)
+        finally:
+            del self._calls[cid]
+        return call
+
+    def serve_soon(self, fn: Callable[[], None]) -> None:
+        """Run ``fn`` on the clock's thread: in a waiting :meth:`call`, or from the clock's loop
+        (thread-safe; Zenoh's callbacks hand their work over this way)."""
+        self._inbox.put(("run", fn))
+        self.clock.post(self._drain)
+
+    def _dispatch(self, item: tuple[Any, ...]) -> None:
+        kind = item[0]
+        if kind == "run":
+            item[1]()
+            return
+        call = self._calls.get(item[1])
+        if call is None:
+            return  # the caller gave up on it
+        if kind == "reply":
+            call.replies.append(item[2])
+        elif kind == "error":
+            call.errors.append(str(item[2]))
+        else:
+            call.done = True
+
+    def _drain(self) -> None:
+        """From the clock's loop: run whatever arrived."""
+        while True:
+            try:
+                item = self._inbox.get_nowait()
+            except queue.Empty:
+                return
+            self._dispatch(item)
