@@ -13,17 +13,20 @@ $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Python >= 3.11 is needed"'
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e '.[dev,sim,dist]'
+	$(BIN)/pip install -q -e '.[dev,sim,dist,lsp]'
 	@touch $(STAMP)
 
 deps: $(STAMP) system-deps
 
-# Debian packages: SPIN (cross-check of the verifier), EGL/OSMesa for headless MuJoCo, iproute2.
+# Debian packages: SPIN (cross-check of the verifier), EGL/OSMesa for headless MuJoCo, iproute2,
+# Graphviz (`dot`: the LTS pictures of --svg/--png), Chromium (headless: the `dca studio` browser test).
 .PHONY: system-deps
 system-deps:
 	@missing=""; \
 	command -v spin >/dev/null || missing="$$missing spin"; \
 	command -v ip >/dev/null || missing="$$missing iproute2"; \
+	command -v dot >/dev/null || missing="$$missing graphviz"; \
+	command -v chromium >/dev/null || missing="$$missing chromium"; \
 	ldconfig -p | grep -q libEGL.so.1 || missing="$$missing libegl1 libgl1 libgles2"; \
 	ldconfig -p | grep -q libOSMesa || missing="$$missing libosmesa6"; \
 	if [ -n "$$missing" ]; then \

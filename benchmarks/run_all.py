@@ -22,6 +22,7 @@ BENCHES: list[tuple[str, list[str], list[str]]] = [
     ("benchmarks.bench_qp_solvers", [], ["--problems", "20"]),
     ("benchmarks.bench_door", ["--seeds", "20", "--jobs", "2"], ["--seeds", "2", "--faults", "1"]),
     ("benchmarks.bench_dist", [], ["--n", "100"]),
+    ("benchmarks.bench_config", [], ["--quick"]),
 ]
 
 

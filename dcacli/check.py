@@ -8,8 +8,12 @@ prints exactly one JSON object::
      "diagnostics": [{"severity", "code", "message", "file", "line", "column",
                       "end_line", "end_column", "hint"}],
      "checks": [{"check", "status", "subject", "message", "trace", "spans", "intended",
-                 "cycle_start", "partial", "root"}],
-     "lts": {"states", "transitions"[, "roots"]}}        # when the spec was explored
+                 "cycle_start", "partial", "root"[, "overlaps", "overlaps_total"]}],
+     "lts": {"states", "transitions"[, "roots"]},       # when the spec was explored
+     "engines": {ROOT: {"decided_by": {CHECK: "flat"|"compositional"}, "note"?,
+                        "compositional"?: {"operands", "distinct", "states", "transitions"},
+                        "flat"?: {"states", "transitions"}}},
+     "limits": {ROOT: MESSAGE}}                          # an engine that gave up (memory)
 
 ``ok`` is true exactly when the exit code is 0; ``complete`` is false when an exploration
 stopped at ``--max-states`` (the verdicts marked ``partial`` could change beyond it).
@@ -29,12 +33,29 @@ from typing import Any, TextIO
 from dcacli.exitcodes import ExitCode
 from dcacli.exports import ExportError, add_export_arguments, write_exports
 from dcacli.guard import Outcome
-from dcacli.options import add_color, add_max_states, check_names, use_color
+from dcacli.operand import (
+    BehaviourError,
+    add_behaviour_arguments,
+    behaviours_of,
+    is_term,
+    load_operand,
+    suffix_help,
+)
+from dcacli.options import (
+    add_color,
+    add_engine,
+    add_max_memory,
+    add_max_states,
+    check_names,
+    use_color,
+    version,
+)
 from dcacli.registry import Subcommand
+from dcacli.sarif import sarif_log, write_sarif
 from dcacli.spec import load_spec
 from dcaverify.report import render_report, report_json
 from dcaverify.verdict import CheckName
-from dcaverify.verify import Conclusion, VerifyReport, run_checks
+from dcaverify.verify import Conclusion, Engine, VerifyReport, run_checks
 from semantics.diagnostics import Diagnostic, render
 from semantics.frontend import FrontendResult
 from semantics.model import Kind, Model
@@ -53,15 +74,29 @@ def verify(model: Model, args: argparse.Namespace) -> VerifyReport:
     only: set[CheckName] | None = None
     if args.only:
         only = {c for group in args.only for c in group}
-    return run_checks(model, max_states=args.max_states, progress=args.progress, only=only)
+    return run_checks(
+        model,
+        max_states=args.max_states,
+        progress=args.progress,
+        only=only,
+        engine=Engine(getattr(args, "engine", "flat")),
+        max_memory=getattr(args, "max_memory", None),
+    )
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """The arguments of ``dca check`` / ``dca-check``."""
-    parser.add_argument("spec", help="the .dca file to check")
+    parser.add_argument(
+        "spec",
+        nargs="?",
+        help="the .dca file to check, or an inline term such as 'a , b? ; c!' (see dca show --help)",
+    )
+    parser.add_argument("--term", metavar="TERM", help="check an inline term (the same as giving it as SPEC)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     add_color(parser, "colour the diagnostics and the report")
     add_max_states(parser, 1_000_000, "explore at most N states per root; beyond it the verdicts are partial")
+    add_max_memory(parser)
+    add_engine(parser)
     parser.add_argument(
         "--only",
         action="append",
@@ -72,7 +107,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         + ", ".join(c.value for c in CheckName),
     )
     parser.add_argument("--progress", action="store_true", help="show exploration progress on stderr")
+    parser.add_argument(
+        "--sarif",
+        metavar="FILE",
+        help="also write the diagnostics and findings to FILE as SARIF 2.1.0 (for code scanning)",
+    )
     add_export_arguments(parser)
+    add_behaviour_arguments(parser)
+    parser.epilog = f"{suffix_help()}\n\n{parser.epilog or ''}"
 
 
 def _plural(n: int, word: str) -> str:
@@ -131,7 +173,21 @@ def run_check(
     """``dca check SPEC``: front end, then checks (``verifier``, default :func:`verify`), then
     the report; the exit code."""
     out = out or sys.stdout
-    result = load_spec(args.spec)
+    if getattr(args, "term", None):
+        if args.spec:
+            sys.stderr.write("error: give either a SPEC or --term, not both\n")
+            return outcome.settle(ExitCode.SPEC_ERRORS)
+        args.spec = args.term
+    if not args.spec:
+        # A usage error, as argparse reports a missing argument (SystemExit passes the guard).
+        sys.stderr.write("error: the following arguments are required: spec (a .dca file, or --term TERM)\n")
+        raise SystemExit(int(ExitCode.SPEC_ERRORS))
+    try:
+        behaviours = behaviours_of(args)
+        result = load_operand(args.spec, behaviours) if is_term(args.spec) else load_spec(args.spec)
+    except BehaviourError as e:
+        sys.stderr.write(f"{e}\n")
+        return outcome.settle(ExitCode.SPEC_ERRORS)
     report: VerifyReport | None = None
     if result.model is not None:
         report = (verifier or verify)(result.model, args)
@@ -139,6 +195,12 @@ def run_check(
             write_exports(result.model, report, args)
         except ExportError as e:
             sys.stderr.write(f"error: {e}\n")
+            return outcome.settle(ExitCode.SPEC_ERRORS)
+    if getattr(args, "sarif", None):
+        try:
+            write_sarif(args.sarif, sarif_log(args.spec, result, report, version()))
+        except OSError as e:
+            sys.stderr.write(f"error: cannot write the SARIF file `{args.sarif}`: {e.strerror or e}\n")
             return outcome.settle(ExitCode.SPEC_ERRORS)
     code = outcome.settle(exit_code(result, report))
     if args.json:

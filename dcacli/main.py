@@ -13,10 +13,12 @@ import argparse
 import sys
 from collections.abc import Mapping, Sequence
 
-from dcacli import check, equiv, executer, fmt, gen, run
+from dcacli import check, config, equiv, executer, fmt, gen, keys, prove, run, show, sim
 from dcacli.guard import guarded
+from dcacli.lsp import command as lsp_command
 from dcacli.options import new_parser
 from dcacli.registry import Subcommand
+from dcacli.studio import command as studio_command
 
 __all__ = ["SUBCOMMANDS", "build_dca_parser", "check_main", "dca_main", "gen_main", "main", "script_main"]
 
@@ -29,8 +31,16 @@ SUBCOMMANDS: Mapping[str, Subcommand] = {
         gen.COMMAND,
         run.COMMAND,
         equiv.EQUIV,
+        equiv.REFINES,
         equiv.MINIMISE,
+        show.COMMAND,
+        sim.COMMAND,
+        prove.COMMAND,
+        studio_command.COMMAND,
         executer.COMMAND,
+        keys.COMMAND,
+        config.COMMAND,
+        lsp_command.COMMAND,
     )
 }
 

@@ -20,6 +20,8 @@ from dcaverify.verdict import CheckName
 __all__ = [
     "DISTRIBUTION",
     "add_color",
+    "add_engine",
+    "add_max_memory",
     "add_max_states",
     "check_names",
     "new_parser",
@@ -111,3 +113,45 @@ def use_color(stream: TextIO, choice: str) -> bool:
     if choice == "never" or os.environ.get("NO_COLOR"):
         return False
     return bool(getattr(stream, "isatty", lambda: False)())
+
+
+def mebibytes(text: str) -> int:
+    """``--max-memory``: ``2048`` (MiB), ``512M``, ``2G`` -> bytes; else a usage error."""
+    t = text.strip().upper().removesuffix("IB").removesuffix("B")
+    scale = 1 << 20
+    if t.endswith("G"):
+        t, scale = t[:-1], 1 << 30
+    elif t.endswith("M"):
+        t = t[:-1]
+    try:
+        value = float(t.replace("_", "").replace(",", ""))
+    except ValueError:
+        msg = f"not an amount of memory: {text!r} (write e.g. 2048 or 2G)"
+        raise argparse.ArgumentTypeError(msg) from None
+    if value < 16:
+        raise argparse.ArgumentTypeError(f"the memory limit must be at least 16 MiB, not {text!r}")
+    return int(value * scale)
+
+
+def add_max_memory(parser: argparse.ArgumentParser) -> None:
+    """``--max-memory SIZE``: stop an exploration whose process passes SIZE resident."""
+    parser.add_argument(
+        "--max-memory",
+        type=mebibytes,
+        default=None,
+        metavar="SIZE",
+        help="stop exploring once the process holds SIZE of memory (MiB, or e.g. 2G); "
+        "the verdicts not yet decided are then partial (default: no limit)",
+    )
+
+
+def add_engine(parser: argparse.ArgumentParser) -> None:
+    """``--engine auto|flat|compositional``."""
+    parser.add_argument(
+        "--engine",
+        choices=("auto", "flat", "compositional"),
+        default="auto",
+        help="who decides the checks: the flat LTS, the compositional engine (independent "
+        "operands of `,` without their product; the rest flat), or auto: compositional "
+        "where the product is large (default: auto)",
+    )

@@ -28,11 +28,13 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from dcacli.config import add_run_options
 from dcacli.exitcodes import ExitCode
 from dcacli.gate import add_gate_arguments, admit
 from dcacli.guard import Outcome
 from dcacli.registry import Subcommand
 from dcagen.build import deployment_of
+from dcagen.config.locate import open_for_run
 from dcagen.monitor import LtsMonitor, Violation
 from dcagen.runtime import (
     DeploymentError,
@@ -68,11 +70,18 @@ def configure(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--quiet", action="store_true", help="do not print the trace live")
     add_gate_arguments(p)
+    add_run_options(p)
     p.add_argument(
         "--deploy",
         metavar="FILE",
         default=None,
         help="run distributed over the hosts of this deploy.toml, on Zenoh (see docs/distributed.md)",
+    )
+    p.add_argument(
+        "--insecure",
+        action="store_true",
+        help="with --deploy: accept plaintext tcp/ endpoints: no encryption, no authentication of hosts, "
+        "no access control — anyone who can reach a router can read and forge every message",
     )
 
 
@@ -87,6 +96,7 @@ def _run_deployed(args: argparse.Namespace, outcome: Outcome) -> int:
         until=args.until,
         trace=args.trace,
         quiet=args.quiet,
+        insecure=args.insecure,
     )
     return outcome.settle(ExitCode(code))
 
@@ -122,6 +132,7 @@ def run_run(args: argparse.Namespace, outcome: Outcome) -> int:
     try:
         dep = deployment_of(ok.model, args.root)
         classes = controller_classes(load_module(args.controllers), [c.name for c in dep.controller_types])
+        config = open_for_run(args.config_db, args.config_key)
     except (ValueError, LaunchError) as e:
         err.write(f"{e}\n")
         return outcome.settle(ExitCode.SPEC_ERRORS)
@@ -145,7 +156,7 @@ def run_run(args: argparse.Namespace, outcome: Outcome) -> int:
         if trace_file is not None:
             sinks.append(JsonlWriter(trace_file))
         try:
-            rt = Runtime(dep, classes, clock=clock, sinks=sinks)
+            rt = Runtime(dep, classes, clock=clock, sinks=sinks, config=config)
         except DeploymentError as e:
             err.write(f"{e}\n")
             return outcome.settle(ExitCode.SPEC_ERRORS)

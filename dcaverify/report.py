@@ -14,7 +14,10 @@ position that caused it (``file:line:column``) and the text of that source line:
           …
     1 failed, 4 passed, 2 warnings
 
-A lasso is printed with ``↻`` before the steps that repeat for ever. When an exploration
+A lasso is printed with ``↻`` before the steps that repeat for ever. A witness of more than
+:data:`LONG_WITNESS` steps (a run through many independent operands' first reactions)
+shows its first :data:`HEAD_STEPS` and its last :data:`TAIL_STEPS` steps (and its whole
+cycle), and says how many it leaves out; ``--json`` lists them all. When an exploration
 stopped at the state limit, the summary line says so and names every partial verdict::
 
     0 failed, 0 passed, 2 warnings; inconclusive: the state limit stopped the exploration,
@@ -23,7 +26,8 @@ stopped at the state limit, the summary line says so and names every partial ver
 :func:`report_json` is the ``--json`` object: ``{"complete": BOOL, "checks": [...], "lts":
 {"states": N, "transitions": M}}`` (several roots: the sums, and ``"roots"`` with one entry
 per root); each check is :meth:`~dcaverify.verdict.CheckResult.to_json` (``"partial"``
-included) plus its ``"root"``; ``"complete"`` is false when an exploration stopped at the
+included) plus its ``"root"`` and its witness ``"steps"``, each with its label and place
+(:func:`dcaverify.witness.steps_json`); ``"complete"`` is false when an exploration stopped at the
 state limit.
 """
 
@@ -31,16 +35,22 @@ from __future__ import annotations
 
 from dcaverify.verdict import CheckResult, Status, WitnessStep
 from dcaverify.verify import VerifyReport
+from dcaverify.witness import steps_json
 from semantics.model import Model
 
 __all__ = ["partial_summary", "render_report", "render_result", "report_json"]
+
+#: Witnesses longer than this are shown shortened in the text report.
+LONG_WITNESS = 120
+HEAD_STEPS = 10
+TAIL_STEPS = 60
 
 _TINT = {Status.PASS: "\x1b[32m", Status.FAIL: "\x1b[1;31m", Status.WARN: "\x1b[33m"}
 _RESET = "\x1b[0m"
 _DIM = "\x1b[2m"
 
 
-def _source_line(model: Model, step: WitnessStep) -> tuple[str, str]:
+def _source_line(model: Model, step: WitnessStep, cache: dict[str, list[str]]) -> tuple[str, str]:
     if step.span is None:
         return "", ""
     sp = step.span
@@ -48,7 +58,9 @@ def _source_line(model: Model, step: WitnessStep) -> tuple[str, str]:
     text = model.sources.get(sp.file)
     if text is None:
         return where, ""
-    lines = text.splitlines()
+    lines = cache.get(sp.file)
+    if lines is None:
+        lines = cache[sp.file] = text.splitlines()
     line = lines[sp.line - 1].strip() if 1 <= sp.line <= len(lines) else ""
     if len(line) > 80:
         line = line[:77] + "..."
@@ -65,10 +77,21 @@ def render_result(r: CheckResult, model: Model, number: int | None = None, color
     if r.steps and number is not None:
         kind = "lasso" if r.cycle_start is not None else "trace"
         lines.append(f"    witness {number} ({kind}, {len(r.steps)} steps):")
-        width = max(len(s.label) for s in r.steps)
-        places = [_source_line(model, s) for s in r.steps]
-        wwidth = max((len(p[0]) for p in places), default=0)
-        for k, (step, (where, text)) in enumerate(zip(r.steps, places, strict=True)):
+        n = len(r.steps)
+        skip = range(0)
+        if n > LONG_WITNESS:
+            tail = n - TAIL_STEPS if r.cycle_start is None else min(n - TAIL_STEPS, r.cycle_start)
+            skip = range(HEAD_STEPS, max(HEAD_STEPS, tail))
+        shown = [k for k in range(n) if k not in skip]
+        cache: dict[str, list[str]] = {}
+        places = {k: _source_line(model, r.steps[k], cache) for k in shown}
+        width = max(len(r.steps[k].label) for k in shown)
+        wwidth = max((len(p[0]) for p in places.values()), default=0)
+        for k in shown:
+            if skip and k == skip.stop:
+                gap = f"steps {skip.start + 1:,} to {skip.stop:,} not shown"
+                lines.append(f"      … {gap} (`--json` lists every step) …")
+            step, (where, text) = r.steps[k], places[k]
             if r.cycle_start is not None and k == r.cycle_start:
                 lines.append("       ↻ from here the run repeats for ever:")
             row = f"      {k + 1:>3}. {step.label:<{width}}  {where:<{wwidth}}  {text}".rstrip()
@@ -85,10 +108,25 @@ def render_report(report: VerifyReport, model: Model, color: bool = False) -> st
     for root, results in report.results.items():
         size = report.lts_sizes.get(root, {})
         line = f"{root}: {size.get('states', 0):,} states, {size.get('transitions', 0):,} transitions"
+        info = report.engines.get(root)
+        if info is not None and info.compositional:
+            comp = info.compositional
+            flat = [c for c, e in info.decided_by.items() if e == "flat"]
+            line = (
+                f"{root}: decided compositionally: {comp['operands']:,} independent operands of "
+                f"{'`,`' if comp.get('sides', 1) == 1 else '`#` and `,`'} "
+                f"({comp['distinct']:,} distinct, {comp['states']:,} states explored)"
+            )
+            if flat:
+                line += f"; flat engine for {', '.join(flat)}"
+                if info.flat:
+                    line += f" ({info.flat['states']:,} states, {info.flat['transitions']:,} transitions)"
         lts = report.ltss.get(root)
         if lts is not None and not lts.complete:
             line += " (state limit reached: the LTS is partial)"
         out.append(line)
+        if root in report.limits:
+            out.append(f"  ! {report.limits[root]}")
         for r in results:
             n = None
             if r.steps:
@@ -114,6 +152,9 @@ def render_report(report: VerifyReport, model: Model, color: bool = False) -> st
 def partial_summary(report: VerifyReport) -> str:
     """What the summary line adds when an exploration stopped at the state limit."""
     partial = report.partial
+    if report.limits and any(r in report.limits for r, _ in partial):
+        names = ", ".join(f"{r.check.value} ({root})" for root, r in partial)
+        return f"inconclusive: an engine gave up (see above), so these verdicts are partial: {names}"
     if not partial:
         return "inconclusive: the state limit stopped the exploration (raise --max-states)"
     names = ", ".join(f"{r.check.value} ({root})" for root, r in partial)
@@ -125,10 +166,15 @@ def report_json(report: VerifyReport) -> dict[str, object]:
     checks: list[dict[str, object]] = []
     for root, results in report.results.items():
         for r in results:
-            checks.append({**r.to_json(), "root": root})
+            checks.append({**r.to_json(), "root": root, "steps": steps_json(r.steps)})
     states = sum(s.get("states", 0) for s in report.lts_sizes.values())
     transitions = sum(s.get("transitions", 0) for s in report.lts_sizes.values())
     lts: dict[str, object] = {"states": states, "transitions": transitions}
     if len(report.lts_sizes) > 1:
         lts["roots"] = {root: dict(size) for root, size in report.lts_sizes.items()}
-    return {"complete": report.complete, "checks": checks, "lts": lts}
+    out: dict[str, object] = {"complete": report.complete, "checks": checks, "lts": lts}
+    if report.engines:
+        out["engines"] = {root: info.to_json() for root, info in report.engines.items()}
+    if report.limits:
+        out["limits"] = dict(report.limits)
+    return out

@@ -91,7 +91,9 @@ class CheckResult:
     ``cycle_start`` is set for a lasso; ``intended`` marks a finding the author declared intended
     (``properties { runs forever; }``), reported as ``warn``; ``partial`` marks a verdict drawn
     from an exploration stopped by the state limit, which may change on the whole LTS (a ``fail``
-    with a witness stays real: the witness is a run of the spec)."""
+    with a witness stays real: the witness is a run of the spec). An aggregated finding (one
+    resource conflict for many pairs) lists at most a thousand pairs in ``overlaps`` and counts
+    them all in ``overlaps_total``."""
 
     check: CheckName
     status: Status
@@ -103,6 +105,8 @@ class CheckResult:
     intended: bool = False
     cycle_start: int | None = None
     partial: bool = False
+    overlaps: tuple[tuple[str, str], ...] = ()
+    overlaps_total: int = 0
 
     @property
     def failed(self) -> bool:
@@ -110,8 +114,8 @@ class CheckResult:
 
     def to_json(self) -> dict[str, object]:
         """``{"check", "status", "subject", "message", "trace", "spans", "intended", "cycle_start",
-        "partial"}``."""
-        return {
+        "partial"}``, and ``"overlaps"``, ``"overlaps_total"`` for an aggregated finding."""
+        out: dict[str, object] = {
             "check": self.check.value,
             "status": self.status.value,
             "subject": self.subject,
@@ -122,3 +126,7 @@ class CheckResult:
             "cycle_start": self.cycle_start,
             "partial": self.partial,
         }
+        if self.overlaps_total:
+            out["overlaps"] = [list(p) for p in self.overlaps]
+            out["overlaps_total"] = self.overlaps_total
+        return out

@@ -11,11 +11,23 @@ size of each LTS and the LTSs themselves). :attr:`VerifyReport.conclusion` is wh
 means: a defect shown by a witness, nothing found on the whole LTS, or inconclusive (an
 exploration stopped at the state limit and no defect was found; every verdict that the
 unexplored part could change is marked ``partial``).
+
+**Engines.** ``engine`` chooses who decides (:class:`Engine`): the flat engine explores the
+whole LTS; the compositional one (:mod:`dcaverify.compose`) decides the checks of a root
+whose term is a ``,`` of independent operands (or a ``#`` whose sides are ``,`` chains of
+them) from each operand's LTS and leaves every
+check it cannot decide exactly to the flat engine; ``auto`` uses it only where the product
+of the operands' LTSs is larger than :data:`AUTO_PRODUCT` (below that the flat engine is
+fast and its witnesses are the reference). :attr:`VerifyReport.engines` says, per root, who
+decided each check and how much each explored. ``max_memory`` (bytes) stops a flat
+exploration that passes it (:mod:`dcaverify.limits`); the checks it would have decided are
+then reported as partial, and :attr:`VerifyReport.limits` says which engine gave up where.
 """
 
 from __future__ import annotations
 
 import enum
+import time
 from collections.abc import Callable, Mapping
 from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field, replace
@@ -27,13 +39,61 @@ from dcaverify.checks.nontermination import check_nontermination
 from dcaverify.checks.preemption import check_preemption
 from dcaverify.checks.properties import check_properties
 from dcaverify.checks.resource_conflict import check_resource_conflict
+from dcaverify.compose.engine import Composed, compose_root
+from dcaverify.compose.structure import Decomposition, decompose
+from dcaverify.limits import MemoryLimit, memory_guard
 from dcaverify.verdict import CheckName, CheckResult, Status
 from semantics.explore import explore
 from semantics.gcpause import gc_paused
 from semantics.lts import Lts
 from semantics.model import Model
 
-__all__ = ["CHECKS", "Conclusion", "VerifyReport", "check_lts", "run_checks"]
+__all__ = [
+    "AUTO_PRODUCT",
+    "CHECKS",
+    "Conclusion",
+    "Engine",
+    "EngineInfo",
+    "VerifyReport",
+    "check_lts",
+    "run_checks",
+]
+
+#: ``--engine auto`` decomposes a root when the product of its operands' LTS sizes passes this.
+AUTO_PRODUCT = 200_000
+
+
+class Engine(enum.Enum):
+    """Who decides the checks (``dca-check --engine``)."""
+
+    AUTO = "auto"
+    """Compositional where the operands' product is large, flat elsewhere."""
+    FLAT = "flat"
+    """Explore the whole LTS (the reference)."""
+    COMPOSITIONAL = "compositional"
+    """Decompose wherever the term allows, flat for the rest."""
+
+
+@dataclass(frozen=True)
+class EngineInfo:
+    """For one root: the engine that decided each check (``"flat"``/``"compositional"``), why
+    the root was not decomposed (if it was not), and the states each engine explored."""
+
+    decided_by: Mapping[str, str]
+    note: str = ""
+    compositional: Mapping[str, int] = field(default_factory=dict)
+    flat: Mapping[str, int] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, object]:
+        out: dict[str, object] = {"decided_by": dict(self.decided_by)}
+        if self.note:
+            out["note"] = self.note
+        if self.compositional:
+            out["compositional"] = dict(self.compositional)
+        if self.flat:
+            out["flat"] = dict(self.flat)
+        return out
+
 
 Check = Callable[[Model, Lts], list[CheckResult]]
 
@@ -69,6 +129,8 @@ class VerifyReport:
     results: Mapping[str, tuple[CheckResult, ...]]
     lts_sizes: Mapping[str, Mapping[str, int]]
     ltss: Mapping[str, Lts] = field(default_factory=dict, compare=False, repr=False)
+    engines: Mapping[str, EngineInfo] = field(default_factory=dict, compare=False)
+    limits: Mapping[str, str] = field(default_factory=dict, compare=False)
 
     @property
     def all_results(self) -> list[CheckResult]:
@@ -80,8 +142,8 @@ class VerifyReport:
 
     @property
     def complete(self) -> bool:
-        """Every root's exploration covered its whole LTS (no state limit reached)."""
-        return all(lts.complete for lts in self.ltss.values())
+        """Every root's exploration covered its whole LTS (no state or memory limit reached)."""
+        return not self.limits and all(lts.complete for lts in self.ltss.values())
 
     @property
     def partial(self) -> list[tuple[str, CheckResult]]:
@@ -126,14 +188,98 @@ def run_checks(
     max_states: int = 1_000_000,
     progress: bool = False,
     only: AbstractSet[CheckName] | None = None,
+    engine: Engine = Engine.FLAT,
+    max_memory: int | None = None,
 ) -> VerifyReport:
-    """Explore every root of ``model`` (at most ``max_states`` states each) and check it."""
+    """Check every root of ``model`` with ``engine`` (at most ``max_states`` states per
+    exploration, ``max_memory`` bytes resident); see the module docstring."""
     results: dict[str, tuple[CheckResult, ...]] = {}
     sizes: dict[str, Mapping[str, int]] = {}
     ltss: dict[str, Lts] = {}
+    engines: dict[str, EngineInfo] = {}
+    limits: dict[str, str] = {}
+    wanted = [c for c in CheckName if only is None or c in only]
     for root in model.roots:
-        lts = explore(model, root, max_states=max_states, progress=progress)
-        ltss[root] = lts
-        sizes[root] = {"states": lts.n_states, "transitions": len(lts.transitions)}
-        results[root] = check_lts(model, lts, only)
-    return VerifyReport(results, sizes, ltss)
+        composed, note = _composed(model, root, only, max_states, engine, max_memory)
+        decided = {c: composed.results.get(c) for c in wanted} if composed is not None else {}
+        rest = frozenset(c for c in wanted if decided.get(c) is None)
+        out: list[CheckResult] = []
+        flat_size: dict[str, int] = {}
+        if rest:
+            t0 = time.perf_counter()
+            try:
+                with memory_guard(max_memory):
+                    lts = explore(model, root, max_states=max_states, progress=progress)
+                    flat = check_lts(model, lts, rest)
+            except MemoryLimit as e:
+                limits[root] = (
+                    f"the flat engine gave up exploring `{root}` after {time.perf_counter() - t0:.1f} s: {e}"
+                    f" (checks left undecided: {', '.join(c.value for c in sorted(rest, key=wanted.index))})"
+                )
+                flat = tuple(
+                    _undecided(c, root, str(e)) for c in wanted if c in rest and c is not CheckName.PROPERTY
+                )
+            else:
+                ltss[root] = lts
+                flat_size = {"states": lts.n_states, "transitions": len(lts.transitions)}
+        else:
+            flat = ()
+        by_check: dict[CheckName, list[CheckResult]] = {}
+        for r in flat:
+            by_check.setdefault(r.check, []).append(r)
+        for c in wanted:
+            got = decided.get(c)
+            out.extend(got if got is not None else by_check.get(c, []))
+        results[root] = tuple(out)
+        comp_size = (
+            {}
+            if composed is None
+            else {
+                "operands": composed.operands,
+                "distinct": composed.distinct,
+                "sides": composed.sides,
+                "states": composed.states,
+                "transitions": composed.transitions,
+            }
+        )
+        sizes[root] = (
+            dict(flat_size)
+            if flat_size
+            else {
+                "states": comp_size.get("states", 0),
+                "transitions": comp_size.get("transitions", 0),
+            }
+        )
+        engines[root] = EngineInfo(
+            {c.value: ("flat" if c in rest else "compositional") for c in wanted}, note, comp_size, flat_size
+        )
+    return VerifyReport(results, sizes, ltss, engines, limits)
+
+
+def _undecided(check: CheckName, root: str, why: str) -> CheckResult:
+    return CheckResult(check, Status.WARN, root, f"not decided: {why}", partial=True)
+
+
+def _composed(
+    model: Model,
+    root: str,
+    only: AbstractSet[CheckName] | None,
+    max_states: int,
+    engine: Engine,
+    max_memory: int | None,
+) -> tuple[Composed | None, str]:
+    """The compositional verdicts of ``root`` under ``engine`` (``None``: flat), and why not."""
+    if engine is Engine.FLAT:
+        return None, ""
+    dec = decompose(model, root)
+    if not isinstance(dec, Decomposition):
+        return None, f"not decomposed: {dec.reason}"
+    try:
+        with memory_guard(max_memory):
+            floor = AUTO_PRODUCT if engine is Engine.AUTO else 0
+            got = compose_root(model, dec, None if only is None else frozenset(only), max_states, floor)
+    except MemoryLimit as e:
+        return None, f"the compositional engine gave up: {e}"
+    if not isinstance(got, Composed):
+        return None, f"not decomposed: {got.reason}"
+    return got, ""

@@ -3,7 +3,8 @@
 A :class:`Witness` is what a check or a property finds: a ``path`` of transitions from
 the initial state, then, for an infinite run, a ``cycle`` repeated for ever (a lasso).
 :func:`steps_of` maps transitions to :class:`~dcaverify.verdict.WitnessStep` s, each with
-the source span of the term position that caused it, so a report can print the line.
+the source span of the term position that caused it, so a report can print the line;
+:func:`steps_json` is the same for ``dca-check --json`` (each check's ``"steps"``).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from semantics.lts import Lts
 from semantics.model import Model, Position
 from semantics.span import Span
 
-__all__ = ["Witness", "pos_span", "position", "steps_of"]
+__all__ = ["Witness", "pos_span", "position", "steps_json", "steps_of"]
 
 
 @dataclass(frozen=True)
@@ -56,3 +57,20 @@ def steps_of(model: Model, lts: Lts, path: Sequence[int]) -> tuple[WitnessStep, 
             span = root_span if root_span is not None and root_span != Span.unknown() else None
         out.append(WitnessStep(str(t.label), ti, t.pos, span))
     return tuple(out)
+
+
+def steps_json(steps: Sequence[WitnessStep]) -> list[dict[str, object]]:
+    """The steps of a witness for ``--json``: ``{"label", "file", "line", "column",
+    "end_line", "end_column"}`` each, at the place the text report prints (the positions
+    ``null`` for a step that no term causes and that has no declaration to point at)."""
+    out: list[dict[str, object]] = []
+    for step in steps:
+        sp = step.span
+        place: dict[str, object]
+        if sp is None or not sp.located or sp == Span.unknown():
+            place = dict.fromkeys(("file", "line", "column", "end_line", "end_column"))
+        else:
+            place = {"file": sp.file, "line": sp.line, "column": sp.column,
+                     "end_line": sp.end_line, "end_column": sp.end_column}
+        out.append({"label": step.label, **place})
+    return out

@@ -32,6 +32,7 @@ from models.params import (
     ARM,
     BASE,
     CAMERAS,
+    DISTRACTORS,
     DOOR,
     FT_SENSOR,
     GRIPPER,
@@ -263,6 +264,21 @@ def robot_xml() -> str:
 """
 
 
+def _distractor_materials() -> str:
+    return "\n".join(
+        f'    <material name="distractor_{x.name}" rgba="{_v(x.rgba)}" emission="{_f(x.emission)}"/>'
+        for x in DISTRACTORS
+    )
+
+
+def _distractor_geoms() -> str:
+    return "\n".join(
+        f'      <geom name="distractor_{x.name}" type="{x.kind}" material="distractor_{x.name}" '
+        f'contype="0" conaffinity="0" pos="{_v(x.pos)}" size="{_v(x.size)}" mass="0"/>'
+        for x in DISTRACTORS
+    )
+
+
 def door_xml(d: DoorParams = DOOR) -> str:
     """The door document for door parameters ``d`` (see :class:`models.params.DoorParams`)."""
     w2 = d.opening_width / 2.0
@@ -326,6 +342,7 @@ def door_xml(d: DoorParams = DOOR) -> str:
     <material name="leaf" rgba="{_v(d.leaf_rgba)}"/>
     <material name="wall" rgba="{_v(d.wall_rgba)}"/>
     <material name="trim" rgba="{_v(d.frame_rgba)}"/>
+{_distractor_materials()}
   </asset>
   <worldbody>
     <body name="frame" childclass="door_env">
@@ -334,6 +351,7 @@ def door_xml(d: DoorParams = DOOR) -> str:
       <geom name="wall_header" type="box" material="wall" pos="{_f(wt / 2)} 0 {_f(d.opening_height + header_h / 2)}" size="{_v((wt / 2, w2, header_h / 2))}"/>
       <geom name="trim_hinge" type="box" material="trim" contype="0" conaffinity="0" pos="-0.005 {_f(-w2 - 0.03)} {_f(d.opening_height / 2)}" size="0.005 0.03 {_f(d.opening_height / 2)}"/>
       <geom name="trim_latch" type="box" material="trim" contype="0" conaffinity="0" pos="-0.005 {_f(w2 + 0.03)} {_f(d.opening_height / 2)}" size="0.005 0.03 {_f(d.opening_height / 2)}"/>
+{_distractor_geoms()}
       <body name="strike" pos="0 {_f(w2)} {_f(h)}" childclass="door_latch">
         <geom name="strike_lip" type="box" pos="{_f((lip_x0 + lip_x1) / 2)} {_f(d.strike_depth / 2)} 0" size="{_v(((lip_x1 - lip_x0) / 2, d.strike_depth / 2, d.strike_half_height))}" rgba="0.7 0.7 0.72 1"/>
         <geom name="strike_ramp" type="box" pos="{_v(ramp_pos)}" quat="{_v(ramp_quat)}" size="{_v((ramp_half_len, ramp_half_thick, d.strike_half_height))}" rgba="0.7 0.7 0.72 1"/>

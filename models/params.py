@@ -59,6 +59,7 @@ __all__ = [
     "ARM",
     "BASE",
     "CAMERAS",
+    "DISTRACTORS",
     "DOOR",
     "FT_SENSOR",
     "GRIPPER",
@@ -69,6 +70,7 @@ __all__ = [
     "ArmLink",
     "BaseParams",
     "CameraParams",
+    "Distractor",
     "DoorParams",
     "FTSensorParams",
     "GripperParams",
@@ -379,6 +381,35 @@ CAMERAS: tuple[CameraParams, ...] = (
 )
 #: Nominal door.
 DOOR = DoorParams()
+
+
+@dataclass(frozen=True)
+class Distractor:
+    """A coloured object on the wall or floor that is not the handle (it tests perception).
+
+    ``pos`` is in the door frame (x through the wall, negative: on the robot's side; y
+    along it; z up), ``size`` MuJoCo half sizes of its ``kind`` ("box" or "cylinder").
+    Decorative: no collisions; the laser and the cameras still see it.
+    """
+
+    name: str
+    kind: str
+    pos: tuple[float, float, float]
+    size: tuple[float, ...]
+    rgba: tuple[float, float, float, float]
+    emission: float = 0.0
+
+
+#: The distractors: a safety sign in the handle's own orange (same hue, same emission, a
+#: square instead of a lever) beside the door near handle height, a red fire extinguisher
+#: on the floor against the wall, a saturated blue poster and a yellow caution strip
+#: (vertical) on the hinge side, so the handle is not the only saturated colour in view.
+DISTRACTORS: tuple[Distractor, ...] = (
+    Distractor("sign", "box", (-0.004, 0.80, 1.18), (0.004, 0.06, 0.06), DOOR.handle_rgba, 0.35),
+    Distractor("extinguisher", "cylinder", (-0.10, 0.98, 0.32), (0.075, 0.32), (0.80, 0.06, 0.04, 1.0)),
+    Distractor("poster", "box", (-0.004, -0.95, 1.35), (0.004, 0.20, 0.28), (0.10, 0.30, 0.90, 1.0)),
+    Distractor("caution", "box", (-0.004, -0.62, 1.00), (0.004, 0.025, 0.30), (0.95, 0.80, 0.05, 1.0)),
+)
 
 #: A comfortable arm configuration (elbow up, away from the wrist singularity q5 = 0):
 #: the tool centre point about 0.66 m ahead of the base centre at 1.0 m height, the

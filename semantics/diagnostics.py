@@ -45,6 +45,7 @@ CODES: dict[str, str] = {
     "E0103": "syntax error: unexpected character",
     "E0104": "unterminated string or comment",
     "E0105": "nesting too deep",
+    "E0106": "more syntax errors than are listed (a note after the first 20)",
     # E02xx: names and types
     "E0201": "unknown instance",
     "E0202": "unknown type",
@@ -89,16 +90,18 @@ class Diagnostic:
         return self.severity is Severity.ERROR
 
     def to_json(self) -> dict[str, object]:
-        """The object of ``dca-check --json`` (``diagnostics[]``)."""
+        """The object of ``dca-check --json`` (``diagnostics[]``). The position fields are
+        ``null`` for a diagnostic about a file as a whole (one that cannot be read)."""
+        at = self.span.located
         return {
             "severity": self.severity.value,
             "code": self.code,
             "message": self.message,
             "file": self.span.file,
-            "line": self.span.line,
-            "column": self.span.column,
-            "end_line": self.span.end_line,
-            "end_column": self.span.end_column,
+            "line": self.span.line if at else None,
+            "column": self.span.column if at else None,
+            "end_line": self.span.end_line if at else None,
+            "end_column": self.span.end_column if at else None,
             "hint": self.hint,
         }
 

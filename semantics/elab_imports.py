@@ -38,7 +38,7 @@ def unreadable_file(path: str) -> Diagnostic | None:
         st = os.stat(path)
     except (OSError, ValueError):
         return None
-    here = Span(path, 1, 1, 1, 1)
+    here = Span.whole_file(path)
     if stat.S_ISDIR(st.st_mode):
         return None
     if not stat.S_ISREG(st.st_mode):

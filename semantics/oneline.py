@@ -14,7 +14,11 @@ the associativity (``a, (b, c)`` keeps its parentheses because ``,`` groups to t
 :attr:`Style.SHORT` is the form check messages quote: it also parenthesises a child of
 another operator of the same level (``a : (b :; c)``) and every connective nested in a
 state formula (``(running(a) && running(b)) || running(c)``), and quotes a
-``formula "..."`` property's text as written, without re-escaping.
+``formula "..."`` property's text as written, without re-escaping. :attr:`Style.GROUPED` is
+what ``dca fmt`` writes: a compound operand whose operator differs from its parent's is
+always parenthesised (``a, (b ; (c # d))``), so the grouping of mixed operators is on the
+page and not only in the precedence table; chains of one operator stay unbracketed
+(``a, b, c``). (Terms only: state formulas print as in :attr:`Style.CANONICAL`.)
 
 Printing is iterative (an explicit stack): a 100,000-long chain ``a, a, a, ...`` is fine.
 """
@@ -72,8 +76,9 @@ __all__ = [
 class Style(enum.Enum):
     """How much a term, formula or property printed on one line is parenthesised."""
 
-    CANONICAL = "canonical"  #: the fewest parentheses that keep the tree (``dca fmt``)
+    CANONICAL = "canonical"  #: the fewest parentheses that keep the tree
     SHORT = "short"  #: the form check messages quote: grouping spelled out within a level
+    GROUPED = "grouped"  #: ``dca fmt``: every compound operand of another operator parenthesised
 
 
 #: A parsed or an elaborated term.
@@ -135,6 +140,8 @@ def needs_parens(parent: Op, child: AnyTerm, right: bool, style: Style = Style.C
     """Whether ``child`` (the left or right operand of ``parent``) is parenthesised."""
     if isinstance(child, Ref | Leaf):
         return False
+    if style is Style.GROUPED:
+        return child.op is not parent or right != RIGHT_ASSOC[parent]
     p, c = PRECEDENCE[parent], PRECEDENCE[child.op]
     if c != p:
         return c < p

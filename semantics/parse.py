@@ -8,9 +8,10 @@ Public API::
     parse_file(path)                  -> (Spec | None, diagnostics, text | None)
 
 None of them raises on bad input: every problem becomes a :class:`~semantics.diagnostics.Diagnostic`
-(``E0001``/``E0002`` reading, ``E0101``–``E0105`` syntax). The first syntax error is reported;
-the parser does not try to recover and report more. The result is ``None`` exactly when
-there is an error.
+(``E0001``/``E0002`` reading, ``E0101``–``E0105`` syntax). Every syntax error of the text is
+reported, in order, without cascades (:mod:`semantics.parse_recover` repairs the parse after
+each one): the first :data:`MAX_SYNTAX_ERRORS`, then one note ``E0106`` "and N more". The
+result is ``None`` exactly when there is an error.
 
 How it works. The grammar is ``semantics/grammar.lark``; the parser is in four modules of
 one job each. :mod:`semantics.parse_lexer`: a contextual lexer of our own (one regular
@@ -19,7 +20,8 @@ LALR(1) table once per process, and a small driver over it runs the rule callbac
 :mod:`semantics.parse_build` while it reduces, so no parse tree is built, and nothing
 recurses on the depth of the input: operator chains of any length (``a, a, a, ...``
 100,000 long) parse into a left-deep tree. When the input has an error, lark's own parser
-loop re-parses it and :mod:`semantics.parse_errors` describes the error from its state.
+loop re-parses it and :mod:`semantics.parse_errors` describes the error from its state;
+then :mod:`semantics.parse_recover` parses it once more, repairing, to find the others.
 (The driver exists for speed: lark's loop is about 1.5x slower on large specs; a test
 checks both build the same trees.) Reading files is :mod:`semantics.source`. The cyclic
 garbage collector is paused while a parse runs.
@@ -63,17 +65,21 @@ from typing import Any
 from lark import Lark
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput
 
-from semantics.diagnostics import Diagnostic, error
+from semantics.diagnostics import Diagnostic, Severity, error
 from semantics.gcpause import gc_paused
 from semantics.parse_errors import syntax_error, too_deep
 from semantics.parse_lalr import Fail, fast_driver, lark_parser
 from semantics.parse_lalr import grammar_text as grammar_text  # public: grammar fuzzing, docs
 from semantics.parse_lexer import MAX_NESTING, STATE, TooDeep
+from semantics.parse_recover import recover
 from semantics.source import read_source
 from semantics.span import Span
 from semantics.syntax import Spec, Term
 
-__all__ = ["MAX_NESTING", "parse", "parse_file", "parse_term", "read_source"]
+__all__ = ["MAX_NESTING", "MAX_SYNTAX_ERRORS", "parse", "parse_file", "parse_term", "read_source"]
+
+#: Syntax errors listed for one text; the rest are counted in one note.
+MAX_SYNTAX_ERRORS = 20
 
 
 def _run(text: str, file: str, start: str) -> tuple[Any, list[Diagnostic]]:
@@ -95,12 +101,29 @@ def _run_paused(parser: Lark, text: str, file: str, start: str) -> tuple[Any, li
     except TooDeep as e:
         return None, [too_deep(e.token, file)]
     except UnexpectedInput as e:
-        return None, [syntax_error(e, text, file, start)]
+        return None, _all_errors(syntax_error(e, text, file, start), text, file, start)
     except RecursionError:  # pragma: no cover - nothing here recurses; kept as a last guard
         return None, [error("E0105", "nesting too deep", Span(file, 1, 1, 1, 1))]
     finally:
         STATE.text = ""
         STATE.parens.clear()
+
+
+def _all_errors(first: Diagnostic, text: str, file: str, start: str) -> list[Diagnostic]:
+    """``first`` (lark's report, the words a single error always had) and the errors that
+    recovery finds after it, capped at :data:`MAX_SYNTAX_ERRORS` plus a note."""
+    found, complete = recover(fast_driver(), text, file, start)
+    here = (first.span.line, first.span.column)
+    found = [first, *(d for d in found if (d.span.line, d.span.column) > here)]
+    if len(found) <= MAX_SYNTAX_ERRORS and complete:
+        return found
+    more = len(found) - MAX_SYNTAX_ERRORS
+    cut = found[min(MAX_SYNTAX_ERRORS, len(found) - 1)]
+    counted = f"{more} more syntax error{'s' if more != 1 else ''}" if complete \
+        else f"at least {max(more, 1)} more syntax errors (the count stopped there)"
+    note = Diagnostic(Severity.NOTE, "E0106", f"and {counted}", cut.span,
+                      "fix the errors above and check again to see the rest")
+    return [*found[:MAX_SYNTAX_ERRORS], note]
 
 
 def _reference_parse(text: str, start: str = "start", file: str = "<string>") -> Any:
@@ -120,7 +143,7 @@ def _reference_parse(text: str, start: str = "start", file: str = "<string>") ->
 def parse(text: str, file: str = "<string>") -> tuple[Spec | None, list[Diagnostic]]:
     """Parse a whole spec. An empty (or all-comment) text is a valid, empty spec.
 
-    Returns ``(spec, [])`` or ``(None, [the first syntax error])``; never raises on bad input.
+    Returns ``(spec, [])`` or ``(None, [every syntax error])``; never raises on bad input.
     """
     result, diags = _run(text, file, "start")
     return result, diags

@@ -1,4 +1,4 @@
-"""Syntax errors explained: the first error of a parse -> one located diagnostic with a hint.
+"""Syntax errors explained: an error of a parse -> one located diagnostic with a hint.
 
 Internal to the parser (:mod:`semantics.parse`). On an error, lark's loop stops with an
 :class:`~lark.exceptions.UnexpectedInput`; :func:`syntax_error` reads what the parser was
@@ -170,7 +170,17 @@ def _word_at(text: str, pos: int) -> str:
 
 
 def syntax_error(e: UnexpectedInput, text: str, file: str, start: str = "start") -> Diagnostic:
-    ctx = Context(value_stack(e))
+    """The diagnostic of lark's exception ``e`` (raised by its loop, with its parser state)."""
+    accepted = _acceptable(e) if isinstance(e, UnexpectedToken) else set()
+    return describe(e, value_stack(e), accepted, text, file, start)
+
+
+def describe(e: UnexpectedInput, stack: list[Any], accepted: set[str], text: str, file: str,
+             start: str = "start") -> Diagnostic:
+    """The diagnostic of the error ``e``, given the parser's value stack at it and the
+    terminals the parser would really accept there (for an unexpected token); the error
+    recovery of :mod:`semantics.parse_recover` calls it with its own parser's state."""
+    ctx = Context(stack)
     if start == "term_only":
         ctx.in_term = True
     where = f" {ctx.where}" if ctx.where else ""
@@ -180,7 +190,7 @@ def syntax_error(e: UnexpectedInput, text: str, file: str, start: str = "start")
         return _end_of_file(set(e.expected), text, file, ctx, where)
     assert isinstance(e, UnexpectedToken)
     tok = e.token
-    expected = _acceptable(e)
+    expected = accepted or (set(e.expected) if e.expected else set())
     if tok.type == "$END":
         return _end_of_file(expected, text, file, ctx, where, tok)
     want, lits = _expected_words(expected, ctx.in_term, ctx.in_state)

@@ -150,6 +150,53 @@ class LalrDriver:
         raise Fail()  # pragma: no cover - the $END loop above returns or fails
 
 
+    def feed(self, state_stack: list[Any], value_stack: list[Any] | None, tok: Any) -> bool:
+        """One token through the table, as :meth:`parse` does (for error recovery, not the
+        fast path): reduce, then shift ``tok`` (``$END``: reduce to the end state). False,
+        with the reductions done so far left on the stacks, when the table has no action.
+        With ``value_stack`` ``None`` no callback runs (a trial on a copy of the states)."""
+        states = self.states
+        typ = tok if isinstance(tok, str) else tok.type
+        ends = self.end_states.values()
+        while True:
+            act = states[state_stack[-1]].get(typ)
+            if act is None:
+                return False
+            shift, arg = act
+            if shift:
+                state_stack.append(arg)
+                if value_stack is not None:
+                    value_stack.append(tok)
+                return True
+            size, origin, mode, fn, helpers = arg
+            if size:
+                del state_stack[-size:]
+            if value_stack is not None:
+                s = value_stack[-size:] if size else []
+                if size:
+                    del value_stack[-size:]
+                value_stack.append(_value(s, mode, fn, helpers))
+            state_stack.append(states[state_stack[-1]][origin][1])
+            if typ == "$END" and state_stack[-1] in ends:
+                return True
+
+
+def _value(s: list[Any], mode: int, fn: Any, helpers: tuple[int, ...]) -> Any:
+    """The value of a rule reduced during error recovery. A repair's invented token can
+    hand a callback what valid input never does; the tree is thrown away after an error,
+    so a callback that fails just leaves its children (the error context reads tokens)."""
+    try:
+        if mode == _PASS:
+            return s[0]
+        if mode == _CALL:
+            return fn(s)
+        if mode == _SPLICE_CALL:
+            return fn(_splice(s, helpers))
+        return _splice(s, helpers)
+    except Exception:
+        return list(s)
+
+
 def _is_terminal(name: str) -> bool:
     """Terminal names are upper case (``__ANON_0`` included); rule names lower case."""
     return name.isupper()

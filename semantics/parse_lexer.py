@@ -119,12 +119,12 @@ class DcaLexer(Lexer):
         terminals the current state accepts."""
         return self.tokens(STATE.text, parser_state.parse_conf.states, parser_state.state_stack)
 
-    def tokens(self, text: str, states: Any, stack: list[Any]) -> Iterator[Tok]:
-        """The tokens of ``text``; ``states[stack[-1]]`` is what the parser accepts next."""
+    def tokens(self, text: str, states: Any, stack: list[Any],
+               pos: int = 0, line: int = 1, line_start: int = 0) -> Iterator[Tok]:
+        """The tokens of ``text`` from offset ``pos`` (on line ``line``, which starts at offset
+        ``line_start``: error recovery restarts there); ``states[stack[-1]]`` is what the
+        parser accepts next."""
         n = len(text)
-        pos = 0
-        line = 1
-        line_start = 0
         depth = 0
         match = self.pattern.match
         keywords = self.keywords

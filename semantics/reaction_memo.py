@@ -12,16 +12,16 @@ reaction once on a *tracing* status vector (:class:`_Tracked`) that records
 * ``W``: the nodes it wrote, with their final statuses;
 
 every configuration that agrees with the traced one on ``R`` (exactly, or on running or
-not, as read) then reacts identically
-(same labels, preemptions and concurrent starts, in the same order), and its result is
-itself with ``W`` overwritten. The cache is per controller event (instance, ``done`` or
-``fail``), keyed on the *union* of the read sets of its reactions so far: agreeing on a
-superset of ``R`` is still agreeing on ``R``, and one table keeps a lookup to one dict
-access (an abort reads a different set for each running set, so the sets themselves
-would be many). When a reaction reads outside the union, the union grows and the table
-is re-keyed from the configurations the outcomes were traced on. A node that some
-reaction reads exactly is keyed exactly; one that reactions only asked about is keyed
-on running or not.
+not, as read) then reacts identically (same labels, preemptions and concurrent starts,
+in the same order), and its result is itself with ``W`` overwritten.
+
+The cache is per controller event (instance, ``done`` or ``fail``), keyed on the
+*union* of the read sets of its reactions so far: agreeing on a superset of ``R`` is
+still agreeing on ``R``, and one table keeps a lookup to one dict access (an abort reads
+a different set for each running set, so the sets themselves would be many). When a
+reaction reads outside the union, the union grows and the table is re-keyed from the
+configurations the outcomes were traced on. A node that some reaction reads exactly is
+keyed exactly; one that reactions only asked about is keyed on running or not.
 
 Configurations are Python ints here: ``int.from_bytes(vector, "little")``, so node ``n``
 is byte ``n``, the statuses on ``R`` are ``config & mask`` (for the nodes only asked
@@ -55,6 +55,8 @@ __all__ = ["EventMemo", "Outcome", "ReactionMemo"]
 
 #: Misses of one event after which it is judged (kept with at least one hit per four misses).
 _TRIAL = 4096
+
+
 @dataclass(eq=False, slots=True)
 class Outcome:
     """One reaction. The next configuration is ``(config & keep) | bits``; ``labels``,

@@ -25,7 +25,7 @@ def read_source(path: str) -> tuple[str | None, list[Diagnostic]]:
     ``E0001``: missing, a directory, or unreadable. ``E0002``: not text (NUL bytes) or not
     valid UTF-8, located at the first bad byte. A leading byte-order mark is dropped.
     """
-    here = Span(path, 1, 1, 1, 1)
+    here = Span.whole_file(path)  # no place in a file that cannot be read
     if os.path.isdir(path):
         return None, [error("E0001", f"`{path}` is a directory, not a DCA file", here,
                             "give the path of a `.dca` file")]

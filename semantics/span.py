@@ -16,7 +16,19 @@ class Span:
     end_column: int
 
     def __str__(self) -> str:
+        if not self.located:
+            return self.file
         return f"{self.file}:{self.line}:{self.column}"
+
+    @property
+    def located(self) -> bool:
+        """Whether the span is a place in the file (not the file as a whole)."""
+        return self.line > 0
+
+    @staticmethod
+    def whole_file(file: str) -> Span:
+        """The file as a whole, with no place in it (a file that cannot be read): line 0."""
+        return Span(file, 0, 0, 0, 0)
 
     @staticmethod
     def unknown(file: str = "<unknown>") -> Span:

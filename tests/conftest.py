@@ -62,6 +62,9 @@ class CollectionGuard(pytest.Item):
     def __init__(self, *, missing: list[Path], **kw: object) -> None:
         super().__init__(**kw)  # type: ignore[arg-type]
         self.missing = missing
+        # Plugins that wrap every test call (pytest-lsp's hook wrapper) read `funcargs`
+        # and skip their `yield` on items without it, which breaks the call.
+        self.funcargs: dict[str, object] = {}
 
     def runtest(self) -> None:
         root = self.config.rootpath

@@ -1,11 +1,19 @@
 """The control plane of a node: requests, group reports and controller events between the
 supervisors and controllers of a distributed run.
 
-Keys (``P`` = the link's prefix; instance paths with ``.`` written as ``/``)::
+Keys (``P`` = the link's prefix; instance paths with ``.`` written as ``/``; ``F`` the
+asking host, ``H`` the host of ``<path>``, see :mod:`dcagen.dist.acl`)::
 
-    P/ep/<path>   queryable: control requests (Init/Start/Stop) and group reports to the
-                  supervisor or controller at <path>; the reply is the answer
-    P/ev/<path>   put: done/fail of a controller, to its supervisor at <path>
+    P/ep/F/H/<path>  queryable: control requests (Init/Start/Stop) and group reports to the
+                     supervisor or controller at <path>; the reply is the answer
+    P/ev/H/<path>    put: done/fail of the controller at <path>, to its supervisor (which
+                     subscribes to each child's key)
+
+What a receiver accepts (the routers' ACL has already bound ``F`` and ``H`` to the sender's
+certificate): a request to ``<path>`` only from its parent's host or the runner's, and only
+about ``<path>``; a group report only from the reporting group's host, to its parent; an
+event on ``P/ev/H/<path>`` only about ``<path>``; a reply only of the type the request
+calls for, about its target. Anything else is refused and logged, never raised.
 
 Requests and group reports are *synchronous* queries (:meth:`Link.call`): the caller waits
 for the reply and meanwhile serves what reaches its own node, so a reaction runs depth first
@@ -39,6 +47,9 @@ log = logging.getLogger("dca.dist")
 #: ``trace(kind, instance, reason=...)``: how the control plane records a label
 TraceFn = Callable[..., None]
 
+#: the reply each request calls for
+_REPLY_TYPES: dict[type, type | tuple[type, ...]] = {Init: Ready, Start: (Started, Ended), Stop: Stopped}
+
 
 class ControlPlane:
     """Control messages of one node (see the module docs). ``parents`` maps each instance
@@ -66,8 +77,14 @@ class ControlPlane:
             raise ValueError(f"address {address!r} is bound twice")
         self._endpoints[address] = endpoint
         s, ln = self.link.session, self.link
-        ln.keep(s.declare_queryable(ln.key("ep", address), self._on_query))
-        ln.keep(s.declare_subscriber(ln.key("ev", address), self._on_event_sample))
+        ln.keep(s.declare_queryable(ln.key("ep", "*", ln.host, path=address), self._on_query))
+        for child in ln.placement.children(address):
+            key = ln.key("ev", ln.host_of(child), path=child)
+            ln.keep(s.declare_subscriber(key, self._event_callback(child)))
+
+    def _ep_key(self, target: str) -> str | None:
+        host = self.link.host_of(target)
+        return self.link.key("ep", self.link.host, host, path=target) if host else None
 
     # ------------------------------------------------------------ sending
     def request(self, target: str, msg: Request) -> Reply:
@@ -76,15 +93,22 @@ class ControlPlane:
         ep = self._endpoints.get(target)
         if ep is not None:
             return ep.handle(msg)
+        key = self._ep_key(target)
+        if key is None:
+            return self._unreachable(target, msg, "the deployment places it on no host")
         self.messages += 1
-        call = self.link.call(self.link.key("ep", target), encode(msg, self.link.tick(), op="req"))
+        call = self.link.call(key, encode(msg, self.link.tick(), op="req"))
         if call.replies:
             try:
                 reply, lc, _ = decode(call.replies[0])
             except WireError as e:
                 return self._unreachable(target, msg, f"bad reply: {e}")
+            want = _REPLY_TYPES[type(msg)]
+            if not isinstance(reply, Ready | Started | Ended | Stopped) or not isinstance(reply, want):
+                return self._unreachable(target, msg, f"bad reply: {reply!r} to {msg!r}")
+            if reply.source != target:
+                return self._unreachable(target, msg, f"bad reply: {reply!r} is not from {target}")
             self.link.tick(lc)
-            assert isinstance(reply, Ready | Started | Ended | Stopped)
             return reply
         why = "; ".join(call.errors) or "no process answers for it (not started, or dead)"
         return self._unreachable(target, msg, why)
@@ -106,8 +130,12 @@ class ControlPlane:
         if ep is not None:
             ep.on_report(msg)
             return
+        key = self._ep_key(target)
+        if key is None:
+            log.warning("%s: report %r to %s: no host runs it", self.link.node, msg, target)
+            return
         self.messages += 1
-        call = self.link.call(self.link.key("ep", target), encode(msg, self.link.tick(), op="rep"))
+        call = self.link.call(key, encode(msg, self.link.tick(), op="rep"))
         if not call.replies:
             log.warning(
                 "%s: report %r to %s was not acknowledged: %s",
@@ -128,8 +156,12 @@ class ControlPlane:
             # Queued like the embedded transport: after the current reaction.
             self.link.clock.post(lambda: self.deliver_report(target, msg))
             return
+        if self.parents.get(msg.source) != target:
+            log.warning("%s: not sending %r: %s is not its parent", self.link.node, msg, target)
+            return
         self.messages += 1
-        self.link.session.put(self.link.key("ev", target), encode(msg, self.link.tick()))
+        key = self.link.key("ev", self.link.host, path=msg.source)
+        self.link.session.put(key, encode(msg, self.link.tick()))
 
     def deliver_report(self, target: str, msg: Report) -> None:
         ep = self._endpoints.get(target)
@@ -137,17 +169,22 @@ class ControlPlane:
             ep.on_report(msg)
 
     # ------------------------------------------------------------ receiving
-    def _on_event_sample(self, sample: zenoh.Sample) -> None:
-        target = self.link.path_in(sample.key_expr, "ev")
+    def _event_callback(self, child: str) -> Callable[[zenoh.Sample], None]:
+        def cb(sample: zenoh.Sample) -> None:
+            self._on_event_sample(child, sample)
+
+        return cb
+
+    def _on_event_sample(self, child: str, sample: zenoh.Sample) -> None:
+        target = self.parents.get(child, "")
         try:
             msg, lc, _ = decode(sample.payload.to_bytes())
+            if not isinstance(msg, Report):
+                raise WireError(f"{type(msg).__name__} is no report")
+            if msg.source != child:
+                raise WireError(f"a report about {msg.source} on {child}'s key")
         except WireError as e:
-            log.warning("%s: refused an event to %s: %s", self.link.node, target, e)
-            return
-        if not isinstance(msg, Report):
-            log.warning(
-                "%s: refused an event to %s: %s is no report", self.link.node, target, type(msg).__name__
-            )
+            log.warning("%s: refused an event from %s to %s: %s", self.link.node, child, target, e)
             return
         report = msg
 
@@ -163,24 +200,33 @@ class ControlPlane:
 
     def _serve(self, query: zenoh.Query) -> None:
         node = self.link.node
-        target = self.link.path_in(query.key_expr, "ep")
+        target = "?"
         try:
+            (sender, _), target = self.link.split(query.key_expr, "ep", 2)
             payload = query.payload.to_bytes() if query.payload is not None else b""
             msg, lc, obj = decode(payload)
-            self.link.tick(lc)
             ep = self._endpoints.get(target)
             if ep is None:
                 query.reply_err(f"{target} is not bound in node {node}".encode())
                 return
+            pl = self.link.placement
             if obj.get("op") == "rep" and isinstance(msg, Report):
+                if not pl.may_report(sender, msg.source, target):
+                    raise WireError(f"host {sender} may not report {msg.source}'s end to {target}")
+                self.link.tick(lc)
                 ep.on_report(msg)
                 answer: Any = Stopped(target, note="ack")
-            elif isinstance(msg, Init | Start | Stop):
+            elif obj.get("op") == "req" and isinstance(msg, Init | Start | Stop):
+                if msg.target != target:
+                    raise WireError(f"a request for {msg.target} on {target}'s key")
+                if not pl.may_request(sender, target):
+                    raise WireError(f"host {sender} may not send requests to {target}")
+                self.link.tick(lc)
                 answer = ep.handle(msg)
             else:
                 raise WireError(f"{type(msg).__name__} is no request")
             query.reply(query.key_expr, encode(answer, self.link.tick()))
-        except WireError as e:
+        except (WireError, ValueError) as e:
             log.warning("%s: refused a message to %s: %s", node, target, e)
             query.reply_err(str(e).encode())
         except Exception as e:  # the endpoint raised (e.g. ConcurrentUse): the caller gets the reason

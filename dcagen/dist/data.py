@@ -1,10 +1,15 @@
 """The data plane of a node: connection sets and the samples of output ports.
 
-Keys (``P`` = the link's prefix)::
+Keys (``P`` = the link's prefix; ``H`` the host of the port's instance, ``F`` the host of
+the supervisor that switches, see :mod:`dcagen.dist.acl`)::
 
-    P/out/<path>/<Port>  put: a data sample of an output port (push connections);
-                         queryable on the source's node: its latest value (pull connections)
-    P/set/<node>         queryable: connection-set switches, answered by every node
+    P/out/H/<path>/<Port>  put: a data sample of an output port (push connections);
+                           queryable on the source's node: its latest value (pull connections)
+    P/set/F/H/<node>       queryable: connection-set switches, answered by every node
+
+A node takes samples of ``<path>.<Port>`` only from ``P/out/H/...`` with ``H`` the host the
+deployment places ``<path>`` on (the routers let no other host put there), and a set switch
+only from the host of the group that owns the set.
 
 Every node knows every connection set (the runtime declares them all) but delivers only
 to the inputs of its own instances. A switch is a query answered by every node, so a set
@@ -52,9 +57,12 @@ class DataPlane:
         self.data_sent = 0  #: data samples this node put
         self.data_received = 0  #: data samples delivered to this node's inputs
         self.pulls_served = 0  #: pull queries this node answered with a value
-        s, P = link.session, link.prefix
-        link.keep(s.declare_queryable(f"{P}/set/{link.node}", self._on_set_query))
-        link.keep(s.declare_queryable(f"{P}/out/**", self._on_pull_query))
+        s = link.session
+        link.keep(s.declare_queryable(link.key("set", "*", link.host, link.node), self._on_set_query))
+        link.keep(s.declare_queryable(link.key("out", link.host, "**"), self._on_pull_query))
+
+    def _out_key(self, src: str) -> str:
+        return self.link.key("out", self.link.host_of(_owner(src)), path=src)
 
     # ------------------------------------------------------------ connection sets
     def declare_connection_set(self, set_id: str, routes: Sequence[tuple[str, str]]) -> None:
@@ -73,17 +81,26 @@ class DataPlane:
             self._active[set_id] = active
         payload = json.dumps({"set": set_id, "on": active}).encode()
         # Every node answers (this one too), so the set is switched everywhere when this returns.
-        self.link.call(f"{self.link.prefix}/set/*", payload, all_targets=True)
+        self.link.call(self.link.key("set", self.link.host, "**"), payload, all_targets=True)
 
     def _on_set_query(self, query: zenoh.Query) -> None:
         try:
+            (sender,), _ = self.link.split(query.key_expr, "set", 1)
             obj = json.loads(query.payload.to_bytes() if query.payload is not None else b"")
-            set_id, on = str(obj["set"]), bool(obj["on"])
+            if not isinstance(obj, dict) or not isinstance(obj.get("set"), str):
+                raise ValueError("not {set, on}")
+            set_id, on = obj["set"], obj.get("on")
+            if not isinstance(on, bool):
+                raise ValueError(f"on = {on!r} is no boolean")
+            if not self.link.placement.may_switch(sender, set_id):
+                raise ValueError(f"host {sender} may not switch connection set {set_id}")
             with self._lock:
                 if set_id in self._active:
                     self._active[set_id] = on
-            query.reply(query.key_expr, b"ok")
+            # The concrete key: the routers let this host reply only on its own keys.
+            query.reply(self.link.key("set", sender, self.link.host, self.link.node), b"ok")
         except (ValueError, KeyError, TypeError) as e:
+            log.warning("%s: refused a set switch on %s: %s", self.link.node, query.key_expr, e)
             query.reply_err(f"bad set switch: {e}".encode())
         finally:
             query.drop()
@@ -108,7 +125,7 @@ class DataPlane:
         routes = self._routes_from.get(src, ())
         if routes and self._routes_active(routes):
             self.data_sent += 1
-            self.link.session.put(self.link.key("out", src), text.encode())
+            self.link.session.put(self.link.key("out", self.link.host, path=src), text.encode())
 
     def subscribe(self, dst: str, deliver: Callable[[object], None]) -> None:
         if _owner(dst) not in self.local:
@@ -117,7 +134,7 @@ class DataPlane:
         for r in self._routes_to.get(dst, ()):
             if r.src not in self._subscribed_src:
                 self._subscribed_src.add(r.src)
-                sub = self.link.session.declare_subscriber(self.link.key("out", r.src), self._data_cb(r.src))
+                sub = self.link.session.declare_subscriber(self._out_key(r.src), self._data_cb(r.src))
                 self.link.keep(sub)
 
     def _data_cb(self, src: str) -> Callable[[zenoh.Sample], None]:
@@ -144,12 +161,14 @@ class DataPlane:
     # ------------------------------------------------------------ pull
     def _on_pull_query(self, query: zenoh.Query) -> None:
         try:
-            src = self.link.path_in(query.key_expr, "out")
+            _, src = self.link.split(query.key_expr, "out", 1)
             with self._lock:
                 have = self._latest.get(src)
             if have is not None and _owner(src) in self.local:
                 self.pulls_served += 1
-                query.reply(query.key_expr, json.dumps([have[0], have[1], have[2]]).encode())
+                query.reply(self._out_key(src), json.dumps([have[0], have[1], have[2]]).encode())
+        except ValueError as e:
+            log.warning("%s: refused a pull on %s: %s", self.link.node, query.key_expr, e)
         finally:
             query.drop()
 
@@ -162,11 +181,16 @@ class DataPlane:
                 with self._lock:
                     cand = self._latest.get(r.src)
             else:
-                call = self.link.call(self.link.key("out", r.src), b"")
+                call = self.link.call(self._out_key(r.src), b"")
                 cand = None
                 for rep in call.replies:
-                    t, seq, text = json.loads(rep)
-                    cand = (float(t), int(seq), str(text))
+                    try:
+                        t, seq, text = json.loads(rep)
+                        cand = (float(t), int(seq), str(text))
+                        json.loads(cand[2])
+                    except (ValueError, TypeError):
+                        log.warning("%s: undecodable pull reply from %s", self.link.node, r.src)
+                        cand = None
             if cand is not None and (best is None or cand[:2] > best[:2]):
                 best = cand
         if best is None:

@@ -3,58 +3,88 @@
 The executer of a host runs that host's Zenoh router (the endpoints of
 ``[hosts."NAME"]``; its lease is the deployment's ``lease_ms``, so when the host
 freezes or dies the others drop it, and everything on it, within the lease) and
-answers signed requests on ``dca/<system>/exec/<host>``:
+answers signed requests on ``dca/<system>/exec/<host>`` (:mod:`dcagen.dist.auth`:
+Ed25519 by the requester's key, bound to this host and system, fresh, nonces kept in
+its state directory across restarts):
 
-* ``start`` — start one node process (:mod:`dcagen.dist.node`) of a run. The argv is
-  built here from a fixed template; the request only supplies validated names and
-  existing paths, never a command: nothing from a spec reaches a shell.
+* ``start`` — start one node process (:mod:`dcagen.dist.node`) of a run, under a
+  guard (:mod:`dcagen.dist.guard`). The argv is built here from a fixed template; the
+  request supplies names (checked against strict patterns), a spec and a controllers
+  module that this host's configuration allows (:mod:`dcagen.dist.policy`), never a
+  directory, a command or an environment variable.
 * ``stop_run`` — make sure every process of a run is gone (``SIGTERM``, then
   ``SIGKILL`` after the grace period); the reply lists what had to be killed.
 * ``ping`` — liveness and authentication check.
 
-Requests are checked by :class:`dcagen.dist.auth.Verifier` (HMAC-SHA256 with the
-deployment key, timestamp window, nonce replay protection). A refused request gets
-an error reply with the reason, and the reason is logged. Each node's exit is
-logged and put on ``dca/<system>/exec/<host>/exit``.
+Every reply, a refusal too, is signed with this host's executer key and names the
+request it answers; a refusal's reason is logged. Nothing a request holds can raise
+out of the query callback: whatever the checks did not foresee is refused as
+malformed. Each node's exit is logged and put, signed, on
+``dca/<system>/exec/<host>/exit``.
 
-Node processes die with the executer (``PR_SET_PDEATHSIG``), and the executer kills
-what is left of its runs when it stops: no orphans.
+No orphans: each node runs below a guard that gets ``SIGTERM`` when the executer dies
+(``PR_SET_PDEATHSIG``, from one long-lived spawner thread, because the signal follows
+the forking *thread*), stops the node within the grace period and reaps every
+process below it; the executer is a child subreaper too and ends any process that
+comes up to it (its guard was killed), and when it stops it ends its nodes the same
+way (``SIGTERM``, grace, ``SIGKILL``) before the spawner thread ends.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import logging
 import os
 import queue
-import re
 import signal
 import subprocess
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import zenoh
+from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey, Ed25519PublicKey
 
-from dcagen.dist.auth import AuthError, Verifier, sign_request
+from dcagen.dist.auth import (
+    AuthError,
+    KeyFileError,
+    Verifier,
+    deploy_keys,
+    load_private_key,
+    load_public_key,
+    nonce_of,
+    sign_notice,
+    sign_reply,
+)
 from dcagen.dist.deploy import NAME_RE, PATH_RE, DeployConfig, DeployError, load_deploy
-from dcagen.dist.node import is_package, open_checked
+from dcagen.dist.guard import PR_SET_CHILD_SUBREAPER, prctl
+from dcagen.dist.policy import (
+    ExecPolicy,
+    PolicyError,
+    RequestRefused,
+    add_executer_arguments,
+    default_state_dir,
+    load_policy,
+)
+from dcagen.dist.requester import ExecuterClient, ExecuterError, ExecuterLauncher
 from dcagen.dist.run import NodeCommand, NodePlan
 
 log = logging.getLogger("dca.executer")
 
-MODULE_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*$")
+#: the arguments of each operation, exactly (anything else is refused)
+OPS: dict[str, frozenset[str]] = {
+    "ping": frozenset(),
+    "start": frozenset({"run", "node", "root", "instances", "spec", "controllers", "epoch"}),
+    "stop_run": frozenset({"run", "grace"}),
+}
 
-
-class RequestRefused(ValueError):
-    """A request was authentic but asks for something this executer will not do."""
+__all__ = ["Executer", "ExecuterClient", "ExecuterError", "ExecuterLauncher", "RequestRefused", "serve"]
 
 
 @dataclass
@@ -68,23 +98,35 @@ class _Child:
 class Executer:
     """One host's executer (see the module docs)."""
 
-    def __init__(self, cfg: DeployConfig, host: str, *, log_dir: Path | None = None) -> None:
+    def __init__(
+        self, cfg: DeployConfig, host: str, policy: ExecPolicy, *, request_pub: Ed25519PublicKey | None,
+        key: Ed25519PrivateKey, log_dir: Path | None = None,
+    ) -> None:  # fmt: skip
         if host not in cfg.hosts:
             raise DeployError(f'{cfg.path}: no [hosts."{host}"] for this executer')
         self.cfg = cfg
         self.host = host
-        self.verifier = Verifier(cfg.key)
+        self.policy = policy
+        self.key = key
+        self.state_dir = policy.state_dir or default_state_dir(cfg.system, host)
+        self.state_dir.mkdir(parents=True, exist_ok=True)
+        self.state_dir.chmod(0o700)
+        self.work_dir = self.state_dir / "work"  # every node's working directory: empty, ours
+        self.work_dir.mkdir(exist_ok=True)
+        self.verifier = Verifier(request_pub, host, cfg.system, state_dir=self.state_dir)
         self.children: list[_Child] = []
+        self._spawned: set[int] = set()  #: every guard's pid, from the moment it exists
         self.refused: list[str] = []  #: the reason of every refused request, in order
         self._lock = threading.Lock()
         self._stop = threading.Event()
         tmp = Path(os.environ.get("TMPDIR", "/tmp"))
         self.log_dir = log_dir or tmp / f"dca-executer-{host}-{os.getpid()}"
         self.log_dir.mkdir(parents=True, exist_ok=True)
+        prctl(PR_SET_CHILD_SUBREAPER, 1)  # what a killed guard leaves comes up to us (see _reap)
         self._spawn_q: queue.Queue[Any] = queue.Queue()
         self._spawn_thread = threading.Thread(target=self._spawner, daemon=True)
         self._spawn_thread.start()
-        self.session = zenoh.open(cfg.router_config(host))
+        self.session = cfg.open_router(host)
         if host != cfg.runner_host:  # the hub of the star: be connected before saying "ready"
             deadline = time.monotonic() + 10.0
             while not list(self.session.info.routers_zid()) and time.monotonic() < deadline:
@@ -99,66 +141,74 @@ class Executer:
 
     # ------------------------------------------------------------ requests
     def _on_query(self, query: zenoh.Query) -> None:
+        """Answer one request; never raises (a Zenoh callback must not)."""
+        re_nonce = ""
         try:
             data = query.payload.to_bytes() if query.payload is not None else b""
+            re_nonce = nonce_of(data)
             try:
-                op, body = self.verifier.verify(data)
-                answer = self._do(op, body)
+                req = self.verifier.verify(data)
+                answer = self._do(req.op, req.body)
+                reply = sign_reply(self.key, self.host, self.cfg.system, req.nonce, answer=answer)
             except (AuthError, RequestRefused) as e:
-                reason = f"refused: {e}"
-                with self._lock:
-                    self.refused.append(reason)
-                log.warning("executer %s: %s", self.host, reason)
-                query.reply_err(reason.encode())
-                return
-            query.reply(query.key_expr, json.dumps(answer).encode())
+                reply = self._refuse(str(e), re_nonce)
+            except Exception as e:  # a bug here must still be a logged refusal, not a dead callback
+                log.exception("executer %s: request failed", self.host)
+                reply = self._refuse(f"malformed: {type(e).__name__}: {e}", re_nonce)
+            query.reply(query.key_expr, reply)
+        except Exception:
+            log.exception("executer %s: cannot answer a request", self.host)
         finally:
-            query.drop()
+            with contextlib.suppress(Exception):
+                query.drop()
 
-    def _do(self, op: str, body: Any) -> dict[str, Any]:
-        if not isinstance(body, dict):
-            raise RequestRefused("the request body must be an object")
+    def _refuse(self, why: str, re_nonce: str) -> bytes:
+        reason = f"refused: {why}"
+        with self._lock:
+            self.refused.append(reason)
+        log.warning("executer %s: %s", self.host, reason)
+        return sign_reply(self.key, self.host, self.cfg.system, re_nonce, reason=reason)
+
+    def _do(self, op: str, body: dict[str, Any]) -> dict[str, Any]:
+        want = OPS.get(op)
+        if want is None:
+            raise RequestRefused(f"unknown operation {op!r} ({', '.join(OPS)})")
+        if set(body) != want:
+            extra, missing = sorted(set(body) - want), sorted(want - set(body))
+            raise RequestRefused(
+                f"{op}: the arguments must be exactly {', '.join(sorted(want)) or 'none'}"
+                + (f"; unknown: {', '.join(extra)}" if extra else "")
+                + (f"; missing: {', '.join(missing)}" if missing else "")
+            )
         if op == "ping":
             return {"ok": True, "host": self.host}
         if op == "start":
             return self._start(body)
-        if op == "stop_run":
-            return self._stop_run(body)
-        raise RequestRefused(f"unknown operation {op!r} (start, stop_run, ping)")
+        return self._stop_run(body)
 
     def _start(self, b: dict[str, Any]) -> dict[str, Any]:
-        def name(k: str, rx: re.Pattern[str] = NAME_RE) -> str:
-            v = b.get(k)
+        def name(k: str, rx: Any = NAME_RE) -> str:
+            v = b[k]
             if not isinstance(v, str) or not rx.match(v):
                 raise RequestRefused(f"start: {k} = {v!r} is not a valid name")
             return v
 
         run, node, root = name("run"), name("node"), name("root", PATH_RE)
-        inst = b.get("instances")
+        inst = b["instances"]
         ok = isinstance(inst, list) and all(isinstance(p, str) and PATH_RE.match(p) for p in inst)
-        if not ok or not inst:
+        if not ok or not inst or len(inst) > 10_000:
             raise RequestRefused("start: instances must be a non-empty list of instance paths")
-        spec, cwd = b.get("spec"), b.get("cwd")
-        if not isinstance(spec, str) or not (
-            (Path(spec).is_file() and spec.endswith(".dca")) or is_package(spec)
-        ):
-            raise RequestRefused(f"start: spec {spec!r} is neither a .dca file nor a generated package here")
-        if not isinstance(cwd, str) or not Path(cwd).is_dir():
-            raise RequestRefused(f"start: cwd {cwd!r} is no directory on this host")
-        ctl = b.get("controllers")
-        if not isinstance(ctl, str) or not (
-            MODULE_RE.match(ctl) or (ctl.endswith(".py") and Path(cwd, ctl).is_file())
-        ):
-            raise RequestRefused(f"start: controllers {ctl!r} is neither a module name nor a .py file")
-        epoch = b.get("epoch")
-        if not isinstance(epoch, int | float):
-            raise RequestRefused("start: epoch must be a number")
-        deploy = self.cfg.path
-        cmd = NodeCommand(NodePlan(node, self.host, tuple(inst)), run, str(Path(deploy).resolve()),
-                          spec, ctl, root, float(epoch), cwd)  # fmt: skip
+        spec = self.policy.spec(b["spec"])
+        module, module_dir = self.policy.controllers_module(b["controllers"])
+        epoch = b["epoch"]
+        if isinstance(epoch, bool) or not isinstance(epoch, int | float) or not abs(epoch) < 1e11:
+            raise RequestRefused("start: epoch must be a wall-clock time in seconds")
+        deploy = str(Path(self.cfg.path).resolve())
+        cmd = NodeCommand(NodePlan(node, self.host, tuple(inst)), run, deploy, spec, module, str(module_dir),
+                          root, float(epoch), self.cfg.insecure)  # fmt: skip
         log_path = self.log_dir / f"{run}-{node}.log"
         fut: Future[subprocess.Popen[bytes]] = Future()
-        self._spawn_q.put((cmd.argv(os.getpid()), cwd, log_path, fut))
+        self._spawn_q.put((cmd.argv(os.getpid(), self.policy.grace), log_path, fut))
         proc = fut.result(timeout=30)
         with self._lock:
             self.children.append(_Child(run, node, proc, log_path))
@@ -166,36 +216,46 @@ class Executer:
         return {"ok": True, "pid": proc.pid}
 
     def _stop_run(self, b: dict[str, Any]) -> dict[str, Any]:
-        run = b.get("run")
+        run = b["run"]
         if not isinstance(run, str) or not NAME_RE.match(run):
             raise RequestRefused(f"stop_run: run = {run!r} is not a valid name")
-        grace = float(b.get("grace", 2.0))
-        killed = self.end_processes(lambda c: c.run == run, grace=min(max(grace, 0.0), 10.0))
+        grace = self.policy.stop_grace(b["grace"])
+        killed = self.end_processes(lambda c: c.run == run, grace=grace)
         return {"ok": True, "killed": killed}
 
     # ------------------------------------------------------------ processes
     def _spawner(self) -> None:
-        # One long-lived thread forks every node: PR_SET_PDEATHSIG fires when the thread
-        # that forked a child ends, so it must not be one of Zenoh's callback threads.
+        # One long-lived thread forks every guard: PR_SET_PDEATHSIG fires when the thread
+        # that forked a child ends, so it must not be one of Zenoh's callback threads, and
+        # it ends only after every guard it started is gone (close()).
         while True:
             item = self._spawn_q.get()
             if item is None:
                 return
-            argv, cwd, log_path, fut = item
+            argv, log_path, fut = item
             try:
                 with open(log_path, "wb") as fh:
                     proc = subprocess.Popen(
-                        argv, cwd=cwd, stdin=subprocess.DEVNULL, stdout=fh, stderr=fh,
-                        start_new_session=True,
+                        argv, cwd=self.work_dir, env=self.policy.environment(), stdin=subprocess.DEVNULL,
+                        stdout=fh, stderr=fh, start_new_session=True,
                     )  # fmt: skip
+                with self._lock:
+                    self._spawned.add(proc.pid)
                 fut.set_result(proc)
             except OSError as e:
                 fut.set_exception(RequestRefused(f"start: cannot start the node: {e}"))
 
-    def end_processes(self, which: Any, grace: float) -> list[str]:
+    def end_processes(self, which: Callable[[_Child], bool], grace: float) -> list[str]:
+        """Stop the nodes ``which`` selects: ``SIGTERM`` to each guard (its node's ``stop()``
+        hooks run), then ``SIGKILL`` to the process group of what is left after ``grace``
+        (plus the guard's own clean-up time); the nodes that had to be killed."""
         with self._lock:
             mine = [c for c in self.children if which(c)]
-        deadline = time.monotonic() + grace
+        for c in mine:
+            if c.proc.poll() is None:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(c.proc.pid, signal.SIGTERM)
+        deadline = time.monotonic() + grace + 1.0
         for c in mine:
             while c.proc.poll() is None and time.monotonic() < deadline:
                 time.sleep(0.02)
@@ -206,10 +266,23 @@ class Executer:
                 with contextlib.suppress(ProcessLookupError):
                     os.killpg(c.proc.pid, signal.SIGKILL)
                 c.proc.wait()
+        self._end_adopted()
         return killed
+
+    def _end_adopted(self) -> None:
+        """Kill and reap the processes that came up to this subreaper: what a killed guard
+        left behind (a node's guard reaps everything else itself)."""
+        with self._lock:
+            known = set(self._spawned)
+        for pid in _children_of(os.getpid()):
+            if pid not in known:
+                with contextlib.suppress(ProcessLookupError, ChildProcessError):
+                    os.kill(pid, signal.SIGKILL)
+                    os.waitpid(pid, 0)
 
     def _reap(self) -> None:
         reported: set[int] = set()
+        rounds = 0
         while not self._stop.is_set():
             with self._lock:
                 kids = list(self.children)
@@ -220,160 +293,79 @@ class Executer:
                     log.info("executer %s: node %s of run %s exited with %d", self.host, c.node, c.run, code)
                     msg = {"run": c.run, "node": c.node, "code": code, "host": self.host}
                     with contextlib.suppress(Exception):
-                        self.session.put(f"{self.cfg.prefix}/exec/{self.host}/exit", json.dumps(msg).encode())
+                        self.session.put(f"{self.cfg.prefix}/exec/{self.host}/exit",
+                                         sign_notice(self.key, self.host, self.cfg.system, msg))  # fmt: skip
             with self._lock:  # forget the ones that ended and were reported
                 self.children = [c for c in self.children if c.proc.pid not in reported]
+                self._spawned -= reported
                 reported &= {c.proc.pid for c in self.children}
+            rounds += 1
+            if rounds % 10 == 0:  # a scan of /proc: twice a second is soon enough
+                self._end_adopted()
             self._stop.wait(0.05)
 
     def close(self) -> None:
-        """Kill every process still running, then leave the network."""
+        """Stop every node still running (``SIGTERM``, grace, ``SIGKILL``), then leave the network."""
+        with contextlib.suppress(Exception):
+            self._q.undeclare()
         self._stop.set()
-        self._spawn_q.put(None)
-        self.end_processes(lambda c: True, grace=0.5)
+        self.end_processes(lambda c: True, grace=self.policy.grace)
+        self._spawn_q.put(None)  # only now: the guards' death signal follows this thread
+        self._spawn_thread.join(timeout=5)
         with contextlib.suppress(Exception):
             self._token.undeclare()
-            self._q.undeclare()
         self.session.close()
 
 
-# ====================================================================== the client side
-class ExecuterError(RuntimeError):
-    """An executer refused or did not answer a request."""
-
-
-class ExecuterClient:
-    """Signed requests to the executers of a deployment, from a client session on ``host``."""
-
-    def __init__(self, cfg: DeployConfig, host: str | None = None, *, timeout: float = 10.0) -> None:
-        self.cfg = cfg
-        self.timeout = timeout
-        host = host or cfg.runner_host
-        self.session = open_checked(cfg.client_config(host), f"executer client on {host}")
-        self.exits: list[dict[str, Any]] = []
-        self._sub = self.session.declare_subscriber(f"{cfg.prefix}/exec/*/exit", self._on_exit)
-
-    def _on_exit(self, s: zenoh.Sample) -> None:
-        with contextlib.suppress(ValueError):
-            self.exits.append(json.loads(s.payload.to_bytes()))
-
-    def send_raw(self, host: str, payload: bytes, *, timeout: float | None = None) -> dict[str, Any]:
-        """Send ``payload`` as is (tests send forged and replayed ones)."""
-        t = self.timeout if timeout is None else timeout
-        replies = list(self.session.get(f"{self.cfg.prefix}/exec/{host}", payload=payload, timeout=t))
-        if not replies:
-            raise ExecuterError(
-                f"executer {host}: no answer (none is reachable, or it did not reply within {t:g} s; "
-                "is `dca executer` running there?)"
-            )
-        r = replies[0]
-        if r.ok is None:
-            raise ExecuterError(
-                f"executer {host}: {r.err.payload.to_string() if r.err is not None else 'error'}"
-            )
-        out = json.loads(r.ok.payload.to_bytes())
-        assert isinstance(out, dict)
-        return out
-
-    def request(
-        self, host: str, op: str, body: dict[str, Any], *, timeout: float | None = None
-    ) -> dict[str, Any]:
-        return self.send_raw(host, sign_request(self.cfg.key, op, body), timeout=timeout)
-
-    def wait_executers(self, hosts: Sequence[str], timeout: float = 10.0) -> None:
-        deadline = time.monotonic() + timeout
-        missing = list(hosts)
-        while missing and time.monotonic() < deadline:
-            missing = [h for h in missing if not self._has_token(h)]
-            if missing:
-                time.sleep(0.05)
-        if missing:
-            raise ExecuterError(
-                f"no executer answers for host(s) {', '.join(missing)} (start `dca executer` there)"
-            )
-
-    def _has_token(self, host: str) -> bool:
-        return bool(list(self.session.liveliness().get(f"{self.cfg.prefix}/executer/{host}", timeout=1.0)))
-
-    def close(self) -> None:
-        self._sub.undeclare()
-        self.session.close()
-
-
-class ExecuterLauncher:
-    """A :class:`dcagen.dist.run.Launcher` that asks each host's executer to start its nodes."""
-
-    def __init__(self, cfg: DeployConfig) -> None:
-        self.cfg = cfg
-        self.client: ExecuterClient | None = None
-        self.runs: set[str] = set()
-        self.started: list[tuple[str, str, int]] = []  #: (host, node, pid)
-
-    def prepare(self, cfg: DeployConfig) -> None:
-        if self.client is None:
-            self.client = ExecuterClient(cfg)
-        self.client.wait_executers(sorted({h for h in cfg.hosts}))
-
-    def start(self, commands: Sequence[NodeCommand]) -> None:
-        assert self.client is not None
-        for c in commands:
-            body = {
-                "run": c.run_id, "node": c.plan.node, "instances": list(c.plan.instances),
-                "spec": c.spec, "controllers": c.controllers, "root": c.root, "epoch": c.epoch,
-                "cwd": c.cwd,
-            }  # fmt: skip
-            self.runs.add(c.run_id)
-            out = self.client.request(c.plan.host, "start", body)
-            self.started.append((c.plan.host, c.plan.node, int(out.get("pid", 0))))
-
-    def failures(self) -> list[str]:
-        if self.client is None:
-            return []
-        return [f"node {e['node']} on {e['host']} exited with {e['code']}" for e in self.client.exits]
-
-    def finish(self, timeout: float) -> None:
-        if self.client is None:
-            return
-        for host in sorted({h for h, _, _ in self.started}):
-            for run in self.runs:
-                with contextlib.suppress(ExecuterError):
-                    self.client.request(host, "stop_run", {"run": run, "grace": timeout}, timeout=timeout + 2)
-
-    def close(self) -> None:
-        if self.client is not None:
-            self.client.close()
-            self.client = None
+def _children_of(pid: int) -> list[int]:
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as fh:
+                    if int(fh.read().rsplit(")", 1)[1].split()[1]) == pid:
+                        out.append(int(d))
+            except (OSError, IndexError, ValueError):
+                continue
+    return out
 
 
 # ====================================================================== CLI
 def executer_main(argv: Sequence[str] | None = None) -> int:
-    """``dca executer --host NAME --deploy FILE``: serve until SIGTERM/SIGINT. Exit 2: bad input."""
+    """``dca executer --host NAME --deploy FILE ...``: serve until SIGTERM/SIGINT. Exit 2: bad input."""
     p = argparse.ArgumentParser(prog="dca executer", description="the per-host daemon of distributed runs")
-    p.add_argument("--host", required=True, help="this host's name in the deployment file")
-    p.add_argument("--deploy", required=True, help="the deployment file (deploy.toml)")
-    p.add_argument("--log-dir", default=None, help="where node logs go (default: a temp directory)")
-    p.add_argument("-v", "--verbose", action="store_true")
-    args = p.parse_args(argv)
-    return serve(args.deploy, args.host, log_dir=args.log_dir, verbose=args.verbose)
+    add_executer_arguments(p)
+    return serve(p.parse_args(argv))
 
 
-def serve(deploy: str, host: str, *, log_dir: str | None = None, verbose: bool = False) -> int:
-    """Be ``host``'s executer for ``deploy`` until SIGTERM/SIGINT: 0, or 2 for bad input."""
+def serve(args: argparse.Namespace) -> int:
+    """Be ``args.host``'s executer for ``args.deploy`` until SIGTERM/SIGINT: 0, or 2 for bad input."""
     logging.basicConfig(
-        level=logging.INFO if verbose else logging.WARNING, format="%(asctime)s %(name)s: %(message)s"
+        level=logging.INFO if args.verbose else logging.WARNING, format="%(asctime)s %(name)s: %(message)s"
     )
     try:
-        cfg = load_deploy(deploy)
-        if not cfg.key:
-            raise DeployError(f"{deploy}: no key or key_file: an executer needs the deployment key")
-        ex = Executer(cfg, host, log_dir=Path(log_dir) if log_dir else None)
-    except DeployError as e:
-        sys.stderr.write(f"{e}\n")
+        cfg = load_deploy(args.deploy, insecure=args.insecure)
+        if args.host not in cfg.hosts:
+            raise DeployError(f'{args.deploy}: no [hosts."{args.host}"] for this executer')
+        policy = load_policy(
+            args.config, specs=args.allow_specs, controllers=args.allow_controllers, env=args.pass_env,
+            state_dir=args.state_dir, grace=args.grace,
+        )  # fmt: skip
+        keys = deploy_keys(cfg.path)
+        ex = Executer(cfg, args.host, policy, request_pub=load_public_key(keys.request_pub),
+                      key=load_private_key(keys.executer_key(args.host)),
+                      log_dir=Path(args.log_dir) if args.log_dir else None)  # fmt: skip
+    except (DeployError, KeyFileError, PolicyError, OSError) as e:
+        sys.stderr.write(f"dca executer: {e}\n")
         return 2
+    if not policy.specs or not policy.controllers:
+        log.warning(
+            "executer %s: no spec or controllers directory is allowed: it will start nothing", args.host
+        )
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
-    sys.stderr.write(f"executer {host}: ready\n")
+    sys.stderr.write(f"executer {args.host}: ready\n")
     sys.stderr.flush()
     try:
         while not stop.wait(0.2):

@@ -13,6 +13,10 @@ liveness) talks through one :class:`Link`:
   either inside a waiting :meth:`call` or at the top of the clock's loop, whichever comes
   first, and always on the thread that runs the clock.
 * :meth:`Link.keep` holds declared Zenoh entities alive until :meth:`Link.close`.
+
+Keys name the host that owns them (the layout is :mod:`dcagen.dist.acl`'s): :meth:`Link.key`
+builds ``<prefix>/<section>/<host...>/<path>`` and :meth:`Link.split` takes one apart; the
+link's :class:`~dcagen.dist.acl.Placement` says which host each instance lives on.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from typing import Any
 
 import zenoh
 
+from dcagen.dist.acl import Placement
 from dcagen.dist.wire import key_chunk, path_of_chunk
 from dcagen.runtime.clock import Clock
 
@@ -44,11 +49,19 @@ class Link:
     ``dca/<system>``; ``request_timeout`` bounds every :meth:`call`."""
 
     def __init__(
-        self, session: zenoh.Session, system: str, node: str, clock: Clock, request_timeout: float
+        self,
+        session: zenoh.Session,
+        system: str,
+        node: str,
+        clock: Clock,
+        request_timeout: float,
+        placement: Placement,
     ) -> None:
         self.session = session
         self.system = system
         self.node = node
+        self.placement = placement
+        self.host = placement.host
         self.prefix = f"dca/{system}"
         self.clock = clock
         self.request_timeout = request_timeout
@@ -60,17 +73,27 @@ class Link:
         self._decls: list[Any] = []
 
     # ------------------------------------------------------------ keys
-    def key(self, section: str, path: str) -> str:
-        """The key of instance ``path`` in ``section`` (``ep``, ``ev``, ``out``, ``alive``)."""
-        return f"{self.prefix}/{section}/{key_chunk(path)}"
+    def key(self, section: str, *hosts: str, path: str | None = None) -> str:
+        """``<prefix>/<section>/<hosts...>[/<path as chunks>]``."""
+        parts = [self.prefix, section, *hosts]
+        if path is not None:
+            parts.append(key_chunk(path))
+        return "/".join(parts)
 
-    def chunk_in(self, key: object, section: str) -> str:
-        """What follows ``<prefix>/<section>/`` in ``key`` (a Zenoh key expression)."""
-        return str(key)[len(self.prefix) + len(section) + 2 :]
+    def host_of(self, path: str) -> str:
+        return self.placement.host_of(path)
 
-    def path_in(self, key: object, section: str) -> str:
-        """The instance path that ``key`` names in ``section`` (inverse of :meth:`key`)."""
-        return path_of_chunk(self.chunk_in(key, section))
+    def split(self, key: object, section: str, hosts: int) -> tuple[list[str], str]:
+        """``(the host chunks, the instance path)`` of ``key`` in ``section`` (inverse of
+        :meth:`key` with ``hosts`` host chunks); raises ValueError for a key of another shape."""
+        head = f"{self.prefix}/{section}/"
+        text = str(key)
+        if not text.startswith(head):
+            raise ValueError(f"{text} is not under {head}")
+        chunks = text[len(head) :].split("/")
+        if len(chunks) <= hosts:
+            raise ValueError(f"{text} names no instance")
+        return chunks[:hosts], path_of_chunk("/".join(chunks[hosts:]))
 
     # ------------------------------------------------------------ declarations
     def keep(self, decl: Any) -> None:

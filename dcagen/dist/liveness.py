@@ -1,10 +1,15 @@
 """Liveness and shutdown of a node: who is up, who was lost, and when to leave.
 
-Keys (``P`` = the link's prefix)::
+Keys (``P`` = the link's prefix; ``H`` the host of the process, see :mod:`dcagen.dist.acl`)::
 
-    P/alive/<path>        liveliness token of every bound endpoint (the nameserver)
-    P/alive/_node/<node>  liveliness token of the node itself
-    P/ctl/shutdown        put: the run is over, nodes exit
+    P/alive/H/<path>        liveliness token of every bound endpoint (the nameserver)
+    P/alive/H/_node/<node>  liveliness token of the node itself
+    P/ctl/shutdown          put: the run is over, nodes exit (the routers take it only from
+                            the runner host)
+
+A token counts for ``<path>`` only under the host the deployment places ``<path>`` on: the
+routers let no other host declare one there, and a token under another host is ignored (and
+logged), so nobody can keep a dead instance "alive" or fake an instance's presence.
 
 A token disappears when its process dies or its host's lease expires. When the token of a
 child that a local supervisor started disappears, that supervisor receives ``fail(child)``
@@ -52,13 +57,13 @@ class Liveness:
 
     def announce_node(self) -> None:
         """Declare the node's own token (after everything else is declared)."""
-        self.link.keep(
-            self.link.session.liveliness().declare_token(f"{self.link.prefix}/alive/_node/{self.link.node}")
-        )
+        key = self.link.key("alive", self.link.host, "_node", self.link.node)
+        self.link.keep(self.link.session.liveliness().declare_token(key))
 
     def announce(self, path: str) -> None:
         """Declare the token of the endpoint bound as ``path``."""
-        self._tokens[path] = self.link.session.liveliness().declare_token(self.link.key("alive", path))
+        key = self.link.key("alive", self.link.host, path=path)
+        self._tokens[path] = self.link.session.liveliness().declare_token(key)
 
     def close(self) -> None:
         """Withdraw the endpoints' tokens (before the link undeclares the rest)."""
@@ -68,10 +73,17 @@ class Liveness:
 
     # ------------------------------------------------------------ losses
     def _on_liveliness(self, sample: zenoh.Sample) -> None:
-        chunk = self.link.chunk_in(sample.key_expr, "alive")
-        if chunk.startswith("_node/"):
+        try:
+            (host,), path = self.link.split(sample.key_expr, "alive", 1)
+        except ValueError:
+            log.warning("%s: ignored a token of another shape: %s", self.link.node, sample.key_expr)
             return
-        path = self.link.path_in(sample.key_expr, "alive")
+        if path.startswith("_node."):
+            return
+        if self.link.host_of(path) != host:
+            log.warning("%s: ignored a token for %s from host %s (it runs on %s)",
+                        self.link.node, path, host, self.link.host_of(path) or "no host")  # fmt: skip
+            return
         if sample.kind == zenoh.SampleKind.PUT:
             with self._lock:
                 self.alive.add(path)
@@ -90,8 +102,13 @@ class Liveness:
             if mine and self.parents.get(mine) == path and not self.orphaned:
                 why = f"the supervisor {path} of {mine} is gone"
                 # At the end of a run the parent may exit (on shutdown) before the shutdown
-                # reaches this node by another route: give it a moment to arrive.
-                self.link.clock.call_later(ORPHAN_GRACE_S, functools.partial(self._orphan, why))
+                # reaches this node by another route: give it a moment to arrive. A moment of
+                # wall time: the node's clock may be lock-step time, which stands still when
+                # the host that ticks it is the one that was lost.
+                orphan = functools.partial(self._orphan, why)
+                timer = threading.Timer(ORPHAN_GRACE_S, self.link.clock.post, args=(orphan,))
+                timer.daemon = True
+                timer.start()
                 return
 
     def _orphan(self, why: str) -> None:

@@ -3,12 +3,20 @@
 A node loads the spec, builds the run's :class:`~dcagen.runtime.Runtime` with a
 :class:`~dcagen.dist.zenoh_transport.ZenohTransport` that binds only its own
 instances (``--instances``), announces them with liveliness tokens and serves them
-until the runner says the run is over, its parent supervisor disappears, or its
-parent process (the executer) dies. On the way out it stops every controller of its
-own that still runs (their ``stop()`` hooks bring the hardware to a safe state).
+until the runner says the run is over, its parent supervisor disappears, or it gets
+``SIGTERM`` (from its guard, :mod:`dcagen.dist.guard`; also when the guard dies). On the
+way out it stops every controller of its own that still runs (their ``stop()`` hooks
+bring the hardware to a safe state); from ``SIGTERM`` on, the kernel ends it after
+``--stop-grace`` seconds whatever it is doing (``SIGALRM``).
+
+It loads no key: the deployment file gives it the hosts, the system and the lease only.
+The controllers module is imported from ``--module-dir`` (the directory its executer
+allowed), the only directory it adds to ``sys.path``.
 
 Exit codes: 0 shut down by the runner, 2 bad arguments or spec, 3 orphaned (the
-parent supervisor or the executer is gone), 4 the Zenoh router cannot be reached.
+parent supervisor or the executer is gone), 4 the Zenoh router cannot be reached, 5
+lock-step time stopped (``[time] source = "lockstep"``: no master, or a member is stuck;
+see :mod:`dcagen.dist.lockstep`).
 """
 
 from __future__ import annotations
@@ -29,8 +37,9 @@ from pathlib import Path
 import zenoh
 
 from dcagen.dist.deploy import NAME_RE, PATH_RE, DeployConfig, DeployError, load_deploy
+from dcagen.dist.lockstep import LockstepClock, TimeError, make_clock
 from dcagen.dist.zenoh_transport import ZenohTransport
-from dcagen.runtime import Deployment, Runtime, WallClock
+from dcagen.runtime import Deployment, Runtime
 from dcagen.runtime.messages import Stop as StopMsg
 
 log = logging.getLogger("dca.dist.node")
@@ -39,13 +48,15 @@ EXIT_SHUTDOWN = 0
 EXIT_BAD_INPUT = 2
 EXIT_ORPHANED = 3
 EXIT_UNREACHABLE = 4
+EXIT_NO_TIME = 5
 
 
 def die_with_parent(parent_pid: int) -> None:
-    """Make the kernel kill this process when its parent dies (Linux ``PR_SET_PDEATHSIG``)."""
+    """Have the kernel send ``SIGTERM`` when the parent (the guard) dies (Linux
+    ``PR_SET_PDEATHSIG``): the node then stops its controllers and leaves."""
     try:
         libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+        libc.prctl(1, signal.SIGTERM, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
     except (OSError, AttributeError):
         pass  # not Linux: the liveliness watch still ends orphans
     if parent_pid and os.getppid() != parent_pid:
@@ -121,10 +132,22 @@ def build_deployment(spec: str, root: str | None) -> Deployment:
     return deployment_of(res.model, root)
 
 
-def controller_table(module: str, dep: Deployment) -> dict[str, type]:
+def controller_table(module: str, dep: Deployment, module_dir: str | None = None) -> dict[str, type]:
+    """The controller classes of ``module``: imported from ``module_dir`` alone when given
+    (a node), else as :func:`~dcagen.runtime.launch.load_module` finds it (the runner)."""
     from dcagen.runtime.launch import controller_classes, load_module
 
-    return dict(controller_classes(load_module(module), [c.name for c in dep.controller_types]))
+    names = [c.name for c in dep.controller_types]
+    if module_dir is None:
+        return dict(controller_classes(load_module(module), names))
+    import importlib
+
+    sys.path.insert(0, module_dir)
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as e:
+        raise LookupError(f"--controllers {module}: cannot import it from {module_dir} ({e})") from None
+    return dict(controller_classes(mod, names))
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
@@ -134,11 +157,14 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     p.add_argument("--run", required=True, help="run id (a key chunk)")
     p.add_argument("--node", required=True)
     p.add_argument("--spec", required=True)
-    p.add_argument("--controllers", required=True)
+    p.add_argument("--controllers", required=True, help="a module name")
+    p.add_argument("--module-dir", required=True, help="the one directory the module is imported from")
     p.add_argument("--root", default=None)
     p.add_argument("--instances", required=True, help="comma-separated instance paths")
     p.add_argument("--epoch", type=float, default=None)
     p.add_argument("--parent-pid", type=int, default=0)
+    p.add_argument("--insecure", action="store_true", help="the deployment has no TLS (plaintext links)")
+    p.add_argument("--stop-grace", type=float, default=2.0, help="seconds from SIGTERM to the end")
     p.add_argument(
         "--parent-grace", type=float, default=30.0,
         help="exit when a parent supervisor has not appeared after this many seconds",
@@ -157,11 +183,11 @@ def node_main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.write(f"node: refusing malformed names: {bad}\n")
         return EXIT_BAD_INPUT
     try:
-        cfg: DeployConfig = load_deploy(args.deploy)
+        cfg: DeployConfig = load_deploy(args.deploy, insecure=args.insecure)
         if args.host not in cfg.hosts:
             raise DeployError(f"{args.deploy}: no host {args.host!r}")
         dep = build_deployment(args.spec, args.root)
-        classes = controller_table(args.controllers, dep)
+        classes = controller_table(args.controllers, dep, args.module_dir)
     except (DeployError, ValueError, LookupError) as e:
         sys.stderr.write(f"node {args.node}: {e}\n")
         return EXIT_BAD_INPUT
@@ -174,31 +200,50 @@ def node_main(argv: Sequence[str] | None = None) -> int:
     except ConnectionError as e:
         sys.stderr.write(f"{e}\n")
         return EXIT_UNREACHABLE
-    clock = WallClock(keep_alive=True)
+    try:
+        clock = make_clock(cfg.time, session, cfg.system, f"{args.host}/{args.run}/{args.node}")
+    except TimeError as e:
+        sys.stderr.write(f"node {args.node}: {e}\n")
+        session.close()
+        return EXIT_NO_TIME
     transport = ZenohTransport(
         session,
         f"{cfg.system}/{args.run}",
         args.node,
         clock,
         local=instances,
-        parents={i.path: i.parent for i in dep.instances},
+        placement=cfg.placement_of(dep, args.host),
         groups=[i.path for i in dep.groups()],
         epoch=args.epoch,
     )
     rt = Runtime(dep, classes, clock=clock, transport=transport)
-    signal.signal(signal.SIGTERM, lambda *_: clock.halt())
+
+    def on_term(*_: object) -> None:
+        # The stop() hooks get the grace period; then SIGALRM's default action ends the
+        # process in the kernel, even if a hook never returns.
+        if signal.getitimer(signal.ITIMER_REAL)[0] == 0.0:
+            signal.signal(signal.SIGALRM, signal.SIG_DFL)
+            signal.setitimer(signal.ITIMER_REAL, max(args.stop_grace, 0.05))
+        clock.halt()
+
+    signal.signal(signal.SIGTERM, on_term)
     born = time.monotonic()
+    watching = threading.Event()
 
     def watchdog() -> None:
-        transport.check_parents(since=born, grace=args.parent_grace)
-        clock.call_later(0.5, watchdog)
+        # On the wall clock, posted to the node's clock (lock-step time may stand still).
+        while not watching.wait(0.5):
+            clock.post(lambda: transport.check_parents(since=born, grace=args.parent_grace))
 
-    clock.call_later(0.5, watchdog)
+    threading.Thread(target=watchdog, daemon=True, name="parent-watchdog").start()
     code = EXIT_SHUTDOWN
     try:
         clock.run(stop=lambda: transport.shutdown_requested or bool(transport.orphaned))
         if transport.orphaned and not transport.shutdown_requested:
             code = EXIT_ORPHANED
+        if isinstance(clock, LockstepClock) and clock.failure and not transport.shutdown_requested:
+            sys.stderr.write(f"node {args.node}: {clock.failure}\n")
+            code = EXIT_NO_TIME
     finally:
         # Whatever still runs here is stopped before the process goes (post-order is the
         # supervisors' job while they live; this is the last line of defence).
@@ -221,8 +266,11 @@ def node_main(argv: Sequence[str] | None = None) -> int:
         # Leaving the network can block while a link to a partitioned host times out: bound it.
         def leave() -> None:
             transport.close()
+            if isinstance(clock, LockstepClock):
+                clock.close()
             session.close()
 
+        watching.set()
         closer = threading.Thread(target=leave, daemon=True)
         closer.start()
         closer.join(timeout=2.0)

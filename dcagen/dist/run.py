@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import os
 import secrets
+import signal
 import subprocess
 import sys
 import tempfile
@@ -33,9 +34,11 @@ from typing import Protocol, TextIO
 import zenoh
 
 from dcagen.dist.deploy import DeployConfig, DeployError, load_deploy
+from dcagen.dist.lockstep import LockstepClock, TimeError, make_clock
 from dcagen.dist.node import build_deployment, controller_table, open_checked
+from dcagen.dist.policy import INSECURE_HELP
 from dcagen.dist.zenoh_transport import ZenohTransport
-from dcagen.runtime import Deployment, RunResult, RunStatus, Runtime, TraceEvent, WallClock, format_event
+from dcagen.runtime import Deployment, RunResult, RunStatus, Runtime, TraceEvent, format_event
 
 
 @dataclass(frozen=True)
@@ -75,17 +78,16 @@ class NodeCommand:
     run_id: str
     deploy: str
     spec: str
-    controllers: str
+    controllers: str  #: a module name, imported from :attr:`module_dir`
+    module_dir: str
     root: str
     epoch: float
-    cwd: str
+    insecure: bool = False  #: the deployment was loaded with ``--insecure`` (plaintext links)
 
-    def argv(self, parent_pid: int) -> list[str]:
-        """The node's command line. It runs in :attr:`cwd`, the run's directory, where
-        ``--controllers`` is resolved (a ``.py`` file, or a module that
-        :func:`~dcagen.runtime.launch.load_module` imports from there); the toolkit comes
-        from the installed distribution of ``sys.executable``: ``-P`` keeps the working
-        directory out of ``sys.path`` at start-up, and nothing is put on ``PYTHONPATH``."""
+    def node_argv(self) -> list[str]:
+        """The node's own command line. The toolkit comes from the installed distribution
+        of ``sys.executable``; ``-P`` keeps the working directory out of ``sys.path``, and
+        the node puts only :attr:`module_dir` there, to import :attr:`controllers`."""
         return [
             sys.executable,
             "-P",
@@ -97,11 +99,39 @@ class NodeCommand:
             "--node", self.plan.node,
             "--spec", self.spec,
             "--controllers", self.controllers,
+            "--module-dir", self.module_dir,
             "--root", self.root,
             "--instances", ",".join(self.plan.instances),
             "--epoch", repr(self.epoch),
-            "--parent-pid", str(parent_pid),
+            *(["--insecure"] if self.insecure else []),
         ]  # fmt: skip
+
+    def argv(self, parent_pid: int, grace: float = 2.0) -> list[str]:
+        """The command line that starts the node under its guard (:mod:`dcagen.dist.guard`:
+        ``SIGTERM`` when ``parent_pid`` dies, ``SIGKILL`` ``grace`` seconds later, every
+        process the node's controllers started reaped)."""
+        return [sys.executable, "-P", "-m", "dcagen.dist.guard", "--grace", repr(grace),
+                "--parent-pid", str(parent_pid), "--", *self.node_argv()]  # fmt: skip
+
+
+def controllers_module(controllers: str) -> tuple[str, str]:
+    """``(module, directory)`` of what ``--controllers`` names for the runner: a ``.py``
+    file is the module of its stem in its directory; a module name is looked up as the
+    runner imports it (the current directory first)."""
+    import importlib.util
+
+    if controllers.endswith(".py") or os.sep in controllers:
+        p = Path(controllers).resolve()
+        return p.stem, str(p.parent)
+    top = controllers.split(".")[0]
+    if os.getcwd() not in sys.path:
+        sys.path.insert(0, os.getcwd())
+    found = importlib.util.find_spec(top)
+    if found is None or found.origin is None:
+        raise DeployError(f"--controllers {controllers}: no module {top!r} here")
+    origin = Path(found.origin)
+    where = origin.parent.parent if origin.name == "__init__.py" else origin.parent
+    return controllers, str(where)
 
 
 class Launcher(Protocol):
@@ -118,6 +148,20 @@ class Launcher(Protocol):
     def finish(self, timeout: float) -> None: ...
 
 
+#: the grace period of the guards a :class:`LocalLauncher` starts (SIGTERM -> SIGKILL)
+GUARD_GRACE_S = 2.0
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 class LocalLauncher:
     """Every host's router in this process, every node a subprocess of it (loopback tests)."""
 
@@ -129,14 +173,14 @@ class LocalLauncher:
     def prepare(self, cfg: DeployConfig) -> None:
         for host in cfg.hosts:
             if host not in self.routers:
-                self.routers[host] = zenoh.open(cfg.router_config(host))
+                self.routers[host] = cfg.open_router(host)
 
     def start(self, commands: Sequence[NodeCommand]) -> None:
         for c in commands:
             errf = Path(self._tmp.name) / f"{c.plan.node}.err"
             with open(errf, "wb") as err:
                 p = subprocess.Popen(
-                    c.argv(os.getpid()), cwd=c.cwd, stdin=subprocess.DEVNULL,
+                    c.argv(os.getpid(), GUARD_GRACE_S), cwd=self._tmp.name, stdin=subprocess.DEVNULL,
                     stdout=subprocess.DEVNULL, stderr=err, start_new_session=True,
                 )  # fmt: skip
             self.procs[c.plan.node] = (p, errf)
@@ -152,14 +196,29 @@ class LocalLauncher:
         return [p.pid for p, _ in self.procs.values()]
 
     def finish(self, timeout: float) -> None:
+        """Wait up to ``timeout`` for the nodes to end; then ``SIGTERM`` each guard that is
+        left (its node stops its controllers), and ``SIGKILL`` the process group of what is
+        still there after the guard's grace period. Returns once every group is empty."""
         deadline = time.monotonic() + timeout
         for p, _ in self.procs.values():
             with contextlib.suppress(subprocess.TimeoutExpired):
                 p.wait(timeout=max(0.0, deadline - time.monotonic()))
-        for p, _ in self.procs.values():
+        left = [p for p, _ in self.procs.values() if p.poll() is None]
+        for p in left:
+            p.terminate()
+        deadline = time.monotonic() + GUARD_GRACE_S + 1.0
+        for p in left:
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                p.wait(timeout=max(0.0, deadline - time.monotonic()))
+        for p in left:
             if p.poll() is None:
-                p.kill()
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(p.pid, signal.SIGKILL)
                 p.wait()
+        deadline = time.monotonic() + 2.0
+        for p, _ in self.procs.values():  # the group (guard, node, what it started) is gone
+            while time.monotonic() < deadline and _group_alive(p.pid):
+                time.sleep(0.02)
 
     def close(self) -> None:
         for s in self.routers.values():
@@ -195,12 +254,14 @@ def run_distributed(
     startup_timeout: float = 30.0,
     on_started: Callable[[ZenohTransport], None] | None = None,
     trace_grace: float = 0.3,
+    insecure: bool = False,
 ) -> DistResult:
     """Run ``spec`` over the hosts of ``deploy`` (see the module docs).
 
     ``until`` is in seconds from the run signal (phase two). ``on_started(transport)`` is
-    called once the run signal was given (tests inject faults)."""
-    cfg = load_deploy(deploy)
+    called once the run signal was given (tests inject faults). ``insecure`` accepts a
+    deployment without TLS (see :data:`dcagen.dist.deploy.INSECURE_COST`)."""
+    cfg = load_deploy(deploy, insecure=insecure)
     dep = build_deployment(spec, root)
     classes = controller_table(controllers, dep)
     plans = plan_nodes(dep, cfg)
@@ -210,14 +271,18 @@ def run_distributed(
     epoch = time.time()
     launcher.prepare(cfg)
     session = open_checked(cfg.client_config(cfg.runner_host), f"runner on {cfg.runner_host}")
-    clock = WallClock(keep_alive=True)
+    try:
+        clock = make_clock(cfg.time, session, cfg.system, f"{cfg.runner_host}/{run_id}/runner")
+    except TimeError:
+        session.close()
+        raise
     transport = ZenohTransport(
         session,
         f"{cfg.system}/{run_id}",
         "runner",
         clock,
         local={"", dep.root},
-        parents={i.path: i.parent for i in dep.instances},
+        placement=cfg.placement_of(dep, cfg.runner_host),
         groups=[i.path for i in dep.groups()],
         collect=True,
         epoch=epoch,
@@ -225,9 +290,12 @@ def run_distributed(
     notes: list[str] = []
     try:
         rt = Runtime(dep, classes, clock=clock, transport=transport)
-        cwd = os.getcwd()
         dpath, spath = str(Path(deploy).resolve()), str(Path(spec).resolve())
-        commands = [NodeCommand(p, run_id, dpath, spath, controllers, dep.root, epoch, cwd) for p in plans]
+        module, module_dir = controllers_module(controllers)
+        commands = [
+            NodeCommand(p, run_id, dpath, spath, module, module_dir, dep.root, epoch, cfg.insecure)
+            for p in plans
+        ]
         launcher.start(commands)
         want = [p for plan in plans for p in plan.instances]
         missing = transport.wait_alive(want, startup_timeout)
@@ -244,12 +312,18 @@ def run_distributed(
                 hook = on_started
                 clock.post(lambda: hook(transport))
             # ``until`` counts from the run signal, not from the start of the processes.
+            if isinstance(clock, LockstepClock):
+                clock.release()  # simulated time runs from the run signal on
             result = rt.run(until=None if until is None else clock.now() + until)
+            if isinstance(clock, LockstepClock) and clock.failure:
+                result = RunResult(RunStatus.HALTED, reason=clock.failure)
         time.sleep(trace_grace)  # the last trace samples of other nodes are in flight
     finally:
         transport.request_shutdown()
         launcher.finish(timeout=5.0)
         transport.close()
+        if isinstance(clock, LockstepClock):
+            clock.close()
         session.close()
     trace = tuple(transport.merged_trace())
     return DistResult(
@@ -265,17 +339,18 @@ def run_distributed(
 def run_distributed_cli(
     spec: str, deploy: str, controllers: str, *, root: str | None, until: float | None,
     live: Callable[[TraceEvent], None] | None = None,
-    on_started: Callable[[ZenohTransport], None] | None = None,
+    on_started: Callable[[ZenohTransport], None] | None = None, insecure: bool = False,
 ) -> DistResult:  # fmt: skip
     """What ``dca run SPEC --deploy FILE`` calls: the executers of the deployment start the nodes."""
     from dcagen.dist.executer import ExecuterLauncher
 
-    cfg = load_deploy(deploy)
+    cfg = load_deploy(deploy, insecure=insecure)
     launcher = ExecuterLauncher(cfg)
     try:
         res = run_distributed(
-            spec, deploy, controllers, launcher=launcher, root=root, until=until, on_started=on_started
-        )
+            spec, deploy, controllers, launcher=launcher, root=root, until=until, on_started=on_started,
+            insecure=insecure,
+        )  # fmt: skip
     finally:
         launcher.close()
     if live is not None:
@@ -291,6 +366,7 @@ __all__ = [
     "LocalLauncher",
     "NodeCommand",
     "NodePlan",
+    "controllers_module",
     "plan_nodes",
     "run_deployed",
     "run_distributed",
@@ -309,6 +385,7 @@ def run_deployed(
     quiet: bool = False,
     out: TextIO | None = None,
     err: TextIO | None = None,
+    insecure: bool = False,
 ) -> int:
     """``dca run SPEC --deploy FILE``, for the CLI: prints the merged trace (unless
     ``quiet``), writes it as JSON lines to ``trace``, and returns ``dca run``'s exit code:
@@ -319,8 +396,8 @@ def run_deployed(
     out = out if out is not None else sys.stdout
     err = err if err is not None else sys.stderr
     try:
-        res = run_distributed_cli(spec, deploy, controllers, root=root, until=until)
-    except (DeployError, ExecuterError, ConnectionError, LookupError, ValueError) as e:
+        res = run_distributed_cli(spec, deploy, controllers, root=root, until=until, insecure=insecure)
+    except (DeployError, ExecuterError, ConnectionError, LookupError, ValueError, TimeError) as e:
         err.write(f"dca run --deploy {deploy}: {e}\n")
         return 2
     if not quiet:
@@ -351,6 +428,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--until", type=float, default=None)
     p.add_argument("--json", default=None, help="write the result (status, trace, run id) as JSON here")
     p.add_argument("--started-file", default=None, help="touch this file once the run signal is given")
+    p.add_argument("--insecure", action="store_true", help=INSECURE_HELP)
     args = p.parse_args(argv)
     started: Callable[[ZenohTransport], None] | None = None
     if args.started_file:
@@ -359,9 +437,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         def started(_t: ZenohTransport) -> None:
             marker.write_text(repr(time.time()))
 
-    res = run_distributed_cli(
-        args.spec, args.deploy, args.controllers, root=args.root, until=args.until, on_started=started
-    )
+    from dcagen.dist.requester import ExecuterError
+
+    try:
+        res = run_distributed_cli(
+            args.spec, args.deploy, args.controllers, root=args.root, until=args.until, on_started=started,
+            insecure=args.insecure,
+        )  # fmt: skip
+    except (DeployError, ExecuterError, ConnectionError, LookupError, ValueError, TimeError) as e:
+        sys.stderr.write(f"python -m dcagen.dist.run --deploy {args.deploy}: {e}\n")
+        return 2
     for ev in res.trace:
         print(f"{ev.time:10.4f}  {ev.label}" + (f"  reason={ev.reason!r}" if ev.reason else ""))
     if args.json:

@@ -8,13 +8,15 @@ run — only the delivery differs.
 
 The transport is the runtime's interface over five parts, each in its own module:
 
+* :mod:`dcagen.dist.acl` — the key layout (every key names the host that owns it), the
+  routers' access control, and the placement every receiver checks senders against;
 * :mod:`dcagen.dist.link` — the session, the key prefix ``dca/<system>``, the hybrid
   logical clock every message carries, and the query pump (a node waiting for a reply
   serves the queries that reach it, so reactions crossing nodes do not deadlock);
 * :mod:`dcagen.dist.control` — requests, group reports and controller events
-  (``P/ep/<path>``, ``P/ev/<path>``);
-* :mod:`dcagen.dist.data` — connection sets and port samples (``P/out/...``, ``P/set/<node>``);
-* :mod:`dcagen.dist.tracing` — stamped labels and the runner's merged trace (``P/trace/<node>``);
+  (``P/ep/...``, ``P/ev/...``);
+* :mod:`dcagen.dist.data` — connection sets and port samples (``P/out/...``, ``P/set/...``);
+* :mod:`dcagen.dist.tracing` — stamped labels and the runner's merged trace (``P/trace/...``);
 * :mod:`dcagen.dist.liveness` — liveliness tokens, lost children and parents, shutdown
   (``P/alive/...``, ``P/ctl/shutdown``).
 
@@ -30,6 +32,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 
 import zenoh
 
+from dcagen.dist.acl import Placement
 from dcagen.dist.control import ControlPlane
 from dcagen.dist.data import DataPlane
 from dcagen.dist.link import Link
@@ -47,10 +50,12 @@ class ZenohTransport(Transport):
     """The transport of one node (see the module docs).
 
     ``local`` holds the instance paths bound in this node (``""`` is the runtime, the
-    root's parent). ``parents`` maps each instance path to its parent's path (from the
-    deployment): the node uses it to turn a lost child into ``fail(child)`` and a lost
-    parent into :attr:`orphaned`. ``collect`` makes the node keep every node's trace
-    (the runner does). ``epoch`` is the wall-clock time trace times count from.
+    root's parent). ``placement`` (:meth:`DeployConfig.placement_of
+    <dcagen.dist.deploy.DeployConfig.placement_of>`) says which host runs each instance and
+    which is each one's parent: the node uses it to build and check keys, to turn a lost
+    child into ``fail(child)`` and a lost parent into :attr:`orphaned`. ``collect`` makes the
+    node keep every node's trace (the runner does). ``epoch`` is the wall-clock time trace
+    times count from.
     """
 
     def __init__(
@@ -61,7 +66,7 @@ class ZenohTransport(Transport):
         clock: Clock,
         *,
         local: Iterable[str],
-        parents: Mapping[str, str | None] | None = None,
+        placement: Placement,
         groups: Iterable[str] = (),
         sinks: Sequence[TraceSink] = (),
         collect: bool = False,
@@ -73,8 +78,9 @@ class ZenohTransport(Transport):
         self.node = node
         self.clock = clock
         self.local = frozenset(local)
-        up: dict[str, str] = {k: (v if v is not None else "") for k, v in (parents or {}).items()}
-        self.link = Link(session, system, node, clock, request_timeout)
+        self.placement = placement
+        up: Mapping[str, str] = placement.parents
+        self.link = Link(session, system, node, clock, request_timeout, placement)
         self.data = DataPlane(self.link, self.local)
         self.tracing = TracePlane(
             self.link, sinks=sinks, collect=collect, epoch=time.time() if epoch is None else epoch

@@ -4,15 +4,18 @@ It imports nothing from ``semantics`` or ``dcaverify`` (a test walks the imports
 
 * terms: :class:`Leaf`, :class:`Node`, :class:`Op` (static structure), :func:`compile_term`
 * the supervisor tree: :class:`Supervisor`, :class:`Runtime` over a :class:`Deployment`
-* controllers: :class:`Controller` with :class:`Input` / :class:`Output` ports
+* controllers: :class:`Controller` with :class:`Input` / :class:`Output` ports and the
+  :class:`Parameter` s they read from the configuration repository (:mod:`dcagen.config`)
 * time: :class:`SimClock` (deterministic) and :class:`WallClock`
 * transport: :class:`Transport` (interface) and :class:`EmbeddedTransport` (default)
 * trace: :class:`TraceEvent`, :class:`TraceRecorder`, :class:`JsonlWriter`
 """
 
+from dcagen.config import Parameter, Secret
 from dcagen.runtime.clock import Clock, SimClock, TimerHandle, WallClock
 from dcagen.runtime.controller import CalcRecord, Controller, Input, LifeCycle, Output, describe_exception
 from dcagen.runtime.deployment import (
+    ConfigurationError,
     ConnectionSetDecl,
     ControllerTypeDecl,
     Deployment,
@@ -34,6 +37,7 @@ __all__ = [
     "Clock",
     "CompiledTerm",
     "ConcurrentUse",
+    "ConfigurationError",
     "ConnectionSetDecl",
     "Controller",
     "ControllerTypeDecl",
@@ -52,10 +56,12 @@ __all__ = [
     "Op",
     "Outcome",
     "Output",
+    "Parameter",
     "ReactionLivelock",
     "RunResult",
     "RunStatus",
     "Runtime",
+    "Secret",
     "SimClock",
     "Status",
     "Supervisor",

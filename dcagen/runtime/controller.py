@@ -35,6 +35,11 @@ name), or ``EXTRA_INPUTS`` / ``EXTRA_OUTPUTS`` name tuples for names that cannot
 attributes; :meth:`Controller.input` / :meth:`Controller.output` reach any port by
 name. ``Input(pull=True)`` reads the connected output's latest value on demand
 instead of keeping what was pushed.
+
+Parameters: a ``PARAMETERS`` tuple of :class:`~dcagen.config.Parameter` (key, type, unit,
+default) says what the controller reads from the configuration repository; the runtime
+resolves them all before ``init()`` (a missing or ill-typed one stops the start-up) and
+``self.config[key]`` reads them (``docs/config.md``).
 """
 
 from __future__ import annotations
@@ -47,6 +52,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar, final, overload
 
+from dcagen.config.params import ControllerConfig, Parameter
 from dcagen.runtime.clock import TimerHandle
 from dcagen.runtime.messages import Ended, Init, Ready, Reply, Report, Request, Start, Started, Stop, Stopped
 from dcagen.runtime.transport import Transport
@@ -192,6 +198,8 @@ class Controller:
     EXTRA_INPUTS: ClassVar[tuple[str, ...]] = ()
     EXTRA_OUTPUTS: ClassVar[tuple[str, ...]] = ()
     EXTRA_PULL: ClassVar[frozenset[str]] = frozenset()
+    #: What it reads from the configuration repository (``self.config[key]``).
+    PARAMETERS: ClassVar[tuple[Parameter, ...]] = ()
 
     _dca: ControllerProcess  # set by the framework before init()
 
@@ -252,6 +260,11 @@ class Controller:
     def params(self) -> dict[str, str]:
         """Parameter name -> argument, from the spec's ``controller`` declaration."""
         return dict(zip(self._dca.params, self._dca.args, strict=False))
+
+    @property
+    def config(self) -> ControllerConfig:
+        """The declared ``PARAMETERS``, resolved before ``init()``: ``self.config["door.force_limit"]``."""
+        return self._dca.config
 
     @property
     def value(self) -> Any:
@@ -321,8 +334,10 @@ class ControllerProcess:
         args: tuple[str, ...] = (),
         params: tuple[str, ...] = (),
         on_calc: Callable[[CalcRecord], None] | None = None,
+        config: ControllerConfig | None = None,
     ) -> None:
         self.path = path
+        self.config = config if config is not None else ControllerConfig(path, {})
         self.parent = parent
         self.impl = impl
         self.transport = transport

@@ -8,7 +8,9 @@ endpoints resolved to controller ports. Generated packages build one as a litera
 :class:`Runtime` makes the tree of the paper from it, in two phases:
 
 1. *create and init*: every supervisor and every controller is created, every
-   connection set is declared (inactive); the runtime sends ``Init`` to the root's
+   connection set is declared (inactive), every controller's declared parameters are
+   resolved from the configuration repository (one missing or ill-typed parameter, and
+   nothing starts: :class:`ConfigurationError` lists them all); the runtime sends ``Init`` to the root's
    supervisor, which passes it down; each controller runs its ``init()`` hook and
    confirms; each supervisor confirms when all its children have.
 2. *run*: only when the whole tree has confirmed does the runtime record
@@ -20,10 +22,14 @@ The runtime is the root's parent: the root's end is reported to it.
 from __future__ import annotations
 
 import enum
+import json
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
+from dcagen.config.params import ConfigSource, ControllerConfig, ParameterProblem, declared, resolve
+from dcagen.config.secrets import REDACTED, Secret
+from dcagen.config.values import ConfigError
 from dcagen.runtime.clock import Clock, SimClock
 from dcagen.runtime.controller import (
     CalcRecord,
@@ -66,6 +72,35 @@ class ControllerError(DeploymentError):
             f"while making {inst.path} ({inst.type_name}){hint}"
         )
 
+
+class ConfigurationError(DeploymentError):
+    """Some controller's declared parameters are missing from the configuration repository
+    or stored with another type: every problem, found before anything started."""
+
+    def __init__(self, problems: Sequence[ParameterProblem]) -> None:
+        self.problems = tuple(problems)
+        lines = "\n".join(f"  {p}" for p in self.problems)
+        super().__init__(
+            f"{len(self.problems)} controller parameter(s) cannot be provided, "
+            f"nothing was started:\n{lines}\n"
+            "set them with `dca config set KEY VALUE` (or give the Parameter a default)"
+        )
+
+
+def parameter_problems(
+    deployment: Deployment, classes: Mapping[str, type[Controller]], config: ConfigSource | None
+) -> list[ParameterProblem]:
+    """Every declared parameter of ``deployment``'s controllers that ``config`` cannot
+    provide (what ``dca config check`` reports, without running anything)."""
+    problems: list[ParameterProblem] = []
+    for inst in deployment.controllers():
+        cls = classes.get(inst.type_name)
+        if cls is not None:
+            _, found = resolve(
+                declared(cls), config, instance=inst.path, controller=inst.type_name, host=inst.host
+            )
+            problems.extend(found)
+    return problems
 
 
 # ---------------------------------------------------------------- description
@@ -189,7 +224,10 @@ class Runtime:
 
     ``controllers`` maps a controller type name to its class (called with no
     arguments) or to a factory ``f(instance) -> Controller``. ``sinks`` receive every
-    trace event in order. ``on_calc`` observes every ``calc()`` call.
+    trace event in order. ``on_calc`` observes every ``calc()`` call. ``config`` is the
+    repository the controllers' ``PARAMETERS`` come from (``None``: their defaults only).
+    The text of every secret handed to a controller is replaced by ``***`` in every trace
+    event before a sink sees it.
     """
 
     def __init__(
@@ -201,8 +239,11 @@ class Runtime:
         transport: Transport | None = None,
         sinks: Sequence[TraceSink] = (),
         on_calc: Callable[[CalcRecord], None] | None = None,
+        config: ConfigSource | None = None,
     ) -> None:
         self.deployment = deployment
+        self._config = config
+        self._secrets: set[str] = set()
         self.clock = (
             clock if clock is not None else (transport.clock if transport is not None else SimClock())
         )
@@ -246,6 +287,7 @@ class Runtime:
             sets_by_group.setdefault(cs.group, {})[(local, cs.label)] = cs.set_id
         compiled: dict[str, CompiledTerm | None] = {}
         problems: list[str] = []
+        missing_params: list[ParameterProblem] = []
         for inst in dep.instances:
             parent = inst.parent if inst.parent is not None else RUNTIME_ADDRESS
             if inst.kind == "group":
@@ -296,15 +338,27 @@ class Runtime:
                                 f"{type(impl).__name__} ({inst.type_name}) lacks output port {p!r}"
                             )
                 params = ct.params if ct is not None else ()
+                try:
+                    values, found = resolve(
+                        declared(type(impl)), self._config,
+                        instance=inst.path, controller=inst.type_name, host=inst.host,
+                    )  # fmt: skip
+                except ConfigError as e:
+                    raise DeploymentError(f"{type(impl).__name__} ({inst.type_name}): {e}") from None
+                missing_params.extend(found)
+                self._secrets.update(v.reveal() for v in values.values() if isinstance(v, Secret))
                 proc = ControllerProcess(
-                    inst.path, parent, impl, self.transport, args=inst.args, params=params, on_calc=on_calc
-                )
+                    inst.path, parent, impl, self.transport, args=inst.args, params=params, on_calc=on_calc,
+                    config=ControllerConfig(inst.path, values),
+                )  # fmt: skip
                 self.controllers[inst.path] = proc
                 self.transport.bind(inst.path, proc)
             else:
                 raise DeploymentError(f"instance {inst.path!r} has unknown kind {inst.kind!r}")
         if problems:
             raise DeploymentError("; ".join(sorted(set(problems))) + " (declare them with Input()/Output())")
+        if missing_params:
+            raise ConfigurationError(missing_params)
 
     # ------------------------------------------------------------ the root's parent
     def handle(self, msg: Request) -> Reply:
@@ -320,8 +374,21 @@ class Runtime:
             )
 
     def _emit(self, ev: TraceEvent) -> None:
+        if self._secrets:
+            ev = self._redacted(ev)
         for sink in self._sinks:
             sink(ev)
+
+    def _redacted(self, ev: TraceEvent) -> TraceEvent:
+        def clean(text: str) -> str:
+            for secret in self._secrets:
+                # the plain text, and the text as a JSON string holds it (a done value)
+                for form in {secret, json.dumps(secret)[1:-1]}:
+                    if form:
+                        text = text.replace(form, REDACTED)
+            return text
+
+        return replace(ev, reason=clean(ev.reason), value=clean(ev.value), note=clean(ev.note))
 
     def add_sink(self, sink: TraceSink) -> None:
         self._sinks.append(sink)

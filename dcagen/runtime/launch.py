@@ -4,8 +4,9 @@ A generated package's ``__main__`` calls :func:`main` with its deployments, so a
 robot that runs the supervisors needs only ``dcagen.runtime`` (no spec, no front end,
 no verifier). The options and exit codes are those of ``dca run`` (without
 ``--monitor``, which needs the LTS, and without its gate: the package was generated from a
-verified spec): 0 done, 1 failed, 2 bad input (a controller module or class, or a
-controller that raised while starting), 5 did not end, 130 interrupted.
+verified spec): 0 done, 1 failed, 2 bad input (a controller module or class, a
+controller that raised while starting, a parameter the configuration repository does not
+provide: ``--config-db``/``--config-key`` as for ``dca run``), 5 did not end, 130 interrupted.
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import ModuleType
 
+from dcagen.config.locate import open_for_run
+from dcagen.config.values import ConfigError
 from dcagen.runtime.clock import Clock, SimClock, WallClock
 from dcagen.runtime.controller import Controller
 from dcagen.runtime.deployment import Deployment, DeploymentError, Runtime
@@ -82,6 +85,8 @@ def main(deployments: Mapping[str, Deployment], argv: Sequence[str] | None = Non
     p.add_argument("--clock", choices=("sim", "wall"), default="sim")
     p.add_argument("--until", type=float, default=None, help="time limit in seconds (sim default: 600)")
     p.add_argument("--quiet", action="store_true", help="do not print the trace live")
+    p.add_argument("--config-db", default=None, metavar="FILE", help="the configuration repository")
+    p.add_argument("--config-key", default=None, metavar="FILE", help="the key file of its secrets")
     args = p.parse_args(argv)
     root = args.root if args.root is not None else next(iter(deployments))
     if root not in deployments:
@@ -90,7 +95,8 @@ def main(deployments: Mapping[str, Deployment], argv: Sequence[str] | None = Non
     dep = deployments[root]
     try:
         classes = controller_classes(load_module(args.controllers), [c.name for c in dep.controller_types])
-    except LaunchError as e:
+        config = open_for_run(args.config_db, args.config_key)
+    except (LaunchError, ConfigError) as e:
         sys.stderr.write(f"{e}\n")
         return 2
     clock: Clock = SimClock() if args.clock == "sim" else WallClock(keep_alive=True)
@@ -107,7 +113,7 @@ def main(deployments: Mapping[str, Deployment], argv: Sequence[str] | None = Non
         if stream is not None:
             sinks.append(JsonlWriter(stream))
         try:
-            rt = Runtime(dep, classes, clock=clock, sinks=sinks)
+            rt = Runtime(dep, classes, clock=clock, sinks=sinks, config=config)
         except DeploymentError as e:
             sys.stderr.write(f"{e}\n")
             return 2

@@ -9,17 +9,23 @@ the state limit, so the warning says so.
 
 from __future__ import annotations
 
-from dcaverify.checks.outcome import PARTIAL, partial_pass, result
+from dcaverify.checks.outcome import PARTIAL
 from dcaverify.verdict import CheckName, CheckResult, Status
 from semantics.lts import LabelKind, Lts
 from semantics.model import Model
+from semantics.span import Span
 
-__all__ = ["check_dead_code"]
+__all__ = ["check_dead_code", "dead_code_results"]
 
 
 def check_dead_code(model: Model, lts: Lts) -> list[CheckResult]:
     """Instances below the root that no transition starts; see the module docstring."""
     started = {t.label.instance for t in lts.transitions if t.label.kind is LabelKind.START}
+    return dead_code_results(model, lts.root, started, lts.complete)
+
+
+def dead_code_results(model: Model, root: str, started: set[str], complete: bool) -> list[CheckResult]:
+    """The verdicts when exactly ``started`` are started on some run (whichever engine found them)."""
     results: list[CheckResult] = []
 
     def visit(path: str) -> None:
@@ -32,28 +38,28 @@ def check_dead_code(model: Model, lts: Lts) -> list[CheckResult]:
                 msg += f", nor the {below} instance{'s' if below > 1 else ''} below it"
             if parent is not None:
                 msg += f"; the event actions of `{parent}` never reach it"
-            if not lts.complete:
+            if not complete:
                 msg += f" ({PARTIAL})"
+            spans = (inst.span,) if inst.span is not None and inst.span != Span.unknown() else ()
             results.append(
-                result(
-                    model,
-                    lts,
-                    CheckName.DEAD_CODE,
-                    Status.WARN,
-                    path,
-                    msg,
-                    None,
-                    [inst.span],
-                    partial=not lts.complete,
-                )
+                CheckResult(CheckName.DEAD_CODE, Status.WARN, path, msg, spans=spans, partial=not complete)
             )
             return
         for child in model.instances[path].children:
             visit(child)
 
-    visit(lts.root)
+    visit(root)
     if not results:
+        what = "every instance is started on some run"
+        if complete:
+            return [CheckResult(CheckName.DEAD_CODE, Status.PASS, root, what)]
         return [
-            partial_pass(model, lts, CheckName.DEAD_CODE, lts.root, "every instance is started on some run")
+            CheckResult(
+                CheckName.DEAD_CODE,
+                Status.WARN,
+                root,
+                f"{PARTIAL}: {what} in the explored part",
+                partial=True,
+            )
         ]
     return results

@@ -4,22 +4,139 @@ types ``use`` the same exclusive resource, in some reachable state.
 Every state counts, the states inside a reaction chain included: a chain is the order in
 which a supervisor issues its commands, so ``start(b)`` before ``stop(a)`` overlaps the two
 even if the chain takes no time. One ``fail`` per resource and pair of controllers, with
-the shortest trace to the first state where both run.
+the shortest trace to the first state where both run — unless a resource has more than
+:data:`AGGREGATE_ABOVE` such pairs (1,000 placing actions on one arm are 499,500): then one
+``fail`` for the resource, naming how many controllers and pairs overlap, with the witness
+of the nearest pair; the pairs themselves (at most :data:`MAX_LISTED`) are in
+:attr:`~dcaverify.verdict.CheckResult.overlaps`.
+
+:func:`conflict_results` states the verdicts from :class:`Overlap` s, whichever engine
+found them (this module's flat search, or :mod:`dcaverify.compose`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Sequence
+from functools import partial
 from itertools import combinations
+from typing import NamedTuple
 
-from dcaverify.checks.outcome import more_may_exist, partial_pass, result
+from dcaverify.checks.outcome import PARTIAL
 from dcaverify.graph.analysis import analysis
-from dcaverify.verdict import CheckName, CheckResult, Status
-from dcaverify.witness import Witness
+from dcaverify.verdict import CheckName, CheckResult, Status, WitnessStep
+from dcaverify.witness import steps_of
 from semantics.lts import Lts
 from semantics.model import Kind, Model
 from semantics.span import Span
 
-__all__ = ["check_resource_conflict"]
+__all__ = ["AGGREGATE_ABOVE", "MAX_LISTED", "Overlap", "check_resource_conflict", "conflict_results"]
+
+#: A resource with more overlapping pairs than this gets one aggregated finding.
+AGGREGATE_ABOVE = 10
+#: At most this many pairs are listed in an aggregated finding (the total is counted).
+MAX_LISTED = 1_000
+
+_NONE = "no resource is used by two controllers at once"
+
+
+class Overlap(NamedTuple):
+    """Controllers ``a < b`` that both use ``resource`` run together; ``dist`` is the length
+    of the shortest run to such a state and ``witness`` builds that run's steps. (A tuple:
+    the compositional engine makes one per pair, half a million for 1,000 placing actions.)"""
+
+    resource: str
+    a: str
+    b: str
+    dist: int
+    witness: Callable[[], Sequence[WitnessStep]]
+
+
+def _spans(model: Model, names: Iterable[str]) -> tuple[Span, ...]:
+    out: list[Span] = []
+    for n in names:
+        s = model.controller_type_of(n).span
+        if s is not None and s != Span.unknown() and s not in out:
+            out.append(s)
+    return tuple(out)
+
+
+def conflict_results(
+    model: Model, root: str, overlaps: Iterable[Overlap], complete: bool
+) -> list[CheckResult]:
+    """The verdicts for ``overlaps`` (the nearest of each pair counts); see the module docstring."""
+    best: dict[tuple[str, str, str], Overlap] = {}
+    for o in overlaps:
+        key = (o.resource, o.a, o.b)
+        if key not in best or o.dist < best[key].dist:
+            best[key] = o
+    by_res: dict[str, list[Overlap]] = {}
+    for o in best.values():
+        by_res.setdefault(o.resource, []).append(o)
+    rows: list[tuple[int, tuple[str, ...], CheckResult]] = []
+    for r, os in by_res.items():
+        os.sort(key=lambda o: (o.dist, o.a, o.b))
+        if len(os) <= AGGREGATE_ABOVE:
+            for o in os:
+                steps = tuple(o.witness())
+                msg = f"`{o.a}` and `{o.b}` both use `{r}` and run at the same time"
+                res = CheckResult(
+                    CheckName.RESOURCE_CONFLICT,
+                    Status.FAIL,
+                    f"{r}: {o.a}, {o.b}",
+                    msg,
+                    tuple(s.label for s in steps),
+                    steps,
+                    _spans(model, (o.a, o.b)),
+                )
+                rows.append((o.dist, (r, o.a, o.b), res))
+            continue
+        near = os[0]
+        names = sorted({x for o in os for x in (o.a, o.b)})
+        steps = tuple(near.witness())
+        shown = ", ".join(f"`{n}`" for n in names[:5]) + (
+            f" and {len(names) - 5:,} more" if len(names) > 5 else ""
+        )
+        msg = (
+            f"{len(names):,} controllers that use `{r}` can run at the same time "
+            f"({len(os):,} pairs: {shown}); the witness runs `{near.a}` and `{near.b}` together"
+        )
+        res = CheckResult(
+            CheckName.RESOURCE_CONFLICT,
+            Status.FAIL,
+            f"{r}: {len(names):,} controllers",
+            msg,
+            tuple(s.label for s in steps),
+            steps,
+            _spans(model, names),
+            overlaps=tuple((o.a, o.b) for o in os[:MAX_LISTED]),
+            overlaps_total=len(os),
+        )
+        rows.append((near.dist, (r,), res))
+    rows.sort(key=lambda row: (row[0], row[1]))
+    out = [row[2] for row in rows]
+    if not out:
+        if complete:
+            return [CheckResult(CheckName.RESOURCE_CONFLICT, Status.PASS, root, _NONE)]
+        return [
+            CheckResult(
+                CheckName.RESOURCE_CONFLICT,
+                Status.WARN,
+                root,
+                f"{PARTIAL}: {_NONE} in the explored part",
+                partial=True,
+            )
+        ]
+    if not complete:
+        out.append(
+            CheckResult(
+                CheckName.RESOURCE_CONFLICT, Status.WARN, root, f"{PARTIAL}: more may exist", partial=True
+            )
+        )
+    return out
+
+
+def _steps_to(model: Model, lts: Lts, s: int) -> tuple[WitnessStep, ...]:
+    return steps_of(model, lts, analysis(lts).path_to(s))
 
 
 def check_resource_conflict(model: Model, lts: Lts) -> list[CheckResult]:
@@ -32,15 +149,7 @@ def check_resource_conflict(model: Model, lts: Lts) -> list[CheckResult]:
             users.setdefault(r, set()).add(c)
     shared = {r: frozenset(u) for r, u in users.items() if len(u) > 1}
     if not shared:
-        return [
-            partial_pass(
-                model,
-                lts,
-                CheckName.RESOURCE_CONFLICT,
-                lts.root,
-                "no resource is used by two controllers at once",
-            )
-        ]
+        return conflict_results(model, lts.root, (), lts.complete)
     an = analysis(lts)
     dist, _ = an.bfs
     first: dict[tuple[str, str, str], int] = {}
@@ -56,32 +165,7 @@ def check_resource_conflict(model: Model, lts: Lts) -> list[CheckResult]:
                 old = first.get(key)
                 if old is None or (dist[s], s) < (dist[old], old):
                     first[key] = s
-    if not first:
-        return [
-            partial_pass(
-                model,
-                lts,
-                CheckName.RESOURCE_CONFLICT,
-                lts.root,
-                "no resource is used by two controllers at once",
-            )
-        ]
-    results: list[CheckResult] = []
-    for (r, a, b), s in sorted(first.items(), key=lambda kv: (dist[kv[1]], kv[0])):
-        spans: list[Span | None] = [model.controller_type_of(a).span, model.controller_type_of(b).span]
-        msg = f"`{a}` and `{b}` both use `{r}` and run at the same time"
-        results.append(
-            result(
-                model,
-                lts,
-                CheckName.RESOURCE_CONFLICT,
-                Status.FAIL,
-                f"{r}: {a}, {b}",
-                msg,
-                Witness(tuple(an.path_to(s))),
-                spans,
-            )
-        )
-    if not lts.complete:
-        results.append(more_may_exist(model, lts, CheckName.RESOURCE_CONFLICT))
-    return results
+    overlaps = [
+        Overlap(r, a, b, dist[s], partial(_steps_to, model, lts, s)) for (r, a, b), s in first.items()
+    ]
+    return conflict_results(model, lts.root, overlaps, lts.complete)

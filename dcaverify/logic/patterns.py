@@ -23,9 +23,10 @@ ended, or nothing can happen), stays for ever in a *quiescent* stable configurat
 infinite and weakly fair
 (:mod:`dcaverify.graph.fairness`)::
 
-    V = (mu W. [true]false || Q || <!E2>W) || Fair
+    V = (mu W. [true]false || Q || <!E2>W) || Fair || (mu U. Div || <!E2>U)
     Q = stable && [e1]false && … && [en]false          (e1 … en: the fair done events)
     Fair = nu Z. (<!E2>Z) && ⋀_i mu Y. (<!E2 && ei>Z || (stable && [ei]false && <!E2>Z) || <!E2>Y)
+    Div = nu D. !stable && <!E2>D                      (a reaction that never ends)
 
 ``Fair`` is the standard fixpoint for a generalised Büchi condition (Emerson & Lei,
 *Efficient model checking in fragments of the propositional mu-calculus*, LICS 1986),
@@ -148,7 +149,11 @@ def response_formula(trigger: Label, response: Label, fair: frozenset[Label] | N
         off = s.FAnd(s.FAnd(s.FStable(), s.FBox(s.RAct(ea), s.FFalse())), s.FDiamond(step, z))
         conj = s.FAnd(conj, s.FMu("Y", s.FOr(s.FOr(taken, off), s.FDiamond(step, s.FVar("Y")))))
     fair_path = s.FNu("Z", conj)
-    return s.FBox(trig, s.FNot(s.FOr(reach, fair_path)))
+    # A reaction that never ends (a cycle of chain states) is a fair run: no controller
+    # event can happen in it (dcaverify.graph.fairness: no obligation without stable states).
+    diverge = s.FNu("D", s.FAnd(s.FNot(s.FStable()), s.FDiamond(step, s.FVar("D"))))
+    to_diverge = s.FMu("U", s.FOr(diverge, s.FDiamond(step, s.FVar("U"))))
+    return s.FBox(trig, s.FNot(s.FOr(s.FOr(reach, fair_path), to_diverge)))
 
 
 # ------------------------------------------------------------ direct checks

@@ -361,7 +361,8 @@ def door_plane_from_laser(ranges: FloatArray, base_pose: FloatArray) -> tuple[Fl
 class LinearTrajectory(WorldController):
     """Straight-line approach onto the lever, gripper aligned with the door.
 
-    At its start it locates the lever: the door plane from the laser fan, the lever's
+    At its start it holds still for ``scans`` laser periods and locates the lever: the
+    door plane from the mean laser fan, the lever's
     pixel from the wrist camera, their intersection (the lever axis sits ``FACE_OFFSET``
     in front of the face, the door model's prior). Then it moves the TCP through a
     pre-grasp point onto the lever (a little beyond it, so the palm touches and the hit
@@ -369,10 +370,21 @@ class LinearTrajectory(WorldController):
 
     Vel = Output()
     period = 0.01
+    #: Laser scans averaged (one per period, the robot holding still) before locating:
+    #: the scanner's white noise (about 1 cm) averages down by the square root.
+    scans = 10
 
     def run(self) -> None:
+        self.ranges: list[FloatArray] = []
+        self.waypoints: list[tuple[FloatArray, float]] = []
+        self.Vel.write(VelocityCommand())
+
+    def locate(self) -> None:
         w = self.world
-        plane = door_plane_from_laser(w.laser(), w.base_pose())
+        stack = np.array(self.ranges)
+        hits = (stack > 0).all(axis=0)
+        mean = np.where(hits, stack.mean(axis=0), -1.0)
+        plane = door_plane_from_laser(mean, w.base_pose())
         det = detect_handle(w.render("wrist_cam"))
         if plane is None or det is None:
             self.fail("approach: cannot locate the handle (laser or camera sees no door/handle)")
@@ -399,9 +411,14 @@ class LinearTrajectory(WorldController):
             (lever - self.tuning.pregrasp * n, self.tuning.approach_speed),
             (lever + self.tuning.overshoot * n, self.tuning.approach_final_speed),
         ]
-        self.Vel.write(VelocityCommand())
 
     def calc(self) -> None:
+        if not self.waypoints:
+            self.ranges.append(np.asarray(self.world.laser(), dtype=float))
+            if len(self.ranges) >= self.scans:
+                self.locate()
+            self.Vel.write(VelocityCommand())
+            return
         tool = self.world.tool_pose()
         goal, speed = self.waypoints[0]
         e_p = goal - tool.translation

@@ -47,8 +47,9 @@ FloatArray = npt.NDArray[np.float64]
 #: The environment variable that names the deployment file (the world service's system
 #: and each host's router).
 DEPLOY_ENV = "DCA_DOOR_DEPLOY"
-#: The slowest a distributed controller may run (s): the example's 500 Hz loop is meant
-#: for simulated time; on the wall clock, over a network, 50 Hz.
+#: The fastest a distributed controller runs (s): 50 Hz. The example's 500 Hz loop is
+#: meant for one process; across hosts every period costs messages on every hop, and the
+#: door opens as well at 50 Hz (the compliant law integrates over the time that passed).
 MIN_PERIOD = 0.02
 
 
@@ -71,7 +72,8 @@ class RemoteWorld:
         self._state: dict[str, Any] | None = None
         self._got = threading.Event()
         self._sub = session.declare_subscriber(f"{self.prefix}/state", self._on_state)
-        self._cmd = session.declare_publisher(f"{self.prefix}/cmd")
+        # The sending host is in the key: the access control lets only this host put there.
+        self._cmd = session.declare_publisher(f"{self.prefix}/cmd/{host}")
         if not self._got.wait(timeout):
             raise WorldUnavailable(
                 f"no state from the world service at {self.prefix}/state within {timeout:g} s: "
@@ -144,7 +146,7 @@ class RemoteWorld:
 
     # ------------------------------------------------------------ actuators
     def _put(self, kind: str, value: object) -> None:
-        self._cmd.put(json.dumps({"from": self.host, kind: value}).encode())
+        self._cmd.put(json.dumps({kind: value}).encode())
 
     def command_base(self, v_world: FloatArray) -> None:
         self._put("base", np.asarray(v_world, dtype=float).tolist())
@@ -175,7 +177,10 @@ def remote_world(spec_host: str) -> RemoteWorld:
                 raise WorldUnavailable(
                     f"{DEPLOY_ENV} is not set: set it to the deployment file in the executers' environment"
                 )
-            cfg = load_deploy(path)
+            # The node this runs in already refused a plaintext deployment unless it was
+            # started with --insecure; the world connection takes the links the file names
+            # (TLS when it has [tls]).
+            cfg = load_deploy(path, insecure=True)
             host = cfg.host_of(spec_host)
             session = open_checked(cfg.client_config(host), f"door controllers on {host}")
             _world = RemoteWorld(session, cfg.system, host)
@@ -273,7 +278,27 @@ def _distributed(cls: type[door.WorldController]) -> type[Controller]:
 
     ns["__init__"] = __init__
     ns["init"] = init
+    if issubclass(cls, door.CompliantCtrl):
+        ns["run"] = _compliant_run
+        ns["calc"] = _compliant_calc
     return type(cls.__name__, (cls,), ns)
+
+
+def _compliant_run(self: door.CompliantCtrl) -> None:
+    door.CompliantCtrl.run(self)
+    self.last_t = self.now()  # type: ignore[attr-defined]
+
+
+def _compliant_calc(self: door.CompliantCtrl) -> None:
+    # The example's law integrates one 500 Hz step per call; here it integrates over the
+    # time that passed since the last call (the controller's period, in simulated time
+    # under lock-step), or the yielding would be ten times too slow at 50 Hz.
+    w = self.Wrench.read()
+    now = self.now()
+    dt, self.last_t = now - self.last_t, now  # type: ignore[attr-defined]
+    if w is None or dt <= 0:
+        return
+    self.Vel.write(VelocityCommand(self.adm.step(np.asarray(w), dt)))
 
 
 CONTROLLERS: dict[str, type[Controller]] = {c.__name__: _distributed(c) for c in door.ALL_TYPES}

@@ -18,7 +18,7 @@ still running has its ``stop()`` called, in the order an abort of the root gives
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -32,9 +32,15 @@ from dcagen.runtime.controller import LifeCycle
 from examples.door.controllers import FAST, TUNING, RedundancyResolution, Tuning, controller_table
 from examples.door.task import RUNNABLE_SPEC, DoorTask
 from examples.door.world import Recorder, World
+from models.sensors import SensorSuite
 from semantics.frontend import load_file
 
 FloatArray = npt.NDArray[np.float64]
+
+
+#: Receives each third-person frame as it is rendered: (simulated time, RGB image, the
+#: trace so far, the world) -- e.g. :class:`examples.door.report.EpisodeVideo`.
+FrameSink = Callable[[float, npt.NDArray[np.uint8], Sequence[TraceEvent], World], None]
 
 
 class RateError(ValueError):
@@ -91,13 +97,16 @@ class DoorLoop:
         record_every: float = 0.02,
         frame_every: float | None = None,
         observer: Callable[[World], None] | None = None,
+        sensors: SensorSuite | None = None,
+        frame_size: tuple[int, int] = (200, 150),
+        frame_sink: FrameSink | None = None,
     ) -> None:
         self.task = task
         model = task.build()
         if abs(model.opt.timestep - physics_dt) > 1e-12:
             model.opt.timestep = physics_dt
         self.physics_dt = physics_dt
-        self.world = World(model)
+        self.world = World(model, sensors=sensors)
         self.deployment = load_deployment(spec)
         table = controller_table(self.world, tuning)
         self.clock = SimClock()
@@ -105,6 +114,8 @@ class DoorLoop:
         self._check_rates()
         self.record_every = record_every
         self.frame_every = frame_every
+        self.frame_size = frame_size
+        self.frame_sink = frame_sink
         self.observer = observer
 
     def _check_rates(self) -> None:
@@ -152,10 +163,11 @@ class DoorLoop:
                 ended_by = f"root ended: {status}" + (f": {reason}" if reason else "")
                 break
             mujoco.mj_step(w.model, w.data)
+            w.step_sensors()
             angle = w.door_angle()
             max_angle = max(max_angle, angle)
             if i % rec_stride == 0:
-                f = float(np.linalg.norm(w.wrench()[:3]))
+                f = float(np.linalg.norm(w.true_wrench()[:3]))
                 rec.t.append(w.data.time)
                 rec.door_angle.append(angle)
                 rec.handle_angle.append(w.handle_angle())
@@ -165,11 +177,15 @@ class DoorLoop:
                 if self.observer is not None:
                     self.observer(w)
             if w.data.time > 0.5 and i % 2 == 0:  # sampled at the control rate, like the F/T
-                f_now = float(np.linalg.norm(w.wrench()[:3]))
+                f_now = float(np.linalg.norm(w.true_wrench()[:3]))
                 if f_now > peak:
                     peak, peak_time = f_now, float(w.data.time)
             if frame_stride is not None and i % frame_stride == 0:
-                frames.append(w.render_view())
+                view = w.render_view(self.frame_size)
+                if self.frame_sink is None:
+                    frames.append(view)
+                else:  # streamed (a video), with the trace so far for its overlay
+                    self.frame_sink(float(w.data.time), view, rt.recorder.events, w)
             if task.succeeded(angle) and time_to_open is None:
                 time_to_open = float(w.data.time)
                 ended_by = "success"

@@ -11,22 +11,33 @@
                          with the phase boundaries from the events
     OUT/timeline.png     a Gantt chart of every process's life (start to done/fail/stop)
     OUT/trace.jsonl      the event trace, one §3 label per line
-    OUT/episode.gif      a short third-person animation
+    OUT/episode.mp4      a third-person video (H.264, 640x480, 30 fps, real time) with an
+                         overlay: simulated time, door angle, wrist force and the
+                         processes active at that moment (from the trace)
+    OUT/episode.gif      optional: a small, slow animation (every half second)
+
+The video is streamed while the episode runs (:class:`EpisodeVideo` is the loop's
+``frame_sink``), so no frame is held in memory; it is encoded by the ffmpeg binary that
+the ``imageio-ffmpeg`` wheel ships.
 """
 
 from __future__ import annotations
 
 import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from dcagen.runtime import EventKind, TraceEvent
 from examples.door.loop import DoorLoop, EpisodeResult
 from examples.door.task import RUNNABLE_SPEC, DoorTask
+from examples.door.world import World
 from models.params import DOOR
+from models.sensors import SensorSuite
 
 #: The task's phases, in order: (label, instance under the task group).
 PHASES: tuple[tuple[str, str], ...] = (
@@ -209,6 +220,101 @@ def plot_timeline(result: EpisodeResult, path: Path) -> None:
     plt.close(fig)
 
 
+def active_processes(events: Sequence[TraceEvent]) -> list[str]:
+    """The instances started and not yet ended after ``events``, in start order."""
+    running: dict[str, None] = {}
+    for ev in events:
+        if ev.kind is EventKind.START:
+            running[ev.instance] = None
+        else:
+            running.pop(ev.instance, None)
+    return list(running)
+
+
+def _short(path: str) -> str:
+    return path.removeprefix(TASK_GROUP + ".").removeprefix("main.")
+
+
+class EpisodeVideo:
+    """An H.264 MP4 of the third-person view with the active processes drawn on each frame.
+
+    Use as the loop's ``frame_sink`` with ``frame_every = speed / fps`` and ``frame_size
+    = size``; :meth:`close` finishes the file. Every ``gif_every``-th frame (if a
+    ``gif_path`` is given) also goes, at half size, into a GIF.
+    """
+
+    def __init__(
+        self,
+        path: Path | str,
+        *,
+        fps: int = 30,
+        size: tuple[int, int] = (640, 480),
+        speed: float = 1.0,
+        gif_path: Path | str | None = None,
+        gif_every: int = 15,
+    ) -> None:
+        import imageio.v2 as imageio
+
+        self.path = Path(path)
+        self.fps, self.size, self.speed = fps, size, speed
+        self._writer = imageio.get_writer(
+            str(self.path), format="FFMPEG", mode="I", fps=fps, codec="libx264",
+            pixelformat="yuv420p", quality=7, macro_block_size=16, ffmpeg_log_level="error",
+        )  # fmt: skip
+        self.gif_path = None if gif_path is None else Path(gif_path)
+        self.gif_every = gif_every
+        self._gif: list[npt.NDArray[np.uint8]] = []
+        self.frames = 0
+        from PIL import ImageFont
+
+        self._font = ImageFont.load_default(size=max(11, size[1] // 34))
+
+    @property
+    def frame_every(self) -> float:
+        """Simulated seconds between frames."""
+        return self.speed / self.fps
+
+    def overlay(
+        self, t: float, image: npt.NDArray[np.uint8], events: Sequence[TraceEvent], world: World
+    ) -> npt.NDArray[np.uint8]:
+        """``image`` with the time, the door angle, the wrist force and the active processes."""
+        from PIL import Image, ImageDraw
+
+        img = Image.fromarray(image)
+        draw = ImageDraw.Draw(img, "RGBA")
+        force = float(np.linalg.norm(world.true_wrench()[:3]))
+        door = round(float(np.rad2deg(world.door_angle())), 1) + 0.0  # no "-0.0"
+        head = f"t = {t:5.2f} s   door {door:5.1f} deg   |F| {force:5.1f} N"
+        if self.speed != 1.0:
+            head += f"   (x{self.speed:g})"
+        active = [_short(p) for p in active_processes(events)]
+        lines = [head, "active processes:", *("  " + a for a in active)]
+        lh = self._font.size + 3 if hasattr(self._font, "size") else 14
+        w = max(int(draw.textlength(x, font=self._font)) for x in lines) + 12
+        draw.rectangle((4, 4, 4 + w, 8 + lh * len(lines)), fill=(0, 0, 0, 150))
+        for k, text in enumerate(lines):
+            colour = (255, 255, 255) if k < 2 else (150, 230, 150)
+            draw.text((10, 6 + lh * k), text, fill=colour, font=self._font)
+        return np.asarray(img, dtype=np.uint8)
+
+    def __call__(
+        self, t: float, image: npt.NDArray[np.uint8], events: Sequence[TraceEvent], world: World
+    ) -> None:
+        frame = self.overlay(t, image, events, world)
+        self._writer.append_data(frame)
+        if self.gif_path is not None and self.frames % self.gif_every == 0:
+            self._gif.append(frame[::2, ::2].copy())
+        self.frames += 1
+
+    def close(self) -> None:
+        self._writer.close()
+        if self.gif_path is not None and self._gif:
+            import imageio.v2 as imageio
+
+            frames: list[Any] = list(self._gif)
+            imageio.mimsave(self.gif_path, frames, duration=self.gif_every / self.fps * self.speed, loop=0)
+
+
 def write_report(result: EpisodeResult, task: DoorTask, out_dir: Path | str) -> dict[str, Any]:
     """Write the report folder (see the module docs); returns the metrics."""
     out = Path(out_dir)
@@ -234,13 +340,31 @@ def run_demo(
     *,
     spec: Path | str = RUNNABLE_SPEC,
     jammed_latch: bool = False,
-    gif: bool = True,
+    video: bool = True,
+    gif: bool = False,
+    sensors: SensorSuite | None = None,
 ) -> dict[str, Any]:
-    """Run one randomised episode (``sample_scene(seed)``) from the spec and write its report."""
+    """Run one randomised episode (``sample_scene(seed)``) from the spec and write its report
+    (the video and, optionally, the GIF streamed while it runs)."""
     os.environ.setdefault("MUJOCO_GL", "egl")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
     task = DoorTask.from_seed(seed, jammed_latch=jammed_latch)
-    result = DoorLoop(task, spec, frame_every=0.5 if gif else None).run()
-    return write_report(result, task, out_dir)
+    clip = EpisodeVideo(out / "episode.mp4", gif_path=out / "episode.gif" if gif else None) if video else None
+    loop = DoorLoop(
+        task,
+        spec,
+        sensors=sensors,
+        frame_every=None if clip is None else clip.frame_every,
+        frame_size=(640, 480) if clip is None else clip.size,
+        frame_sink=clip,
+    )
+    try:
+        result = loop.run()
+    finally:
+        if clip is not None:
+            clip.close()
+    return write_report(result, task, out)
 
 
 def main() -> None:
@@ -251,6 +375,10 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--safe", action="store_true", help="use door_opening_safe.dca (force limit)")
     ap.add_argument("--jammed-latch", action="store_true")
+    ap.add_argument("--sensors", choices=("realistic", "ideal"), default="realistic",
+                    help="sensor models on (seeded with --seed) or ideal sensors")  # fmt: skip
+    ap.add_argument("--no-video", action="store_true", help="skip the MP4 (faster)")
+    ap.add_argument("--gif", action="store_true", help="also write a small GIF")
     args = ap.parse_args()
     from examples.door.task import SAFE_SPEC
 
@@ -259,6 +387,9 @@ def main() -> None:
         args.seed,
         spec=SAFE_SPEC if args.safe else RUNNABLE_SPEC,
         jammed_latch=args.jammed_latch,
+        video=not args.no_video,
+        gif=args.gif,
+        sensors=SensorSuite.realistic(args.seed) if args.sensors == "realistic" else None,
     )
     print(
         json.dumps(

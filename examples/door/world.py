@@ -5,10 +5,20 @@ odometry, the wrist F/T, the laser, the cameras) and write actuator commands thr
 as the paper's controllers talk to their hardware. It holds no control logic and makes
 no decisions; data between controllers flows through the runtime's connections.
 It also records the signals the report plots (:class:`Recorder`).
+
+Sensor models (:class:`models.sensors.SensorSuite`): with the ideal suite (the default)
+every reading is the true signal, read at the moment it is asked for. Otherwise the
+loop calls :meth:`World.step_sensors` after every physics step: the odometry integrates
+the wheels' motion each step, and at every control tick (``suite.tick``) one sample of
+every sensor is taken (F/T, laser and odometry through their models, the joint
+encoders, the state the camera images) into a buffer; a reading returns the sample
+``suite.latency_ticks`` ticks old. The task and the report read ground truth through
+the ``true_*`` / ``door_angle`` accessors only.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import mujoco
@@ -26,6 +36,7 @@ from models.robot import (
     laser_ranges,
     reset_home,
 )
+from models.sensors import SensorSuite
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -42,11 +53,36 @@ class Recorder:
     arm_vel: list[FloatArray] = field(default_factory=list)
 
 
+@dataclass(frozen=True)
+class SensorSample:
+    """Every sensor's reading at one control tick (as the sensor models report it)."""
+
+    time: float
+    arm: FloatArray
+    base: FloatArray
+    wrench: FloatArray
+    laser: FloatArray
+    qpos: FloatArray  #: the state the camera images at this tick
+
+
 class World:
     """The device layer over one MuJoCo model and data (see the module docs)."""
 
-    def __init__(self, model: mujoco.MjModel, *, render_size: tuple[int, int] = (160, 120)) -> None:
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        *,
+        render_size: tuple[int, int] = (160, 120),
+        sensors: SensorSuite | None = None,
+    ) -> None:
         self.model = model
+        self.sensors = SensorSuite.ideal() if sensors is None else sensors
+        self._models = self.sensors.models()
+        if self._models.camera is not None:  # this episode's lighting
+            scale = self._models.camera.light_scale
+            model.light_diffuse[:] *= scale
+            model.vis.headlight.diffuse[:] = np.asarray(model.vis.headlight.diffuse) * scale
+            model.vis.headlight.ambient[:] = np.asarray(model.vis.headlight.ambient) * scale
         self.data = mujoco.MjData(model)
         self.ix = SceneIndex.from_model(model)
         reset_home(model, self.data, self.ix)
@@ -56,20 +92,76 @@ class World:
         self._view: mujoco.Renderer | None = None
         self._view_cam: mujoco.MjvCamera | None = None
         self._view_opt: mujoco.MjvOption | None = None
+        self._view_size: tuple[int, int] = (0, 0)
         self.recorder = Recorder()
         self._wrench = np.zeros(6)
         self._wrench_time = -1.0
         self.renders = 0
         self.base_cmd = np.zeros(3)
         self.arm_cmd = np.zeros(6)
+        self._ideal = self.sensors.is_ideal
+        self._samples: deque[SensorSample] = deque(maxlen=self.sensors.latency_ticks + 1)
+        self._dt = float(model.opt.timestep)
+        # The next sample is due at the next tick (less a quarter step of rounding slack).
+        self._next_tick = self.sensors.tick - 0.25 * self._dt
+        self._base_v, self._base_q = int(self.ix.base_qvel.start), int(self.ix.base_qpos.start)
+        self._next_scan = 0.0
+        self._scratch: mujoco.MjData | None = None
+        if self._models.odometry is not None:
+            self._models.odometry.reset(self.true_base_pose())
+        if not self._ideal:
+            first = self._sample()
+            self._samples.extend([first] * self._samples.maxlen)  # type: ignore[operator]
+
+    # ------------------------------------------------------------ sensor models
+    def _sample(self) -> SensorSample:
+        m = self._models
+        tick = self.sensors.tick
+        wrench = self.true_wrench()
+        t = float(self.data.time)
+        if self._samples and t < self._next_scan:  # the scanner has no new scan yet
+            laser = self._samples[-1].laser
+        else:
+            self._next_scan = t + self.sensors.laser_period - 0.25 * self._dt
+            laser = laser_ranges(self.data, self.ix)
+            laser = laser if m.laser is None else m.laser.apply(laser)
+        odo = m.odometry
+        return SensorSample(
+            t,
+            np.array(self.data.qpos[self.ix.arm_qpos], dtype=float),
+            self.true_base_pose() if odo is None else np.array(odo.pose),
+            wrench if m.ft is None else m.ft.apply(wrench, tick),
+            laser,
+            np.array(self.data.qpos),
+        )
+
+    def step_sensors(self) -> None:
+        """After each physics step: integrate the odometry; sample every sensor on a tick."""
+        if self._ideal:
+            return
+        d = self.data
+        odo = self._models.odometry
+        if odo is not None:
+            i, j = self._base_v, self._base_q
+            odo.step(d.qvel[i : i + 3].tolist(), float(d.qpos[j + 2]), self._dt)
+        if d.time >= self._next_tick:
+            self._next_tick += self.sensors.tick
+            self._samples.append(self._sample())
+
+    def _reading(self) -> SensorSample:
+        return self._samples[0]
 
     # ------------------------------------------------------------ sensors
     def arm_joints(self) -> FloatArray:
+        if not self._ideal:
+            return self._reading().arm.copy()
         return np.array(self.data.qpos[self.ix.arm_qpos], dtype=float)
 
     def base_pose(self) -> FloatArray:
         """Odometry: (x, y, yaw) of the base in the world (the start pose is the origin)."""
-        return np.array(self.data.qpos[self.ix.base_qpos], dtype=float)
+        if not self._ideal:
+            return self._reading().base.copy()
+        return self.true_base_pose()
 
     def q(self) -> FloatArray:
         return np.concatenate([self.base_pose(), self.arm_joints()])
@@ -79,15 +171,14 @@ class World:
         return self.kin.fk(self.q(), frame)
 
     def wrench(self) -> FloatArray:
-        """Wrist F/T reading, tool weight removed, world axes (environment on the gripper).
-
-        Computed once per physics step (every reader at that step gets the same sample)."""
-        if self._wrench_time != self.data.time:
-            self._wrench = external_wrench(self.model, self.data, self.ix, "world")
-            self._wrench_time = self.data.time
-        return self._wrench.copy()
+        """Wrist F/T reading, tool weight removed, world axes (environment on the gripper)."""
+        if not self._ideal:
+            return self._reading().wrench.copy()
+        return self.true_wrench()
 
     def laser(self) -> FloatArray:
+        if not self._ideal:
+            return self._reading().laser.copy()
         return laser_ranges(self.data, self.ix)
 
     def finger_opening(self) -> float:
@@ -98,14 +189,29 @@ class World:
             self._renderer = CameraRenderer(self.model, *self.render_size)
         self.renders += 1
         cam = self.ix.wrist_cam if camera == "wrist_cam" else self.ix.base_cam
-        return self._renderer.render(self.data, cam)
+        if self._ideal:
+            return self._renderer.render(self.data, cam)
+        data = self.data
+        if self.sensors.latency_ticks > 0:  # the frame exposed latency_ticks ago
+            if self._scratch is None:
+                self._scratch = mujoco.MjData(self.model)
+            data = self._scratch
+            data.qpos[:] = self._reading().qpos
+            mujoco.mj_kinematics(self.model, data)
+            mujoco.mj_camlight(self.model, data)
+        image = self._renderer.render(data, cam)
+        cm = self._models.camera
+        return image if cm is None else cm.apply(image)
 
     def render_view(self, size: tuple[int, int] = (200, 150)) -> npt.NDArray[np.uint8]:
-        """A third-person view of robot and door (for the report's GIF, not for control)."""
-        if self._view is None:
+        """A third-person view of robot and door (for the report's video, not for control)."""
+        if self._view is None or self._view_size != size:
             if self._renderer is None:  # it sets up the headless OpenGL platform first
                 self._renderer = CameraRenderer(self.model, *self.render_size)
+            if self._view is not None:
+                self._view.close()
             self._view = mujoco.Renderer(self.model, size[1], size[0])
+            self._view_size = size
             cam = mujoco.MjvCamera()
             cam.type = mujoco.mjtCamera.mjCAMERA_FREE
             cam.lookat[:] = (0.9, -0.1, 0.8)
@@ -133,6 +239,16 @@ class World:
         command_gripper(self.data, self.ix, opening)
 
     # ------------------------------------------------------------ ground truth (task and report only)
+    def true_wrench(self) -> FloatArray:
+        """The true external wrench (world axes), computed once per physics step."""
+        if self._wrench_time != self.data.time:
+            self._wrench = external_wrench(self.model, self.data, self.ix, "world")
+            self._wrench_time = self.data.time
+        return self._wrench.copy()
+
+    def true_base_pose(self) -> FloatArray:
+        return np.array(self.data.qpos[self.ix.base_qpos], dtype=float)
+
     def door_angle(self) -> float:
         """Hinge angle (rad): for the task's success metric and the report, never for control."""
         return float(self.data.qpos[self.ix.door_hinge_qpos])

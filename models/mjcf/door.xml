@@ -33,6 +33,10 @@
     <material name="leaf" rgba="0.55 0.42 0.3 1"/>
     <material name="wall" rgba="0.85 0.85 0.82 1"/>
     <material name="trim" rgba="0.95 0.95 0.95 1"/>
+    <material name="distractor_sign" rgba="1 0.35 0 1" emission="0.35"/>
+    <material name="distractor_extinguisher" rgba="0.8 0.06 0.04 1" emission="0"/>
+    <material name="distractor_poster" rgba="0.1 0.3 0.9 1" emission="0"/>
+    <material name="distractor_caution" rgba="0.95 0.8 0.05 1" emission="0"/>
   </asset>
   <worldbody>
     <body name="frame" childclass="door_env">
@@ -41,6 +45,10 @@
       <geom name="wall_header" type="box" material="wall" pos="0.06 0 2.225" size="0.06 0.45 0.175"/>
       <geom name="trim_hinge" type="box" material="trim" contype="0" conaffinity="0" pos="-0.005 -0.48 1.025" size="0.005 0.03 1.025"/>
       <geom name="trim_latch" type="box" material="trim" contype="0" conaffinity="0" pos="-0.005 0.48 1.025" size="0.005 0.03 1.025"/>
+      <geom name="distractor_sign" type="box" material="distractor_sign" contype="0" conaffinity="0" pos="-0.004 0.8 1.18" size="0.004 0.06 0.06" mass="0"/>
+      <geom name="distractor_extinguisher" type="cylinder" material="distractor_extinguisher" contype="0" conaffinity="0" pos="-0.1 0.98 0.32" size="0.075 0.32" mass="0"/>
+      <geom name="distractor_poster" type="box" material="distractor_poster" contype="0" conaffinity="0" pos="-0.004 -0.95 1.35" size="0.004 0.2 0.28" mass="0"/>
+      <geom name="distractor_caution" type="box" material="distractor_caution" contype="0" conaffinity="0" pos="-0.004 -0.62 1" size="0.004 0.025 0.3" mass="0"/>
       <body name="strike" pos="0 0.45 1.02" childclass="door_latch">
         <geom name="strike_lip" type="box" pos="0.009 0.0125 0" size="0.002 0.0125 0.03" rgba="0.7 0.7 0.72 1"/>
         <geom name="strike_ramp" type="box" pos="0.0034 0.0074 0" quat="0.923879532511 0 0 -0.382683432365" size="0.00777817459305 0.00268700576851 0.03" rgba="0.7 0.7 0.72 1"/>

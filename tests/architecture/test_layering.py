@@ -2,7 +2,8 @@
 
 text -> AST -> Model -> LTS (``semantics``) -> verdicts (``dcaverify``) -> generated
 supervisors (``dcagen``) -> runtime (``dcagen.runtime``) -> simulation (``models``, ``examples``).
-``dcagen.runtime`` imports nothing from the compiler, and the heavy simulation stacks
+``dcagen.runtime`` imports nothing from the compiler (only the configuration repository
+``dcagen.config``, which imports no other part of ``dcagen``), and the heavy simulation stacks
 (mujoco, pinocchio, casadi) appear only in ``models`` and ``examples``. The command layer
 ``dcacli`` is the only package that imports every phase; no phase imports it. No phase
 reaches a phase package by a string (``importlib.import_module("dcagen...")``), and no
@@ -26,6 +27,10 @@ FORBIDDEN: dict[str, set[str]] = {
     "dcaverify": {"dcagen", "dcacli", "models", "examples", "mujoco", "pinocchio", "casadi", "zenoh"},
     "dcagen": {"dcacli", "models", "examples", "mujoco", "pinocchio", "casadi"},
     "dcagen/runtime": {
+        "semantics", "dcaverify", "dcacli", "models", "examples", "mujoco", "pinocchio", "casadi",
+    },
+    # The configuration repository: the runtime reads it, so it is below the runtime.
+    "dcagen/config": {
         "semantics", "dcaverify", "dcacli", "models", "examples", "mujoco", "pinocchio", "casadi",
     },
     # The command layer wires every phase; only the simulation is beyond it.
@@ -60,7 +65,7 @@ def _files(package: str) -> list[Path]:
 def test_no_backward_imports(package: str) -> None:
     offenders = []
     for f in _files(package):
-        if package == "dcagen" and "runtime" in f.relative_to(ROOT / "dcagen").parts[:1]:
+        if package == "dcagen" and f.relative_to(ROOT / "dcagen").parts[0] in ("runtime", "config"):
             continue  # checked under its own, stricter entry
         bad = _imports(f) & FORBIDDEN[package]
         if package == "dcagen/runtime" and "dcagen-parent" in _imports(f):
@@ -77,8 +82,20 @@ def test_runtime_does_not_import_the_compiler_absolutely() -> None:
         tree = ast.parse(text)
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-                if node.module.startswith("dcagen.") and not node.module.startswith("dcagen.runtime"):
+                if node.module.startswith("dcagen.") and not node.module.startswith(
+                    ("dcagen.runtime", "dcagen.config")
+                ):
                     offenders.append(f"{f.relative_to(ROOT)}: from {node.module} import ...")
+    assert not offenders, "\n".join(offenders)
+
+
+def test_the_configuration_repository_imports_no_other_part_of_dcagen() -> None:
+    offenders = [
+        f"{f.relative_to(ROOT)} imports {module}"
+        for f in _files("dcagen/config")
+        for module in _imported_modules(f)
+        if module.startswith("dcagen.") and not module.startswith("dcagen.config")
+    ]
     assert not offenders, "\n".join(offenders)
 
 

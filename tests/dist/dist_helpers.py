@@ -39,6 +39,22 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def make_keys(directory: Path, hosts: tuple[str, ...], addresses: dict[str, list[str]] | None = None) -> Path:
+    """A project CA and one certificate per host in ``directory`` (as `dca keys` makes them);
+    ``addresses[host]`` become that certificate's subject alternative names (default 127.0.0.1)."""
+    from dcagen.dist import keys
+
+    keys.init_ca(directory)
+    for h in hosts:
+        keys.issue(directory, h, addresses=(addresses or {}).get(h, ["127.0.0.1"]))
+    return directory
+
+
+def tls_lines(directory: str = "tls") -> str:
+    """The ``[tls]`` table of a deployment file whose keys are in ``directory``."""
+    return f'[tls]\ndir = "{directory}"'
+
+
 def loopback_deploy(
     tmp: Path,
     *,
@@ -46,21 +62,32 @@ def loopback_deploy(
     placement: str = "instance",
     hosts: tuple[str, ...] = ("hostA", "hostB", "hostC"),
     lease_ms: int = 1000,
-    key: str = "",
     extra: str = "",
+    executer_keys: bool = False,
+    tls: bool = True,
 ) -> Path:
-    """A deploy.toml with one router per host on 127.0.0.1 (free ports)."""
+    """A deploy.toml with one router per host on 127.0.0.1 (free ports): mutual TLS with a CA
+    and host certificates in ``tmp/tls`` (``tls=False``: plaintext tcp/, which loads only
+    with ``insecure=True``); with ``executer_keys``, the executers' signing keys in
+    ``tmp/keys`` (``[executers]``)."""
     lines = [
         f'system = "{system}"',
         f'runner_host = "{hosts[0]}"',
         f'placement = "{placement}"',
         f"lease_ms = {lease_ms}",
     ]
-    if key:
-        lines.append(f'key = "{key}"')
     lines.append(extra)
+    proto = "tls" if tls else "tcp"
     for h in hosts:
-        lines.append(f'[hosts.{h}]\nlisten = ["tcp/127.0.0.1:{free_port()}"]')
+        lines.append(f'[hosts.{h}]\nlisten = ["{proto}/127.0.0.1:{free_port()}"]')
+    if tls:
+        make_keys(tmp / "tls", hosts)
+        lines.append(tls_lines("tls"))
+    if executer_keys:
+        from dcagen.dist.auth import write_deploy_keys
+
+        write_deploy_keys(tmp / "keys", hosts)
+        lines.append('[executers]\nkeys_dir = "keys"')
     p = tmp / "deploy.toml"
     p.write_text("\n".join(lines) + "\n")
     return p

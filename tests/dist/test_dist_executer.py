@@ -30,27 +30,66 @@ from tests.dist.dist_helpers import (
     user_env,
 )
 
-KEY = "5f" * 32
 FAULT = str(HERE / "fault.dca")
 
 
+#: what the test executers pass on to their nodes (the test controllers' switches)
+PASS_ENV = ("DCA_TEST_CRASH", "DCA_TEST_CRASH_FILE", "DCA_TEST_MARKER", "DCA_TEST_STOP_FILE",
+            "DCA_TEST_HANG_STOP", "DCA_TEST_PROBE_FILE")  # fmt: skip
+
+
+def executer_argv(
+    deploy: Path, host: str, allow: tuple[Path, ...] = (HERE,), grace: float = 2.0
+) -> list[str]:
+    """An executer of ``host`` that allows specs and controllers from ``allow`` only."""
+    argv = [sys.executable, "-m", "dcagen.dist.executer", "--host", host, "--deploy", str(deploy), "-v",
+            "--log-dir", str(deploy.parent / f"logs-{host}"),
+            "--state-dir", str(deploy.parent / f"state-{host}"),
+            "--grace", repr(grace), "--insecure"]  # fmt: skip
+    for d in allow:
+        argv += ["--allow-specs", str(d), "--allow-controllers", str(d)]
+    for name in PASS_ENV:
+        argv += ["--pass-env", name]
+    return argv
+
+
 class Cluster:
-    def __init__(self, deploy: Path, env: dict[str, str]) -> None:
+    def __init__(
+        self, deploy: Path, env: dict[str, str], allow: tuple[Path, ...] = (HERE,), grace: float = 2.0
+    ) -> None:
         self.deploy = deploy
-        self.cfg = load_deploy(deploy)
+        self.env = env
+        self.allow = allow
+        self.grace = grace
+        self.cfg = load_deploy(deploy, insecure=True)
         self.procs: dict[str, subprocess.Popen[str]] = {}
         for host in self.cfg.hosts:
-            logs = str(deploy.parent / f"logs-{host}")
-            # Not in the checkout: the executer and its nodes use the installed toolkit.
-            self.procs[host] = subprocess.Popen(
-                [sys.executable, "-m", "dcagen.dist.executer", "--host", host, "--deploy", str(deploy), "-v",
-                 "--log-dir", logs],
-                stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=env, cwd=deploy.parent,
-            )  # fmt: skip
-        for host, p in self.procs.items():
-            assert p.stderr is not None
-            line = p.stderr.readline()
-            assert "ready" in line, f"executer {host} did not come up: {line}"
+            self.start(host)
+        for host in self.cfg.hosts:
+            self.wait_ready(host)
+
+    def start(self, host: str) -> None:
+        # Not in the checkout: the executer and its nodes use the installed toolkit.
+        self.procs[host] = subprocess.Popen(
+            executer_argv(self.deploy, host, self.allow, self.grace),
+            stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=self.env,
+            cwd=self.deploy.parent,
+        )  # fmt: skip
+
+    def wait_ready(self, host: str) -> None:
+        p = self.procs[host]
+        assert p.stderr is not None
+        line = p.stderr.readline()
+        assert "ready" in line, (
+            f"executer {host} did not come up: {line}{p.stderr.read() if p.poll() else ''}"
+        )
+
+    def stop(self, host: str) -> str:
+        """Stop one executer (SIGTERM) and return what it logged."""
+        p = self.procs[host]
+        p.terminate()
+        _, err = p.communicate(timeout=20)
+        return err
 
     def close(self) -> str:
         logs = []
@@ -70,7 +109,7 @@ class Cluster:
 @pytest.fixture
 def cluster(tmp_path: Path, request: pytest.FixtureRequest) -> Iterator[Cluster]:
     env = user_env(**getattr(request, "param", {}), DCA_TEST_CRASH_FILE=str(tmp_path / "crash-time"))
-    c = Cluster(loopback_deploy(tmp_path, key=KEY), env)
+    c = Cluster(loopback_deploy(tmp_path, executer_keys=True), env)
     yield c
     c.logs = c.close()  # type: ignore[attr-defined]
 
@@ -78,7 +117,7 @@ def cluster(tmp_path: Path, request: pytest.FixtureRequest) -> Iterator[Cluster]
 def _run(cluster: Cluster, spec: str, **kw: object):  # type: ignore[no-untyped-def]
     launcher = ExecuterLauncher(cluster.cfg)
     try:
-        return run_distributed(spec, str(cluster.deploy), CONTROLLERS, launcher=launcher, **kw)  # type: ignore[arg-type]
+        return run_distributed(spec, str(cluster.deploy), CONTROLLERS, launcher=launcher, insecure=True, **kw)  # type: ignore[arg-type]
     finally:
         launcher.close()
 
@@ -91,35 +130,49 @@ def test_run_across_three_executers(cluster: Cluster) -> None:
 
 
 def test_unauthenticated_forged_replayed_and_stale_requests_are_refused(cluster: Cluster) -> None:
+    from dcagen.dist.auth import deploy_keys, load_private_key
+
+    key = load_private_key(deploy_keys(str(cluster.deploy)).request_key)
     client = ExecuterClient(cluster.cfg)
     try:
         client.wait_executers(["hostB"])
-        good = sign_request(bytes.fromhex(KEY), "ping", {})
+        good = sign_request(key, "ping", {}, to="hostB", system="t")
         assert client.send_raw("hostB", good)["ok"] is True
+        from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey
+
         cases = {
             "unauthenticated": json.dumps({"op": "start", "body": {}}).encode(),
-            "forged": sign_request(b"\x01" * 32, "ping", {}),
+            "forged": sign_request(Ed25519PrivateKey.generate(), "ping", {}, to="hostB", system="t"),
             "replayed": good,
-            "stale": sign_request(bytes.fromhex(KEY), "ping", {}, ts=time.time() - 3600),
+            "stale": sign_request(key, "ping", {}, to="hostB", system="t", ts=time.time() - 3600),
             "malformed": b"rm -rf /",
+            "misdirected": sign_request(key, "ping", {}, to="hostC", system="t"),
         }
         for why, payload in cases.items():
             with pytest.raises(ExecuterError, match=f"refused: {why}"):
                 client.send_raw("hostB", payload)
         # altering a signed request's body breaks its signature
-        obj = json.loads(sign_request(bytes.fromhex(KEY), "stop_run", {"run": "r1"}))
-        obj["body"] = {"run": "r2"}
+        obj = json.loads(sign_request(key, "stop_run", {"run": "r1", "grace": 1.0}, to="hostB", system="t"))
+        obj["body"] = {"run": "r2", "grace": 1.0}
         with pytest.raises(ExecuterError, match="refused: forged"):
             client.send_raw("hostB", json.dumps(obj).encode())
         # an authentic request for something unsafe is refused too, and nothing is started
         with pytest.raises(ExecuterError, match="not a valid name"):
             client.request("hostB", "start", {"run": "r1;reboot", "node": "n", "root": "main",
-                                              "instances": ["main.a"], "spec": CHAIN, "cwd": "/",
-                                              "controllers": "m", "epoch": 0.0})  # fmt: skip
+                                              "instances": ["main.a"], "spec": CHAIN,
+                                              "controllers": "dist_controllers", "epoch": 0.0})  # fmt: skip
     finally:
         client.close()
     logs = cluster.close()
-    for why in ("unauthenticated", "forged", "replayed", "stale", "malformed", "not a valid name"):
+    for why in (
+        "unauthenticated",
+        "forged",
+        "replayed",
+        "stale",
+        "malformed",
+        "misdirected",
+        "not a valid name",
+    ):
         assert f"refused: {why}" in logs or why in logs, why
 
 
@@ -214,27 +267,28 @@ def test_nodes_of_a_killed_runner_end_themselves(cluster: Cluster, tmp_path: Pat
     env = user_env()
     runner = subprocess.Popen(
         [sys.executable, "-m", "dcagen.dist.run", str(HERE / "group.dca"), "--deploy", str(cluster.deploy),
-         "--controllers", CONTROLLERS, "--until", "60"],
+         "--controllers", CONTROLLERS, "--until", "60", "--insecure"],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
     )  # fmt: skip
     deploy = str(cluster.deploy.resolve())
 
     def node_processes() -> list[int]:
+        # each node and its guard (whose command line holds the node's)
         return sorted(set(processes_with_arg(deploy)) & set(processes_with_arg("dcagen.dist.node")))
 
     deadline = time.monotonic() + 30
-    while len(node_processes()) < 4 and time.monotonic() < deadline:
-        time.sleep(0.1)  # the nodes of a, g, g.x, g.y
+    while len(node_processes()) < 8 and time.monotonic() < deadline:
+        time.sleep(0.1)  # the nodes of a, g, g.x, g.y, and their guards
     nodes = node_processes()
-    assert len(nodes) == 4, nodes
+    assert len(nodes) == 8, nodes
     # wait until the run is up (every instance's token), then kill the runner mid-run
     import zenoh
 
     watcher = zenoh.open(cluster.cfg.client_config("hostA"))
     seen: set[str] = set()
     sub = watcher.liveliness().declare_subscriber(
-        "dca/t/**", lambda s: seen.add(str(s.key_expr).split("/alive/")[-1]), history=True
-    )
+        "dca/t/**", lambda s: seen.add(str(s.key_expr).split("/alive/")[-1].split("/", 1)[-1]), history=True
+    )  # P/alive/<host>/<path>
     want = {"main/a", "main/g", "main/g/x", "main/g/y"}
     while not want <= seen and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -265,10 +319,9 @@ def test_zenoh_password_is_checked_and_a_wrong_one_is_reported(tmp_path: Path) -
 
     port = free_port()
     text = f"""[auth]\nuser = "dca"\npassword = "s3cret"\n[hosts.h]\nlisten = ["tcp/127.0.0.1:{port}"]\n"""
-    cfg = parse_deploy(text)
-    import zenoh
+    cfg = parse_deploy(text, insecure=True)
 
-    router = zenoh.open(cfg.router_config("h"))
+    router = cfg.open_router("h")
     try:
         ok = open_checked(cfg.client_config("h"), "right password", timeout=3)
         ok.close()
@@ -288,7 +341,7 @@ def test_run_deployed_prints_the_trace_and_returns_the_exit_code(cluster: Cluste
     out, err = io.StringIO(), io.StringIO()
     trace = tmp_path / "trace.jsonl"
     code = run_deployed(
-        CHAIN, str(cluster.deploy), CONTROLLERS, until=30.0, trace=str(trace), out=out, err=err
+        CHAIN, str(cluster.deploy), CONTROLLERS, until=30.0, trace=str(trace), out=out, err=err, insecure=True
     )
     assert code == 0, err.getvalue()
     assert [ln.split()[1] for ln in out.getvalue().splitlines()] == embedded_labels()
@@ -300,19 +353,19 @@ def test_run_deployed_without_executers_is_bad_input(tmp_path: Path) -> None:
 
     from dcagen.dist.run import run_deployed
 
-    deploy = loopback_deploy(tmp_path, key=KEY)
+    deploy = loopback_deploy(tmp_path, executer_keys=True)
     err = io.StringIO()
-    code = run_deployed(CHAIN, str(deploy), CONTROLLERS, until=5.0, err=err, out=io.StringIO())
+    code = run_deployed(CHAIN, str(deploy), CONTROLLERS, until=5.0, err=err, out=io.StringIO(), insecure=True)
     assert code == 2
     assert "cannot connect" in err.getvalue() and "router is down" in err.getvalue()
 
 
-def test_nodes_import_the_users_controller_module_from_the_run_directory(
-    cluster: Cluster, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+def test_nodes_import_the_users_controller_module_from_an_allowed_directory(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """``--controllers MODULE`` names a module of the directory the run starts in: every node,
-    started by an executer outside the checkout with nothing on PYTHONPATH, imports it from
-    there, and the toolkit from its installation."""
+    """``--controllers MODULE`` names a module that each executer finds in a directory its
+    own configuration allows: every node, started outside the checkout with nothing on
+    PYTHONPATH, imports it from there, and the toolkit from its installation."""
     import shutil
 
     run_dir = tmp_path / "project"
@@ -322,13 +375,17 @@ def test_nodes_import_the_users_controller_module_from_the_run_directory(
     monkeypatch.chdir(run_dir)
     monkeypatch.delenv("PYTHONPATH", raising=False)
     monkeypatch.setattr(sys, "path", list(sys.path))  # the runner's import adds the run directory
+    cluster = Cluster(loopback_deploy(tmp_path, executer_keys=True), user_env(), allow=(HERE, run_dir))
     try:
         launcher = ExecuterLauncher(cluster.cfg)
         try:
-            res = run_distributed(CHAIN, str(cluster.deploy), module, launcher=launcher, until=30.0)
+            res = run_distributed(
+                CHAIN, str(cluster.deploy), module, launcher=launcher, until=30.0, insecure=True
+            )
         finally:
             launcher.close()
     finally:
         sys.modules.pop(module, None)
+        cluster.close()
     assert res.result.status is RunStatus.DONE, res.result.reason
     assert res.labels == embedded_labels()

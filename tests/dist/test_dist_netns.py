@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from dcagen.dist.auth import write_deploy_keys
 from tests.dist.dist_helpers import (
     CHAIN,
     CONTROLLERS,
@@ -24,11 +25,14 @@ from tests.dist.dist_helpers import (
     SLACK_S,
     did_not_end_code,
     embedded_labels,
+    make_keys,
     processes_left,
+    tls_lines,
     user_env,
 )
 
-KEY = "a7" * 32
+#: the checkout: the executers here allow its specs and controller modules (tests, examples)
+REPO = HERE.parents[1]
 HOSTS = ("hostA", "hostB", "hostC")
 
 
@@ -58,11 +62,15 @@ class Net:
     """The namespaces ``<tag>h1..h3`` (10.213.0.1-3) and the switch ``<tag>sw``."""
 
     def __init__(
-        self, tmp: Path, hosts: tuple[str, ...] = HOSTS, runner: str = "hostA", lease_ms: int = 1000
-    ) -> None:
+        self, tmp: Path, hosts: tuple[str, ...] = HOSTS, runner: str = "hostA", lease_ms: int = 1000,
+        *, secure: bool = False, host_lines: dict[str, str] | None = None, extra: str = "",
+    ) -> None:  # fmt: skip
         # Fault tests keep the 1 s lease they measure against; the door runs use a longer one,
-        # so that a busy 2-core CI machine does not drop a live host.
+        # so that a busy 2-core CI machine does not drop a live host. ``secure``: mutual TLS
+        # and access control (certificates for 10.213.0.x); else plaintext with --insecure.
+        # ``host_lines[h]`` go into ``h``'s [hosts] table, ``extra`` at the end of the file.
         self.hosts = hosts
+        self.insecure = [] if secure else ["--insecure"]
         self.runner = runner
         self.tag = f"dca{os.getpid() % 100000}"
         self.sw = f"{self.tag}sw"
@@ -87,10 +95,18 @@ class Net:
             _ip("link", "set", "lo", "up", ns=ns)
         lines = [
             'system = "netns"', f'runner_host = "{runner}"', 'placement = "instance"',
-            f"lease_ms = {lease_ms}", f'key = "{KEY}"',
+            f"lease_ms = {lease_ms}",
         ]  # fmt: skip
+        proto = "tls" if secure else "tcp"
         for i, h in enumerate(hosts):
-            lines.append(f'[hosts."{h}"]\nlisten = ["tcp/10.213.0.{i + 1}:7447"]')
+            lines.append(f'[hosts."{h}"]\nlisten = ["{proto}/10.213.0.{i + 1}:7447"]')
+            lines.append((host_lines or {}).get(h, ""))
+        write_deploy_keys(tmp / "keys", hosts)
+        lines.append('[executers]\nkeys_dir = "keys"')
+        if secure:
+            make_keys(tmp / "tls", hosts, {h: [f"10.213.0.{i + 1}"] for i, h in enumerate(hosts)})
+            lines.append(tls_lines("tls"))
+        lines.append(extra)
         self.deploy = tmp / "deploy.toml"
         self.deploy.write_text("\n".join(lines) + "\n")
         self.env = user_env(DCA_TEST_CRASH_FILE=str(tmp / "crash"))
@@ -98,7 +114,11 @@ class Net:
         for h in hosts:
             self.executers[h] = subprocess.Popen(
                 ["ip", "netns", "exec", self.ns[h], sys.executable, "-m", "dcagen.dist.executer",
-                 "--host", h, "--deploy", str(self.deploy), "--log-dir", str(tmp / f"logs-{h}")],
+                 "--host", h, "--deploy", str(self.deploy), "--log-dir", str(tmp / f"logs-{h}"),
+                 "--state-dir", str(tmp / f"state-{h}"), "--allow-specs", str(REPO),
+                 "--allow-controllers", str(REPO), "--allow-controllers", str(HERE),
+                 "--pass-env", "DCA_TEST_CRASH_FILE", "--pass-env", "DCA_DOOR_DEPLOY",
+                 "--pass-env", "MUJOCO_GL", *self.insecure],
                 stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=self.env,
             )  # fmt: skip
         for h, p in self.executers.items():
@@ -117,7 +137,7 @@ class Net:
         return subprocess.Popen(
             ["ip", "netns", "exec", self.ns[self.runner], sys.executable, "-m", "dcagen.dist.run", spec,
              "--deploy", str(self.deploy), "--controllers", controllers, "--until", str(until),
-             "--json", str(out), "--started-file", str(out) + ".started"],
+             "--json", str(out), "--started-file", str(out) + ".started", *self.insecure],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=self.env,
         )  # fmt: skip
 

@@ -7,7 +7,13 @@ the hosts the spec names: visual servoing on c1, the base servo and the laser on
 the rest on c3. Checked: every supervisor runs on its host, visual servoing on c1
 steers the robot whose physics runs on c3 (frames rendered for c1, base commands
 from c2, the base moved), data flows controller to controller across the hosts, and
-afterwards no process is left.
+afterwards no process is left. Two runs:
+
+* over mutual TLS with access control, in lock-step simulated time (the world service is
+  the time master, ``dcagen.dist.lockstep``): the whole task, to an open door (>= 70
+  degrees, the task's success angle, judged by the world's ground truth);
+* over plaintext (``--insecure``), every process on its wall clock and the physics paced
+  against it: through visual servoing and the approach (the wall-clock mode's test).
 
 Needs root and ``ip netns`` (skipped, saying why, where not available)."""
 
@@ -17,7 +23,9 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -76,28 +84,52 @@ def test_every_spec_type_has_a_remote_controller_that_builds_without_a_world() -
     assert fast == {}
 
 
-@pytest.mark.slow
-@netns
-def test_door_spec_with_physics_on_one_host(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+#: Physics host (the world service, the time master, the runner) serves the world's keys;
+#: the others may only send their own commands and ask for frames and camera data.
+WORLD_KEYS = {
+    C3: 'serve = ["world/**"]\nsend = ["world/render", "world/info"]',
+    C1: 'send = ["world/cmd/{host}", "world/render", "world/info"]',
+    C2: 'send = ["world/cmd/{host}", "world/render", "world/info"]',
+}
+LOCKSTEP = '[time]\nsource = "lockstep"\ntick_ms = 20\nmember_timeout_s = 60'
+
+
+def _door_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, *, lockstep: bool, until: float, timeout: float
+) -> tuple[list[str], dict[str, Any], float]:
+    """One run of the door spec on the three hosts (secured and lock-step, or plaintext on
+    the wall clock) with the checks both share; returns (labels, world summary, wall s)."""
     from dcagen.dist.deploy import load_deploy
     from dcagen.dist.node import build_deployment
     from examples.door.distributed import DEPLOY_ENV
 
     # Net writes its deployment file here; the executers pass the variable on to the nodes.
     monkeypatch.setenv(DEPLOY_ENV, str(tmp_path / "deploy.toml"))
-    net = Net(tmp_path, (C1, C2, C3), runner=C3, lease_ms=3000)
+    if lockstep:
+        net = Net(
+            tmp_path,
+            (C1, C2, C3),
+            runner=C3,
+            lease_ms=3000,
+            secure=True,
+            host_lines=WORLD_KEYS,
+            extra=LOCKSTEP,
+        )
+    else:
+        net = Net(tmp_path, (C1, C2, C3), runner=C3, lease_ms=3000)
     world: subprocess.Popen[str] | None = None
     p: subprocess.Popen[str] | None = None
     try:
         # One node process per host (the door spec has ~30 instances; 2 CPU cores).
         runner_deploy = tmp_path / "deploy-by-host.toml"
-        text = net.deploy.read_text().replace('placement = "instance"', 'placement = "host"')
-        runner_deploy.write_text(text)
+        runner_deploy.write_text(
+            net.deploy.read_text().replace('placement = "instance"', 'placement = "host"')
+        )
         summary = tmp_path / "world.json"
         world = subprocess.Popen(
             ["ip", "netns", "exec", net.ns[C3], sys.executable, "-m", "examples.door.world_service",
-             "--deploy", str(net.deploy), "--host", C3, "--summary", str(summary), "--max-wall", "80",
-             "--parent-pid", str(os.getpid())],
+             "--deploy", str(net.deploy), "--host", C3, "--summary", str(summary),
+             "--max-wall", str(timeout + 10), "--parent-pid", str(os.getpid()), *net.insecure],
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=net.env,
         )  # fmt: skip
         assert world.stderr is not None
@@ -105,28 +137,29 @@ def test_door_spec_with_physics_on_one_host(tmp_path: Path, monkeypatch: pytest.
         assert "world ready" in line, f"world service: {line}{world.stderr.read() if world.poll() else ''}"
 
         out = tmp_path / "door.json"
+        t0 = time.monotonic()
         p = subprocess.Popen(
             ["ip", "netns", "exec", net.ns[C3], sys.executable, "-m", "dcagen.dist.run", DOOR,
              "--deploy", str(runner_deploy), "--controllers", "examples.door.distributed",
-             "--until", "10", "--json", str(out)],
+             "--until", str(until), "--json", str(out), *net.insecure],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=net.env,
         )  # fmt: skip
-        stdout, stderr = p.communicate(timeout=75)
+        stdout, stderr = p.communicate(timeout=timeout)
+        wall = time.monotonic() - t0
         # The motion controller runs for ever: the run ends at the time limit.
         assert p.returncode == did_not_end_code(), stdout[-3000:] + stderr[-2000:] + _logs(tmp_path)
         res = json.loads(out.read_text())
         labels = [e["label"] for e in res["trace"]]
-        # Visual servoing (c1) until the laser's detector (c2) ends it, then the approach (c3).
-        phases = [f"start({VS})", "done(main.dooropensyst.distdetect)", "start(main.dooropensyst.approach)"]
-        assert [lb for lb in labels if lb in phases] == phases, labels
         assert not any(lb.startswith("fail(") for lb in labels), (labels, _logs(tmp_path))
 
         world.terminate()
-        assert world.wait(timeout=15) == 0
-        ws = json.loads(summary.read_text())
+        assert world.wait(timeout=15) == 0, world.stderr.read()
+        ws: dict[str, Any] = json.loads(summary.read_text())
+        assert ws["bad_messages"] == 0 and not ws["failure"], ws
 
         # Every supervisor (group) on the host the spec names, and only there.
-        cfg = load_deploy(str(net.deploy))
+        cfg = load_deploy(str(net.deploy), insecure=not lockstep)
+        assert cfg.secured is lockstep and cfg.time.lockstep is lockstep
         dep = build_deployment(DOOR, None)
         stats = {h: _node_stats(tmp_path / f"logs-{h}", res["run_id"]) for h in (C1, C2, C3)}
         for h, st in stats.items():
@@ -159,9 +192,41 @@ def test_door_spec_with_physics_on_one_host(tmp_path: Path, monkeypatch: pytest.
         # No process of the run is left, on any host; the world service is gone too.
         assert processes_left(res["run_id"]) == []
         assert processes_left(str(summary)) == []
+        return labels, ws, wall
     finally:
         for proc in (p, world):
             if proc is not None and proc.poll() is None:
                 proc.kill()
                 proc.wait()
         net.close()
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(300)
+@netns
+def test_door_opens_across_hosts_in_lockstep_over_tls(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from examples.door.task import DoorTask
+
+    # 22 simulated s: the door reaches 70 degrees at ~17 s (as in one process at 50 Hz).
+    labels, ws, wall = _door_run(tmp_path, monkeypatch, lockstep=True, until=22.0, timeout=240.0)
+    print(f"door across hosts in lock-step over TLS: {wall:.1f} s wall for {ws['sim_time']:.1f} s simulated")
+    phases = [f"start({VS})", "done(main.dooropensyst.distdetect)", "done(main.dooropensyst.hit)",
+              "done(main.dooropensyst.closegrip)", "done(main.dooropensyst.presshandle)",
+              "start(main.dooropensyst.dooropen)", "done(main.dooropensyst.dooropen.model)"]  # fmt: skip
+    assert [lb for lb in labels if lb in phases] == phases, labels
+    # The door opened, by the world's ground truth (the judge, never the robot).
+    success = DoorTask.from_seed(0).success_angle
+    assert ws["max_door_angle"] >= success and ws["time_open"] is not None, ws
+    # Simulated time ran tick by tick (20 ms) up to the time limit, however slow the hosts.
+    assert ws["ticks"] >= round(22.0 / 0.02) and ws["sim_time"] >= 22.0, ws
+
+
+@pytest.mark.slow
+@netns
+def test_door_spec_with_physics_on_one_host(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    labels, _ws, _wall = _door_run(tmp_path, monkeypatch, lockstep=False, until=10.0, timeout=75.0)
+    # Visual servoing (c1) until the laser's detector (c2) ends it, then the approach (c3).
+    phases = [f"start({VS})", "done(main.dooropensyst.distdetect)", "start(main.dooropensyst.approach)"]
+    assert [lb for lb in labels if lb in phases] == phases, labels

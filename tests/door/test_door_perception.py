@@ -32,11 +32,49 @@ def test_detection_matches_the_ground_truth_segmentation(params: SceneParams) ->
     image, truth, _ = _render(params)
     det = detect_handle(image)
     assert det is not None
-    mask = handle_mask(image)
+    mask = np.zeros_like(truth)
+    box = (slice(det.v_min, det.v_max + 1), slice(det.u_min, det.u_max + 1))
+    mask[box] = handle_mask(image)[box]
     iou = (mask & truth).sum() / max((mask | truth).sum(), 1)
     assert iou > 0.7
     vs, us = np.nonzero(truth)
     assert abs(det.u - us.mean()) < 1.5 and abs(det.v - vs.mean()) < 1.5
+
+
+def test_the_same_orange_sign_is_seen_but_not_taken_for_the_handle() -> None:
+    model = build_scene(SceneParams())
+    data = mujoco.MjData(model)
+    ix = SceneIndex.from_model(model)
+    reset_home(model, data, ix)
+    with CameraRenderer(model, 160, 120) as cam:
+        image = cam.render(data, ix.wrist_cam)
+        seg = cam.segmentation(data, ix.wrist_cam)
+    sign = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "door/distractor_sign")
+    on_sign = seg == sign
+    assert on_sign.sum() > 30 and handle_mask(image)[on_sign].mean() > 0.9  # it passes the colour test
+    det = detect_handle(image)
+    assert det is not None and not on_sign[round(det.v), round(det.u)]
+    us = np.nonzero(np.isin(seg, np.asarray(ix.handle_geoms)))[1]
+    assert abs(det.u - us.mean()) < 1.5
+
+
+@pytest.mark.parametrize("seed", [0, 3, 11])
+def test_detection_holds_under_camera_noise_exposure_and_lighting(seed: int) -> None:
+    from examples.door.world import World
+    from models.sensors import CameraNoise, SensorSuite
+
+    dark = CameraNoise(exposure_range=(0.8, 0.8), light_range=(0.7, 0.7))
+    for noise in (CameraNoise(), dark):
+        world = World(build_scene(sample_scene(seed)), sensors=SensorSuite(camera=noise, seed=seed))
+        try:
+            image = world.render()
+            seg = world._renderer.segmentation(world.data, world.ix.wrist_cam)  # type: ignore[union-attr]
+        finally:
+            world.close()
+        det = detect_handle(image)
+        assert det is not None
+        vs, us = np.nonzero(np.isin(seg, np.asarray(world.ix.handle_geoms)))
+        assert abs(det.u - us.mean()) < 2.0 and abs(det.v - vs.mean()) < 2.0
 
 
 def test_depth_from_the_lever_width_is_roughly_right() -> None:
@@ -63,6 +101,7 @@ def test_blank_and_bad_images() -> None:
 def test_image_error_is_centroid_minus_target() -> None:
     img = np.zeros((120, 160, 3), dtype=np.uint8)
     img[50:54, 70:90] = (255, 90, 0)
+    img[10:20, 10:20] = (255, 90, 0)  # a larger square of the same colour: not a lever
     det = detect_handle(img)
     assert det is not None
     assert image_error(det, 80.0, 60.0) == pytest.approx((-0.5, -8.5))

@@ -6,7 +6,6 @@ from pathlib import Path
 
 import pytest
 
-from dcacli.fmt import has_comments
 from dcacli.main import dca_main
 from semantics.parse import parse
 from semantics.printer import format_spec
@@ -64,21 +63,29 @@ def test_fmt_in_place_rewrites_and_is_idempotent(tmp_path: Path, capsys: pytest.
     assert Path(path).read_text(encoding="utf-8") == first
 
 
-def test_fmt_in_place_refuses_to_drop_comments(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    text = "// the title\n" + MESSY
+def test_fmt_in_place_keeps_comments(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    text = "// the title\n" + MESSY.replace("{ a ;b }", "{ a ;b // then b\n }")
     path = _file(tmp_path, "commented.dca", text)
-    assert dca_main(["fmt", "-i", path]) == 1
-    assert "has comments" in capsys.readouterr().err
-    assert Path(path).read_text(encoding="utf-8") == text
-    assert dca_main(["fmt", "-i", "--drop-comments", path]) == 0
-    assert Path(path).read_text(encoding="utf-8") == _canonical(MESSY)
+    assert dca_main(["fmt", "-i", path]) == 0
+    assert f"reformatted {path}" in capsys.readouterr().out
+    out = Path(path).read_text(encoding="utf-8")
+    assert out.startswith("// the title\nprocess main() {\n")
+    assert "        a ; b // then b\n" in out
+    assert dca_main(["fmt", "--check", path]) == 0
+    assert dca_main(["fmt", path]) == 0
+    assert capsys.readouterr().out == out  # printing keeps them too
 
 
-def test_comment_detection_ignores_strings() -> None:
-    assert has_comments("a // b")
-    assert has_comments("a /* b */")
-    assert not has_comments('x instof T("http://host");')
-    assert not has_comments('x instof T("a\\"//");')
+#: The paper's listing as printed keeps the paper's typography (hyphenated keywords, its
+#: layout): it is a document of what was published, not a spec to tidy.
+_AS_PRINTED = "door_opening_as_printed.dca"
+
+
+def test_every_example_is_in_canonical_form(capsys: pytest.CaptureFixture[str]) -> None:
+    examples = Path(__file__).resolve().parents[2] / "examples"
+    specs = [p for p in sorted(examples.rglob("*.dca")) if p.name != _AS_PRINTED]
+    assert len(specs) >= 7
+    assert dca_main(["fmt", "--check", *map(str, specs)]) == 0, capsys.readouterr().out
 
 
 def test_fmt_reports_syntax_errors_and_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

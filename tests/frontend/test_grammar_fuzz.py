@@ -72,17 +72,21 @@ SEEDS = [p.read_text(encoding="utf-8") for p in sorted(CORPUS.glob("*.dca"))]
 
 
 def well_formed(text: str, result: tuple[object, list]) -> None:  # type: ignore[type-arg]
-    """The result contract: a value and no diagnostics, or None and one located error."""
+    """The result contract: a value and no diagnostics, or None and located syntax errors
+    in order (at most 20 and a note)."""
     value, diags = result
     if value is not None:
         assert diags == []
         return
-    assert len(diags) == 1 and diags[0].is_error and diags[0].code.startswith("E01")
-    d = diags[0]
+    assert 1 <= len(diags) <= 21 and diags[0].is_error
+    assert all(d.code.startswith("E01") for d in diags)
+    places = [(d.span.line, d.span.column) for d in diags]
+    assert places == sorted(places)
     lines = text.split("\n")
-    assert 1 <= d.span.line <= len(lines)
-    assert 1 <= d.span.column <= len(lines[d.span.line - 1]) + 1
-    assert d.message and "Token(" not in d.message and "__ANON" not in d.message
+    for d in diags:
+        assert 1 <= d.span.line <= len(lines)
+        assert 1 <= d.span.column <= len(lines[d.span.line - 1]) + 1
+        assert d.message and "Token(" not in d.message and "__ANON" not in d.message
 
 
 @FUZZ

@@ -10,7 +10,8 @@ from semantics.parse import parse, parse_file, parse_term, read_source
 
 
 def test_parse_exports() -> None:
-    assert set(parse_module.__all__) == {"MAX_NESTING", "parse", "parse_file", "parse_term", "read_source"}
+    assert set(parse_module.__all__) == {
+        "MAX_NESTING", "MAX_SYNTAX_ERRORS", "parse", "parse_file", "parse_term", "read_source"}
     for name in parse_module.__all__:
         assert hasattr(parse_module, name)
 

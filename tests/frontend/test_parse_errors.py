@@ -157,6 +157,6 @@ def test_parse_term_errors_are_located_in_the_term() -> None:
     assert diags[0].span.column == 9
 
 
-def test_only_the_first_error_is_reported() -> None:
+def test_every_error_is_reported_in_order() -> None:
     _, diags = parse("process main() { host($) }\nprocess x( { }")
-    assert len(diags) == 1
+    assert [(d.code, d.span.line, d.span.column) for d in diags] == [("E0103", 1, 23), ("E0101", 2, 12)]

@@ -197,8 +197,11 @@ def test_handle_pixels_are_the_handle_geoms() -> None:
     orange = _handle_mask(rgb)
     geoms = seg[orange]
     assert orange.sum() > 20
-    # Antialiased rendering blends a few edge pixels; segmentation does not.
-    assert np.isin(geoms, ix.handle_geoms).mean() > 0.9
+    # Antialiased rendering blends a few edge pixels; segmentation does not. The only other
+    # geom of the handle's colour is the distractor sign (models.params.DISTRACTORS).
+    sign = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "door/distractor_sign")
+    assert np.isin(geoms, (*ix.handle_geoms, sign)).mean() > 0.9
+    assert np.isin(geoms, ix.handle_geoms).any()
     handle_px = np.isin(seg, ix.handle_geoms)
     assert orange[handle_px].mean() > 0.5  # most of the handle shows its colour
 

@@ -31,6 +31,34 @@ def walk(lts: Lts, labels: list[str]) -> int | None:
     return cur
 
 
+def diverges(lts: Lts) -> bool:
+    """Whether some reaction of ``lts`` never ends: a chain (non-stable) state from which
+    the chain comes back to itself (each chain state has exactly one successor)."""
+    states = lts.states
+    for s0, info in enumerate(states):
+        if info.stable or s0 == lts.initial:
+            continue
+        seen = {s0}
+        s = s0
+        while not states[s].stable or s == lts.initial:
+            (t,) = lts.out[s]
+            s = lts.transitions[t].dst
+            if s in seen:
+                return True
+            seen.add(s)
+    return False
+
+
+def compare_divergent(text: str, spin: SpinResult) -> list[str]:
+    """A spec whose LTS has a reaction that never ends (:func:`diverges`): SPIN, run to its
+    first error, must stop at the export's assertion on a reaction that restarts for ever.
+    (Deadlocks are not compared there: SPIN stops at the first error.)"""
+    problems: list[str] = []
+    if not spin.assertion_violated:
+        problems.append(f"SPIN did not report the divergent reaction:\n{spin.raw_output[:2000]}")
+    return [f"{p}\n--- spec:\n{text}" for p in problems]
+
+
 def compare(text: str, spin: SpinResult, model: Model, lts: Lts) -> list[str]:
     """Every disagreement between SPIN (run with ``max_errors=0``) and us on one spec.
 

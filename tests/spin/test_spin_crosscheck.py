@@ -14,6 +14,10 @@ For every spec:
 * SPIN's error trail, replayed as §3 labels, is a path of our LTS that ends in one of
   our deadlocks (so the order of labels inside reactions agrees too).
 
+A spec with a reaction that never ends (a ``:;`` over groups that end at once) is a
+divergence in our LTS and an assertion the export trips in SPIN: for those, SPIN runs to
+its first error and both must say so (``spin_support.compare_divergent``).
+
 SPIN runs in parallel batches over one reused directory per worker.
 """
 
@@ -31,7 +35,7 @@ from hypothesis import HealthCheck, Phase, given, seed, settings
 from dcaverify.promela import export
 from dcaverify.spin import SpinResult, run_spin
 from semantics.explore import explore
-from tests.spin.spin_support import compare, model_of
+from tests.spin.spin_support import compare, compare_divergent, diverges, model_of
 from tests.support.strategies import GeneratedSpec, specs
 
 SEEDS = (20261212, 7, 1789, 42)
@@ -71,6 +75,7 @@ def random_specs() -> list[GeneratedSpec]:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(900)  # ~240 C compilations: several minutes on a loaded 2-core machine
 def test_spin_agrees_on_random_specs() -> None:
     cases = random_specs()
     assert len(cases) >= MIN_SPECS, f"only {len(cases)} distinct specs drawn"
@@ -79,7 +84,7 @@ def test_spin_agrees_on_random_specs() -> None:
         model = model_of(spec.text)
         lts = explore(model, max_states=200_000)
         assert lts.complete
-        prepared.append((spec.text, model, lts, export(model).text))
+        prepared.append((spec.text, model, lts, export(model).text, diverges(lts)))
 
     workers = max(2, min(4, os.cpu_count() or 2))
     with tempfile.TemporaryDirectory(prefix="dca-spin-xcheck-") as tmp:
@@ -87,21 +92,28 @@ def test_spin_agrees_on_random_specs() -> None:
         for i in range(workers):
             dirs.put(Path(tmp) / f"w{i}")
 
-        def one(promela: str) -> SpinResult:
+        def one(case: tuple[str, bool]) -> SpinResult:
+            promela, divergent = case
             wd = dirs.get()
             try:
-                return run_spin(promela, workdir=wd, max_errors=0, timeout_s=120)
+                return run_spin(promela, workdir=wd, max_errors=1 if divergent else 0, timeout_s=120)
             finally:
                 dirs.put(wd)
 
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            results = list(pool.map(one, [p[3] for p in prepared]))
+            results = list(pool.map(one, [(p[3], p[4]) for p in prepared]))
 
     problems: list[str] = []
     with_deadlock = 0
-    for (text, model, lts, _), spin in zip(prepared, results, strict=True):
+    divergent = 0
+    for (text, model, lts, _, diverging), spin in zip(prepared, results, strict=True):
+        if diverging:
+            problems += compare_divergent(text, spin)
+            divergent += 1
+            continue
         problems += compare(text, spin, model, lts)
         with_deadlock += spin.invalid_end_state
     assert not problems, f"{len(problems)} disagreements, first ones:\n\n" + "\n\n".join(problems[:5])
     # The sample exercises both verdicts, not only one of them.
     assert 10 <= with_deadlock <= len(prepared) - 10, f"{with_deadlock} of {len(prepared)} deadlock"
+    assert divergent <= len(prepared) // 10, f"{divergent} of {len(prepared)} diverge"

@@ -182,11 +182,12 @@ def test_dca_check_exits_inconclusive_on_a_partial_exploration(
 ) -> None:
     spec = tmp_path / "wide.dca"
     spec.write_text(WIDE)
-    assert check_main([str(spec), "--max-states", "100"]) == 6
+    # the flat engine's partial verdicts (`--engine auto` decides this `,` compositionally)
+    assert check_main([str(spec), "--max-states", "100", "--engine", "flat"]) == 6
     out = capsys.readouterr().out
     assert "(state limit reached: the LTS is partial)" in out
     assert "verdicts are partial: deadlock (main)" in out.splitlines()[-1]
-    assert check_main([str(spec), "--max-states", "100", "--json"]) == 6
+    assert check_main([str(spec), "--max-states", "100", "--json", "--engine", "flat"]) == 6
     obj = json.loads(capsys.readouterr().out)
     assert obj["complete"] is False and obj["ok"] is False
     assert {c["partial"] for c in obj["checks"]} == {True}

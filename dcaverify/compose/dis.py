@@ -1,0 +1,95 @@
+"""The root's own ``#`` when the root's term is ``L # R`` with ``L`` and ``R`` ``,`` chains of
+independent operands (``docs/compositional.md``, "A `#` at the root").
+
+Before either side ends, the flat runs are the interleavings of the operands' local runs
+(the operands of both sides are independent, and ``#`` reacts its left side, then its
+right). So the left side wins on some run iff every operand of it can end (drive each to
+its end while the right side stays where its first chain left it: it never ends by
+itself), and likewise the right side. The decision's chain is the last winning operand's
+local chain (without its root end), then ``stop`` of every running instance of the losing
+side — post-order, left to right over its terms, as the abort rule says — then the root's
+``done``/``fail`` with the winner's result (``✓`` iff every operand of the winning side
+ended ``✓``). The verdicts and their wording follow :mod:`dcaverify.checks.preemption`;
+the winner/loser rule holds by construction of the semantics on every decision.
+"""
+
+from __future__ import annotations
+
+from dcaverify.checks.preemption import can_end
+from dcaverify.verdict import CheckName, CheckResult, Status, WitnessStep
+from dcaverify.witness import pos_span
+from semantics.lts import RootStatus
+from semantics.printer import show_term
+from semantics.span import Span
+
+from .context import Ctx, make_result
+
+__all__ = ["root_preemption"]
+
+
+def _nearest_end(ctx: Ctx, k: int) -> int | None:
+    local = ctx.comps[k].local
+    ends = [s for s in local.an.final if local.dist(s) >= 0]
+    return min(ends, key=lambda s: (local.dist(s), s)) if ends else None
+
+
+def _win(ctx: Ctx, side: int) -> list[WitnessStep] | None:
+    """The shortest flat run on which ``side`` wins (``None``: it never does)."""
+    ks = [k for k, s in enumerate(ctx.sides) if s == side]
+    ends = [_nearest_end(ctx, k) for k in ks]
+    if any(e is None for e in ends):
+        return None
+    segments = [ctx.comps[k].to_state(e) for k, e in zip(ks, ends, strict=True) if e is not None]
+    steps = ctx.witness(segments)
+    ok = all(
+        ctx.comps[k].local.lts.states[e].root is RootStatus.DONE
+        for k, e in zip(ks, ends, strict=True)
+        if e is not None
+    )
+    steps.extend(ctx.decision(side, ok))
+    return steps
+
+
+def root_preemption(ctx: Ctx) -> list[CheckResult]:
+    """The verdicts of the root's ``#`` (see the module docstring)."""
+    model, g, node = ctx.model, ctx.group, ctx.dec.dis
+    assert node is not None, "only for a root whose term is a `#`"
+    subject = f"{g}: {show_term(node)}"
+    spans: tuple[Span, ...] = tuple(s for s in (pos_span(model, node.pos),) if s is not None)
+    sides = {"left": node.left, "right": node.right}
+    wins = {name: _win(ctx, k) for k, name in enumerate(sides)}
+    if all(w is not None for w in wins.values()):
+        msg = (
+            f"either side can win (left `{show_term(node.left)}`, right `{show_term(node.right)}`); "
+            "the loser is stopped at once on every decision"
+        )
+        return [make_result(CheckName.PREEMPTION, Status.PASS, subject, msg, spans=spans)]
+    if all(w is None for w in wins.values()):
+        parts = []
+        for name, n in sides.items():
+            how = "can end by itself" if any(can_end(model, g, n)) else "cannot end by itself"
+            parts.append(f"the {name} side `{show_term(n)}` {how}")
+        msg = f"neither side ever wins, so `{show_term(node)}` never ends ({'; '.join(parts)})"
+        return [make_result(CheckName.PREEMPTION, Status.WARN, subject, msg, list(ctx.head), spans=spans)]
+    out: list[CheckResult] = []
+    for name, n in sides.items():
+        if wins[name] is not None:
+            continue
+        other = "right" if name == "left" else "left"
+        text, other_text = show_term(n), show_term(sides[other])
+        if not any(can_end(model, g, n)):
+            status = Status.WARN
+            msg = (
+                f"the {name} side `{text}` never wins: it cannot end by itself, so it only ever ends "
+                f"when `{other_text}` preempts it"
+            )
+        else:
+            status = Status.FAIL
+            msg = (
+                f"the {name} side `{text}` never wins, although it can end by itself: "
+                f"on every run `{other_text}` ends first or it never can"
+            )
+        side_span = pos_span(model, n.pos)
+        sp = tuple(dict.fromkeys(s for s in (side_span, *spans) if s is not None and s != Span.unknown()))
+        out.append(make_result(CheckName.PREEMPTION, status, subject, msg, wins[other], spans=sp))
+    return out

@@ -1,0 +1,145 @@
+"""Random specs whose root is a ``,`` of operands, or a ``#`` whose sides are ``,`` chains
+of them, for the compositional engine's tests.
+
+:func:`specs` draws specs with independent operands (controller terms, instances of group
+types with connections inside) and interacting ones (an instance shared by two operands,
+a connection across operands), so both the composed path and the fall-back are
+exercised; the operands may sit one or two groups below the root. Groups G and H may
+declare ``runs forever`` (intended non-termination). Controllers draw their termination
+clause, ``may fail``, ``needs In`` (fed, when a connection set feeds them, or not) and
+``uses arm``.
+"""
+
+from __future__ import annotations
+
+from hypothesis import strategies as st
+
+__all__ = ["TYPES", "specs"]
+
+# name -> declaration body
+TYPES = {
+    "T": "terminates;",
+    "TF": "terminates; may fail;",
+    "M": "may terminate;",
+    "R": "runs forever;",
+    "RF": "runs forever; may fail;",
+    "A": "terminates; uses arm;",
+    "AF": "may terminate; may fail; uses arm;",
+    "N": "inputs In; terminates; needs In;",
+    "NF": "inputs In; terminates; needs In; may fail;",
+    "S": "outputs Out; runs forever;",
+    "SE": "outputs Out; terminates;",
+}
+_OPS = [",", ";", "#", ":", ":;"]
+
+
+@st.composite
+def _term(draw: st.DrawFn, names: list[str], depth: int = 0) -> str:
+    if depth >= 2 or draw(st.booleans()):
+        return draw(st.sampled_from(names))
+    op = draw(st.sampled_from(_OPS))
+    return f"({draw(_term(names, depth + 1))} {op} {draw(_term(names, depth + 1))})"
+
+
+@st.composite
+def specs(draw: st.DrawFn) -> str:
+    """A spec text (see the module docstring)."""
+    insts: list[str] = []
+    operands: list[str] = []
+    conns: list[str] = []
+    # a group type used by several operands: a sensor feeding a needy controller
+    gtype = draw(st.sampled_from(["S", "SE"]))
+    ntype = draw(st.sampled_from(["N", "NF"]))
+    gterm = draw(st.sampled_from(["s[l], n", "s[l] # n", "n # s[l]", "(s[l], n) # w", "s, n"]))
+    # `runs forever` declared on G, and on H (a forever-running controller beside another)
+    gprops = " properties { runs forever; }\n" if draw(st.booleans()) else ""
+    hterm = draw(st.sampled_from(["r # t", "r, t", "t ; r", "(r, t) # v"]))
+    hprops = " properties { runs forever; }\n" if draw(st.booleans()) else ""
+    htypes = draw(st.sampled_from([("R", "T"), ("RF", "M"), ("R", "N"), ("M", "T")]))
+    group = (
+        "process G() {\n instantiated_processes { s instof "
+        + gtype
+        + "(); n instof "
+        + ntype
+        + "(); w instof A(); }\n"
+        " internal_connections(s, l) { s, Out -> n, In; }\n internal_event_actions { "
+        + gterm
+        + " }\n"
+        + gprops
+        + "}\nprocess H() {\n instantiated_processes { r instof "
+        + htypes[0]
+        + "(); t instof "
+        + htypes[1]
+        + "(); v instof T(); }\n internal_event_actions { "
+        + hterm
+        + " }\n"
+        + hprops
+        + "}\n"
+    )
+    k = 0
+    # "declared": every operand that may run for ever is a group that may declare it, so
+    # intended non-termination (and its mixes with defects) shows up often
+    declared = draw(st.sampled_from([False, False, True]))
+    kinds = ["ctrl", "group", "forever", "forever"] if declared else ["ctrl", "ctrl", "group", "forever"]
+    ctypes = ["A", "T", "TF"] if declared else sorted(TYPES)
+    for _ in range(draw(st.integers(2, 4))):
+        kind = draw(st.sampled_from(kinds))
+        if kind == "forever":
+            insts.append(f"h{k} instof H();")
+            operands.append(f"h{k}")
+            k += 1
+            continue
+        if kind == "group":
+            insts.append(f"g{k} instof G();")
+            operands.append(f"g{k}")
+            k += 1
+            continue
+        names = []
+        for _j in range(draw(st.integers(1, 2))):
+            t = draw(st.sampled_from(ctypes))
+            insts.append(f"c{k} instof {t}();")
+            names.append(f"c{k}")
+            k += 1
+        operands.append(draw(_term(names)))
+    interact = draw(st.sampled_from(["none", "none", "shared", "connection"]))
+    if interact == "shared" and len(operands) >= 2:
+        operands[-1] = f"({operands[-1]} ; {operands[0].split()[0].strip('()')})"
+    if interact == "connection":
+        insts.append(f"src{k} instof S();")
+        insts.append(f"dst{k} instof N();")
+        conns.append(f"internal_connections(src{k}, l) {{ src{k}, Out -> dst{k}, In; }}")
+        operands.append(f"src{k}[l]")
+        operands.append(f"dst{k}")
+    # the root's term: a `,` of the operands, or a `#` with a `,` chain on one side
+    root_term = " , ".join(operands)
+    shape = draw(st.sampled_from(["par", "par", "dis-left", "dis-right"]))
+    if shape != "par" and len(operands) >= 2:
+        cut = draw(st.integers(1, len(operands) - 1))
+        left, right = " , ".join(operands[:cut]), " , ".join(operands[cut:])
+        root_term = f"({left}) # ({right})"
+        if shape == "dis-right" and cut == 1:
+            root_term = f"{operands[0]} # ({right})"
+    decls = "".join(f"controller {n}() {{ {body} }}\n" for n, body in TYPES.items())
+    body = (
+        " {\n instantiated_processes { "
+        + " ".join(insts)
+        + " }\n "
+        + " ".join(conns)
+        + "\n internal_event_actions { "
+        + root_term
+        + " }\n}\n"
+    )
+    # the operands may sit one or two groups below the root (`main` runs `team` alone)
+    wrap = draw(st.sampled_from([0, 0, 1, 2]))
+    if wrap == 0:
+        return decls + group + "process main()" + body
+    outer = (
+        "process Outer() {\n instantiated_processes { t instof Team(); x instof T(); }\n"
+        " internal_event_actions { t }\n}\n"
+    )
+    top = "o instof Outer();" if wrap == 2 else "t instof Team();"
+    main = (
+        f"process main() {{\n instantiated_processes {{ {top} }}\n"
+        f" internal_event_actions {{ {top[0]} }}\n}}\n"
+    )
+    return decls + group + "process Team()" + body + (outer if wrap == 2 else "") + main
