@@ -288,7 +288,8 @@ class OdometryModel:
             a = dt / p.slip_tau
             g = p.slip_std * math.sqrt(2.0 * a)
             z0, z1, z2 = self._z.draw().tolist()
-            sl = self.slip = [sl[0] * (1.0 - a) + g * z0, sl[1] * (1.0 - a) + g * z1, sl[2] * (1.0 - a) + g * z2]
+            b = 1.0 - a
+            sl = self.slip = [sl[0] * b + g * z0, sl[1] * b + g * z1, sl[2] * b + g * z2]
         c, s = math.cos(yaw_true), math.sin(yaw_true)
         vx, vy, w = v_world[0], v_world[1], v_world[2]
         fwd, left = c * vx + s * vy, -s * vx + c * vy  # what the wheels turn through

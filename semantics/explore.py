@@ -50,12 +50,10 @@ the plain rules, object for object; ``tests/semantics/test_explore_fast.py`` che
 
 from __future__ import annotations
 
-import sys
 import time
 from collections import deque
 
-from semantics.explore_ref import progress_display
-from semantics.gcpause import gc_paused
+from semantics.explore_ref import bin_pos, exploring, prepare, progress_display
 from semantics.lts import (
     ConcurrentStart,
     Label,
@@ -69,7 +67,7 @@ from semantics.lts import (
 )
 from semantics.model import Model
 from semantics.reaction_memo import Outcome, ReactionMemo
-from semantics.terms import FAILED, IDLE, OK, RUNNING, Layout, build_layout
+from semantics.terms import FAILED, IDLE, OK, RUNNING, Layout
 
 _ROOT_STATUS = {
     IDLE: RootStatus.IDLE,
@@ -108,7 +106,7 @@ class _Derived:
             deltas.append((k is LabelKind.START, names[i], root))
         self.deltas = tuple(deltas)
         self.preempt = tuple(
-            (_bin_pos(lay, pe.node), names[lay.group_of[pe.node]], pe.winner) for pe in out.preemptions
+            (bin_pos(lay, pe.node), names[lay.group_of[pe.node]], pe.winner) for pe in out.preemptions
         )
         self.concurrent = tuple((offset + ce.at, names[ce.inst], ce.pos) for ce in out.concurrent)
         self.chains: dict[frozenset[str], tuple[tuple[StateInfo, ...], frozenset[str]]] = {}
@@ -358,12 +356,6 @@ class _Builder:
             self.concurrent.append(ConcurrentStart(chain_start + at, name, cpos))
 
 
-def _bin_pos(lay: Layout, node: int) -> int:
-    p = lay.pos[node]
-    assert p is not None, "an operator node always has a term position"
-    return p
-
-
 def explore(
     model: Model,
     root: str | None = None,
@@ -379,26 +371,9 @@ def explore(
     ``progress=True`` shows a progress bar (states, states/s) on stderr. Raises ``ValueError`` when the
     root is not a group instance of the model.
     """
-    if root is None:
-        if not model.roots:
-            raise ValueError("the model has no root process to explore (define `process main`)")
-        root = model.roots[0]
-    if max_states < 1:
-        raise ValueError(f"max_states must be at least 1, not {max_states}")
-    lay = build_layout(model, root)
-    # The reaction recurses along the term tree; a flat 1,000-way `a1, ..., a1000` is a
-    # term 1,000 deep. Python 3.11 calls between Python functions use no C stack, so a
-    # higher limit is safe; it is restored afterwards.
-    old_limit = sys.getrecursionlimit()
-    sys.setrecursionlimit(max(old_limit, 4 * lay.depth + 1000))
-    # Exploration allocates millions of small acyclic objects; the cyclic collector would
-    # rescan them again and again (it made large runs several times slower), so it is
-    # paused meanwhile.
-    try:
-        with gc_paused():
-            return _explore(lay, root, max_states, progress)
-    finally:
-        sys.setrecursionlimit(old_limit)
+    lay, root = prepare(model, root, max_states)
+    with exploring(lay):
+        return _explore(lay, root, max_states, progress)
 
 
 def _explore(lay: Layout, root: str, max_states: int, progress: bool) -> Lts:

@@ -168,7 +168,7 @@ class _Builder:
             self.preemptions.append(
                 Preemption(
                     transition=chain_start,
-                    pos=_bin_pos(lay, pe.node),
+                    pos=bin_pos(lay, pe.node),
                     group=lay.instances[lay.group_of[pe.node]],
                     winner=pe.winner,
                 )
@@ -178,7 +178,38 @@ class _Builder:
             self.concurrent.append(ConcurrentStart(where, lay.instances[ce.inst], ce.pos))
 
 
-def _bin_pos(lay: Layout, node: int) -> int:
+def prepare(model: Model, root: str | None, max_states: int) -> tuple[Layout, str]:
+    """The layout of ``root`` (default: ``model.roots[0]``) after checking the arguments
+    both explorers take; ``ValueError`` names what is wrong."""
+    if root is None:
+        if not model.roots:
+            raise ValueError("the model has no root process to explore (define `process main`)")
+        root = model.roots[0]
+    if max_states < 1:
+        raise ValueError(f"max_states must be at least 1, not {max_states}")
+    return build_layout(model, root), root
+
+
+@contextmanager
+def exploring(lay: Layout) -> Iterator[None]:
+    """The interpreter settings an exploration of ``lay`` runs under, restored afterwards."""
+    # The reaction recurses along the term tree; a flat 1,000-way `a1, ..., a1000` is a
+    # term 1,000 deep. Python 3.11 calls between Python functions use no C stack, so a
+    # higher limit is safe.
+    old_limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old_limit, 4 * lay.depth + 1000))
+    # Exploration allocates millions of small acyclic objects; the cyclic collector would
+    # rescan them again and again (it made large runs several times slower), so it is
+    # paused meanwhile.
+    try:
+        with gc_paused():
+            yield
+    finally:
+        sys.setrecursionlimit(old_limit)
+
+
+def bin_pos(lay: Layout, node: int) -> int:
+    """The term position of operator node ``node``."""
     p = lay.pos[node]
     assert p is not None, "an operator node always has a term position"
     return p
@@ -219,26 +250,9 @@ def explore_reference(
     ``progress=True`` shows a progress bar (states, states/s) on stderr. Raises ``ValueError`` when the
     root is not a group instance of the model.
     """
-    if root is None:
-        if not model.roots:
-            raise ValueError("the model has no root process to explore (define `process main`)")
-        root = model.roots[0]
-    if max_states < 1:
-        raise ValueError(f"max_states must be at least 1, not {max_states}")
-    lay = build_layout(model, root)
-    # The reaction recurses along the term tree; a flat 1,000-way `a1, ..., a1000` is a
-    # term 1,000 deep. Python 3.11 calls between Python functions use no C stack, so a
-    # higher limit is safe; it is restored afterwards.
-    old_limit = sys.getrecursionlimit()
-    sys.setrecursionlimit(max(old_limit, 4 * lay.depth + 1000))
-    # Exploration allocates millions of small acyclic objects; the cyclic collector would
-    # rescan them again and again (it made large runs several times slower), so it is
-    # paused meanwhile.
-    try:
-        with gc_paused():
-            return _explore(lay, root, max_states, progress)
-    finally:
-        sys.setrecursionlimit(old_limit)
+    lay, root = prepare(model, root, max_states)
+    with exploring(lay):
+        return _explore(lay, root, max_states, progress)
 
 
 def _explore(lay: Layout, root: str, max_states: int, progress: bool) -> Lts:

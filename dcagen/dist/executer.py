@@ -234,12 +234,15 @@ class Executer:
                 return
             argv, log_path, fut = item
             try:
-                with open(log_path, "wb") as fh:
+                # Forked and registered under the lock: the reaper's scan for adopted
+                # processes (_end_adopted, under the same lock) would otherwise see a guard
+                # not yet in `_spawned`, kill it and reap it, and Popen would then read the
+                # lost status as exit 0.
+                with open(log_path, "wb") as fh, self._lock:
                     proc = subprocess.Popen(
                         argv, cwd=self.work_dir, env=self.policy.environment(), stdin=subprocess.DEVNULL,
                         stdout=fh, stderr=fh, start_new_session=True,
                     )  # fmt: skip
-                with self._lock:
                     self._spawned.add(proc.pid)
                 fut.set_result(proc)
             except OSError as e:
@@ -272,13 +275,12 @@ class Executer:
     def _end_adopted(self) -> None:
         """Kill and reap the processes that came up to this subreaper: what a killed guard
         left behind (a node's guard reaps everything else itself)."""
-        with self._lock:
-            known = set(self._spawned)
-        for pid in _children_of(os.getpid()):
-            if pid not in known:
-                with contextlib.suppress(ProcessLookupError, ChildProcessError):
-                    os.kill(pid, signal.SIGKILL)
-                    os.waitpid(pid, 0)
+        with self._lock:  # no guard is forked meanwhile (see _spawner)
+            for pid in _children_of(os.getpid()):
+                if pid not in self._spawned:
+                    with contextlib.suppress(ProcessLookupError, ChildProcessError):
+                        os.kill(pid, signal.SIGKILL)
+                        os.waitpid(pid, 0)
 
     def _reap(self) -> None:
         reported: set[int] = set()

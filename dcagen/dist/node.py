@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import faulthandler
 import importlib.util
 import json
 import logging
@@ -174,6 +175,10 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 
 def node_main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
+    # A SIGTERM during start-up (before the node's own handler is installed below) writes
+    # where every thread was to the node's log, then ends the node as before: a node that
+    # never came up says why.
+    faulthandler.register(signal.SIGTERM, chain=True)
     args = parse_args(argv)
     die_with_parent(args.parent_pid)
     instances = [p for p in args.instances.split(",") if p]

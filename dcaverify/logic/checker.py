@@ -1,4 +1,4 @@
-"""Model checking the logic of :mod:`dcaverify.logic.syntax` on an :class:`~semantics.lts.Lts`.
+"""Model checking the logic of :mod:`semantics.formula.syntax` on an :class:`~semantics.lts.Lts`.
 
 :class:`ModelChecker` computes the set of states that satisfy a state formula by
 structural recursion; fixpoints by Kleene iteration from ``∅`` (``mu``) or all states
@@ -36,7 +36,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 
-from dcaverify.logic import syntax as s
+from semantics.formula import syntax as s
 from semantics.lts import Label, LabelKind, Lts
 
 __all__ = ["ModelChecker", "counterexample", "counterexample_run", "glob_regex", "matches", "nnf"]

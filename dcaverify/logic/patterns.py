@@ -2,7 +2,7 @@
 
 A spec states properties in a group's ``properties`` section (``semantics.syntax``); their
 instance paths are relative to that group. Each pattern has a translation into the
-logic of :mod:`dcaverify.logic.syntax` and a direct, linear-time check that also builds
+logic of :mod:`semantics.formula.syntax` and a direct, linear-time check that also builds
 the shortest witness; the tests check that both agree on random specs.
 
 Translations (``G`` is the declaring group; ``F`` a state formula over ``running``):
@@ -51,9 +51,9 @@ from dcaverify.graph.analysis import analysis
 from dcaverify.graph.fairness import fair_cycle, unfair_obligations
 from dcaverify.graph.scc import sccs
 from dcaverify.graph.search import backward_closure, bfs_path
-from dcaverify.logic import syntax as s
 from dcaverify.witness import Witness
 from semantics import syntax as ast
+from semantics.formula import syntax as s
 from semantics.lts import Label, LabelKind, Lts, StateInfo
 from semantics.printer import show_property  # re-exported: the text messages quote
 

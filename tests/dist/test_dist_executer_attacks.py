@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import secrets
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -53,7 +54,10 @@ def test_a_fake_queryable_is_ignored_and_the_executer_answers(
     attacker = zenoh.open(cluster.cfg.client_config("hostB"))  # a plain client of hostB's router
     forged_key = Ed25519PrivateKey.generate()
 
+    asked = threading.Event()
+
     def fake(q: zenoh.Query) -> None:
+        asked.set()
         nonce = json.loads(q.payload.to_bytes())["nonce"] if q.payload is not None else ""
         q.reply(q.key_expr, json.dumps({"ok": True, "pid": 1}).encode())  # unsigned
         q.reply(q.key_expr, sign_reply(forged_key, "hostB", "t", nonce, answer={"ok": True, "pid": 1}))
@@ -63,9 +67,15 @@ def test_a_fake_queryable_is_ignored_and_the_executer_answers(
     q = attacker.declare_queryable("dca/t/exec/hostB", fake)
     exit_pub = "dca/t/exec/hostB/exit"
     try:
-        time.sleep(0.3)
-        answer = client.request("hostB", "ping", {})
-        assert answer == {"ok": True, "host": "hostB"}
+        # On a loaded machine the fake's declaration can take a while to reach the
+        # requester's router: ask until the fake has been asked too.
+        deadline = time.monotonic() + 10
+        while True:
+            answer = client.request("hostB", "ping", {})
+            assert answer == {"ok": True, "host": "hostB"}
+            if asked.is_set() or time.monotonic() > deadline:
+                break
+        assert asked.is_set(), "the fake queryable was never asked"
         assert len(client.ignored) >= 3, client.ignored  # the three fakes, none taken as the answer
         # a fake exit notice does not reach the runner's failures
         attacker.put(

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from hypothesis import HealthCheck, given, settings
+import pytest
+from hypothesis import HealthCheck, find, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.lark import from_lark
 from lark import Lark
@@ -113,21 +114,18 @@ def test_generated_terms_parse_and_round_trip(text: str) -> None:
     assert format_term(parse_term(printed)[0]) == printed  # type: ignore[arg-type]
 
 
-def test_the_generator_makes_every_operator() -> None:
-    """The generated terms do use every operator (derandomized, so not flaky)."""
-    seen: set[str] = set()
+@pytest.mark.parametrize("op", [", ", " ; ", " # ", " : ", " :; ", "["])
+def test_the_generator_makes_every_operator(op: str) -> None:
+    """The generated terms do use every operator: `find` searches until one does (a fixed
+    sample of 100 missed `#` now and then, as generation order varies between processes)."""
 
-    @settings(max_examples=100, deadline=None, derandomize=True,
-              suppress_health_check=[HealthCheck.too_slow])
-    @given(valid_terms)
-    def collect(text: str) -> None:
+    def uses(text: str) -> bool:
         term, _ = parse_term(text)
         assert term is not None
-        printed = format_term(term)
-        seen.update(op for op in (", ", " ; ", " # ", " : ", " :; ", "[") if op in printed)
+        return op in format_term(term)
 
-    collect()
-    assert seen == {", ", " ; ", " # ", " : ", " :; ", "["}
+    found = find(valid_terms, uses, settings=settings(max_examples=5000, database=None, deadline=None))
+    assert op in format_term(parse_term(found)[0])  # type: ignore[arg-type]
 
 
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])

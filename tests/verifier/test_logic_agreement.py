@@ -11,10 +11,10 @@ from hypothesis import strategies as st
 
 from dcaverify.graph.fairness import fair_events
 from dcaverify.logic import patterns as pat
-from dcaverify.logic import syntax as s
 from dcaverify.logic.checker import ModelChecker, counterexample
 from semantics import syntax as ast
 from semantics.explore import explore
+from semantics.formula import syntax as s
 from semantics.lts import Label, LabelKind, Lts
 from tests.support.strategies import GeneratedSpec, specs
 from tests.verifier.verifier_support import load, replay

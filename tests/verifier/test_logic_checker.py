@@ -5,9 +5,9 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dcaverify.logic import syntax as s
 from dcaverify.logic.checker import ModelChecker, counterexample, matches, nnf
-from dcaverify.logic.parser import parse_formula
+from semantics.formula import syntax as s
+from semantics.formula.parse import parse_formula
 from semantics.lts import Label, LabelKind, Lts, RootStatus
 from tests.verifier.verifier_support import formulas, make_lts, state
 

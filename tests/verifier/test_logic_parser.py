@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 from hypothesis import given, settings
 
-from dcaverify.logic import syntax as s
-from dcaverify.logic.parser import FormulaError, Origin, parse_formula
+from semantics.formula import syntax as s
+from semantics.formula.parse import FormulaError, Origin, parse_formula
 from semantics.span import Span
 from tests.verifier.verifier_support import formulas
 

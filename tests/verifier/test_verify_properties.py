@@ -4,8 +4,8 @@ witnesses, relative paths, and formula errors located in the spec."""
 from __future__ import annotations
 
 from dcaverify.checks.properties import check_properties
-from dcaverify.logic import syntax as s
 from dcaverify.verdict import CheckName, Status
+from semantics.formula import syntax as s
 from semantics.frontend import load_text
 from tests.verifier.verifier_support import load, load_lts, replay
 

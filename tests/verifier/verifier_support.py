@@ -7,8 +7,8 @@ from collections.abc import Iterable, Sequence
 
 from hypothesis import strategies as st
 
-from dcaverify.logic import syntax as s
 from semantics.explore import explore
+from semantics.formula import syntax as s
 from semantics.frontend import load_text
 from semantics.lts import Label, Lts, RootStatus, StateInfo, Transition
 from semantics.model import ControllerType, GroupType, Instance, Kind, Model
