@@ -28,6 +28,7 @@ import argparse
 import json
 import sys
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import Any, TextIO
 
 from dcacli.exitcodes import ExitCode
@@ -56,7 +57,7 @@ from dcacli.spec import load_spec
 from dcaverify.report import render_report, report_json
 from dcaverify.verdict import CheckName
 from dcaverify.verify import Conclusion, Engine, VerifyReport, run_checks
-from semantics.diagnostics import Diagnostic, render
+from semantics.diagnostics import Diagnostic, error, render
 from semantics.frontend import FrontendResult
 from semantics.model import Kind, Model
 
@@ -112,6 +113,27 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="also write the diagnostics and findings to FILE as SARIF 2.1.0 (for code scanning)",
     )
+    parser.add_argument(
+        "--controllers",
+        metavar="MODULE",
+        default=None,
+        help="also report the parameters the controller classes of MODULE declare (their "
+        "PARAMETERS) that nothing provides, as errors (E0401) at the instances",
+    )
+    parser.add_argument(
+        "--config-db",
+        metavar="FILE",
+        default=None,
+        help="with --controllers: the configuration repository the parameters come from "
+        "(default: $DCA_CONFIG_DB, else dca-config.sqlite if it exists, else only defaults)",
+    )
+    parser.add_argument(
+        "--config-key",
+        metavar="FILE",
+        default=None,
+        help="with --controllers: the key file its secrets are checked with, as `dca run` "
+        "would decrypt them (default: $DCA_CONFIG_KEY or ~/.config/dca/config.key)",
+    )
     add_export_arguments(parser)
     add_behaviour_arguments(parser)
     parser.epilog = f"{suffix_help()}\n\n{parser.epilog or ''}"
@@ -152,6 +174,40 @@ def model_summary(model: Model) -> list[str]:
     return lines
 
 
+def parameter_diagnostics(
+    model: Model, controllers: str, config_db: str | None, config_key: str | None = None
+) -> list[Diagnostic]:
+    """``--controllers``: an error (E0401) at each controller instance for every declared
+    parameter the repository (or the parameter's default) does not provide or gives the wrong
+    type, exactly as ``dca run`` resolves them before the start (the same code: a secret is
+    decrypted with ``config_key`` to check it, and never shown). Raises
+    :class:`~dcagen.config.ConfigError` (a missing or damaged database, a module or class
+    that cannot be found)."""
+    from dcacli.config import parameter_problems_of
+    from dcagen.config.locate import open_for_run
+
+    store = open_for_run(config_db, config_key)
+    try:
+        problems = parameter_problems_of(model, controllers, store)
+    finally:
+        if store is not None:
+            store.close()
+    where = f"in {store.path}" if store is not None else "with no configuration database"
+    out = []
+    for p in problems:
+        inst = model.instances.get(p.instance)
+        span = inst.span if inst is not None else model.instances[model.roots[0]].span
+        out.append(
+            error(
+                "E0401",
+                f"{p} ({where})",
+                span,
+                f"set it with `dca config set {p.parameter.key} VALUE`, or give it a default",
+            )
+        )
+    return out
+
+
 _CODES = {
     Conclusion.CLEAN: ExitCode.OK,
     Conclusion.FAILED: ExitCode.CHECK_FAILED,
@@ -188,6 +244,20 @@ def run_check(
     except BehaviourError as e:
         sys.stderr.write(f"{e}\n")
         return outcome.settle(ExitCode.SPEC_ERRORS)
+    if getattr(args, "controllers", None) and result.model is not None:
+        from dcagen.config import ConfigError
+
+        try:
+            extra = parameter_diagnostics(
+                result.model,
+                args.controllers,
+                getattr(args, "config_db", None),
+                getattr(args, "config_key", None),
+            )
+        except ConfigError as e:
+            sys.stderr.write(f"error: {e}\n")
+            return outcome.settle(ExitCode.SPEC_ERRORS)
+        result = replace(result, diagnostics=(*result.diagnostics, *extra))
     report: VerifyReport | None = None
     if result.model is not None:
         report = (verifier or verify)(result.model, args)

@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from dcacli.exitcodes import ExitCode
 from dcacli.guard import Outcome
@@ -34,7 +35,11 @@ from dcagen.config.files import dump, format_of, load_into
 from dcagen.config.locate import default_db_path, open_named
 from dcagen.config.values import parse_text
 
-__all__ = ["COMMAND", "add_run_options"]
+if TYPE_CHECKING:
+    from dcagen.config.params import ParameterProblem
+    from semantics.model import Model
+
+__all__ = ["COMMAND", "add_run_options", "parameter_problems_of"]
 
 
 def add_run_options(p: argparse.ArgumentParser) -> None:
@@ -121,11 +126,27 @@ def _set(args: argparse.Namespace, store: ConfigStore) -> str:
     return f"{rec.key}: {rec.type.value} = {rec.shown()}"
 
 
-def _check(args: argparse.Namespace, store: ConfigStore | None, out: list[str]) -> ExitCode:
-    from dcacli.spec import load_spec
+def parameter_problems_of(
+    model: Model, controllers: str, store: ConfigStore | None, root: str | None = None
+) -> list[ParameterProblem]:
+    """The declared parameters (the ``PARAMETERS`` of the classes in module ``controllers``)
+    of ``model``'s controllers below ``root`` that ``store`` (``None``: only the defaults)
+    cannot provide: what ``dca config check`` and ``dca-check --controllers`` report.
+    Raises :class:`ConfigError` when the root or the module or a class cannot be found."""
     from dcagen.build import deployment_of
     from dcagen.runtime.deployment import parameter_problems
     from dcagen.runtime.launch import LaunchError, controller_classes, load_module
+
+    try:
+        dep = deployment_of(model, root)
+        classes = controller_classes(load_module(controllers), [c.name for c in dep.controller_types])
+    except (ValueError, LaunchError) as e:
+        raise ConfigError(str(e)) from None
+    return parameter_problems(dep, classes, store)
+
+
+def _check(args: argparse.Namespace, store: ConfigStore | None, out: list[str]) -> ExitCode:
+    from dcacli.spec import load_spec
     from semantics.diagnostics import render
 
     fe = load_spec(args.spec)
@@ -133,12 +154,7 @@ def _check(args: argparse.Namespace, store: ConfigStore | None, out: list[str]) 
         for d in fe.errors:
             out.append(render(d, fe.source))
         return ExitCode.SPEC_ERRORS
-    try:
-        dep = deployment_of(fe.model, args.root)
-        classes = controller_classes(load_module(args.controllers), [c.name for c in dep.controller_types])
-    except (ValueError, LaunchError) as e:
-        raise ConfigError(str(e)) from None
-    problems = parameter_problems(dep, classes, store)
+    problems = parameter_problems_of(fe.model, args.controllers, store, args.root)
     where = store.path if store is not None else "no database"
     if not problems:
         out.append(f"every declared parameter is provided ({where})")

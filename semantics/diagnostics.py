@@ -66,6 +66,8 @@ CODES: dict[str, str] = {
     "E0304": "connection endpoint is not an instance of this group",
     "E0305": "`needs` names a port that is not an input",
     "E0306": "exported port is unknown",
+    # E04xx: the deployment (dca-check --controllers)
+    "E0401": "a controller parameter nothing provides, or of the wrong type",
     # W0xxx: warnings
     "W0001": "undeclared controller type (default behaviour assumed)",
     "W0002": "connection set is never activated",
