@@ -5,7 +5,6 @@ a robot off and bring it back. Needs root and ``ip netns`` (CI runs as root)."""
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 import time
@@ -13,25 +12,16 @@ from pathlib import Path
 
 from dcagen.config import ConfigStore
 from dcagen.config.replica import ReplicaLog
-
-
-def _ip(*args: str, ns: str | None = None) -> None:
-    cmd = ["ip", *args] if ns is None else ["ip", "netns", "exec", ns, "ip", *args]
-    subprocess.run(cmd, check=True, capture_output=True, timeout=10)
+from tests.support.netns import ip as _ip
+from tests.support.netns import unavailable as _unavailable
 
 
 def unavailable() -> str:
     """Why namespaces cannot be made here ("" when they can)."""
-    if shutil.which("ip") is None:
-        return "the `ip` command (iproute2) is not installed"
-    if os.geteuid() != 0:
-        return "network namespaces need root (CI runs these tests as root)"
-    probe = f"dcfgprobe{os.getpid()}"
-    r = subprocess.run(["ip", "netns", "add", probe], capture_output=True, text=True)
-    if r.returncode != 0:
-        return f"`ip netns add` is not permitted here: {r.stderr.strip()}"
-    subprocess.run(["ip", "netns", "del", probe], capture_output=True)
-    return ""
+    return _unavailable("dcfgprobe")
+
+
+
 
 
 class Team:

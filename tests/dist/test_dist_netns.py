@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 import time
@@ -30,31 +29,18 @@ from tests.dist.dist_helpers import (
     tls_lines,
     user_env,
 )
+from tests.support.netns import ip as _ip
+from tests.support.netns import unavailable
 
 #: the checkout: the executers here allow its specs and controller modules (tests, examples)
 REPO = HERE.parents[1]
 HOSTS = ("hostA", "hostB", "hostC")
 
 
-def _ip(*args: str, ns: str | None = None) -> None:
-    cmd = ["ip", *args] if ns is None else ["ip", "netns", "exec", ns, "ip", *args]
-    subprocess.run(cmd, check=True, capture_output=True, timeout=10)
 
 
-def _netns_unavailable() -> str:
-    if shutil.which("ip") is None:
-        return "the `ip` command (iproute2) is not installed"
-    if os.geteuid() != 0:
-        return "network namespaces need root (CI runs these tests as root)"
-    probe = f"dcaprobe{os.getpid()}"
-    r = subprocess.run(["ip", "netns", "add", probe], capture_output=True, text=True)
-    if r.returncode != 0:
-        return f"`ip netns add` is not permitted here: {r.stderr.strip()}"
-    subprocess.run(["ip", "netns", "del", probe], capture_output=True)
-    return ""
 
-
-WHY = _netns_unavailable()
+WHY = unavailable("dcaprobe")
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(bool(WHY), reason=WHY or "ok")]
 
 
