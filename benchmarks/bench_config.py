@@ -10,7 +10,10 @@
    commits), and by another process on robot1 (``dca config set``; the replicating process
    finds it within its 50 ms file poll);
 3. convergence after a partition heals, with ``--keys`` (10,000) keys written on each side
-   during the partition: from the heal until both databases hold all of them.
+   during the partition: from the heal until both databases hold all of them;
+4. the replica log under many writes (in one process, no network): its size after 2,000
+   transactions on two replicas to 100 keys, with compaction (the team acknowledging and the
+   leader folding after every 100) and without, and the time one compaction takes.
 
 Rows 2 and 3 run on two network namespaces (``ip netns``, root) when they can be made, else
 on loopback (the table says which). Wall-clock time on this machine; no assertion anywhere.
@@ -259,6 +262,45 @@ def _converge(hosts: Hosts, keys: int) -> tuple[str, str]:
     return (label, f"{took:,.2f} s (writing them took {wrote:,.1f} s)")
 
 
+def compaction(tmp: Path, transactions: int = 2000, keys: int = 100) -> list[tuple[str, str]]:
+    """Row set 4: the log's size with and without compaction, and one compaction's cost."""
+
+    def team(tag: str) -> tuple[ReplicaLog, ReplicaLog]:
+        logs = []
+        for name in ("robot1", "robot2"):
+            store = ConfigStore.open(tmp / f"{tag}-{name}.sqlite", create=True)
+            store.claim_name(name)
+            logs.append(ReplicaLog(store))
+        return logs[0], logs[1]
+
+    def exchange(a: ReplicaLog, b: ReplicaLog) -> None:
+        b.apply(a.missing(b.state()))
+        a.apply(b.missing(a.state()))
+
+    sizes: dict[bool, int] = {}
+    folds: list[float] = []
+    for compact in (False, True):
+        a, b = team("compact" if compact else "plain")
+        for i in range(transactions // 2):
+            for log in (a, b):
+                log.store.set(f"{log.store.host}.k{i % keys}", float(i), who="bench")
+            if (i + 1) % 50 == 0:
+                exchange(a, b)
+                if compact:
+                    a.acknowledge("robot2", b.state())
+                    t0 = time.perf_counter()
+                    a.compact(("robot1", "robot2"))
+                    folds.append(time.perf_counter() - t0)
+                    exchange(a, b)
+        sizes[compact] = len(a.missing(b"\x00"))
+    label = f"replica log after {transactions:,} transactions to {2 * keys} keys"
+    return [
+        (f"{label}, without compaction", f"{sizes[False] / 1024:,.0f} KiB"),
+        (f"{label}, compacted every 100", f"{sizes[True] / 1024:,.0f} KiB"),
+        ("one compaction (median; 100 new elements and the snapshot)", _fmt_us(statistics.median(folds))),
+    ]
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--quick", action="store_true", help="1,000 keys and 20 rounds")
@@ -275,6 +317,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\n### Configuration repository: across hosts ({where})\n")
         print("| what | time |\n| --- | ---: |")
         for what, value in rows:
+            print(f"| {what} | {value} |")
+        print("\n### Configuration repository: the replica log (compaction)\n")
+        print("| what | value |\n| --- | ---: |")
+        for what, value in compaction(tmp):
             print(f"| {what} | {value} |")
     return 0
 

@@ -7,9 +7,10 @@
 * event hop: a controller's ``done`` put to its supervisor in another node, until the
   supervisor's ``on_report`` runs (embedded: queued on the clock, then delivered);
 * raw Zenoh one-way latency: a ``put`` of a client until the subscriber callback of another
-  client of the same router — the floor an event hop stands on;
-* the event hop and raw Zenoh both over plaintext tcp (``--insecure``) and over mutual TLS
-  with the routers' access control (the default), in the same run;
+  client of the same router — the floor an event hop stands on. Raw and hop are measured
+  over the same sessions, sample by sample in turn, after a warm-up (median, p99 and their
+  ratio), over plaintext tcp (``--insecure``) and over mutual TLS with the routers' access
+  control (the default); ``--breakdown`` also stamps the moments of a hop;
 * connection latency and throughput: ``publish`` on an output until ``deliver`` on the
   connected input of another node;
 * preemption across 3 hosts: a controller process crashes on hostC, until the
@@ -21,7 +22,8 @@
   executers on loopback, lease 1 s. tests/dist checks the same faults with a margin for a
   loaded CI machine; the figures are these.
 
-Loopback only (127.0.0.1). Numbers are medians unless marked otherwise.
+Loopback only (127.0.0.1). Numbers are medians unless marked otherwise; the first line
+printed is the machine's load average (latencies grow with it: compare ratios).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import zenoh
 
@@ -46,10 +49,11 @@ sys.path.insert(0, str(ROOT))
 from dcagen.dist import keys  # noqa: E402
 from dcagen.dist.acl import Placement  # noqa: E402
 from dcagen.dist.deploy import DeployConfig, load_deploy  # noqa: E402
+from dcagen.dist.lockstep import NodeClock  # noqa: E402
+from dcagen.dist.wire import encode  # noqa: E402
 from dcagen.dist.zenoh_transport import ZenohTransport  # noqa: E402
 from dcagen.runtime import EmbeddedTransport, WallClock  # noqa: E402
 from dcagen.runtime.messages import Init, Ready, Reply, Report, Request, Start, Started  # noqa: E402
-from dcagen.runtime.transport import Transport  # noqa: E402
 
 
 class Echo:
@@ -104,9 +108,9 @@ def _star(tls: bool) -> tuple[DeployConfig, zenoh.Session, zenoh.Session, zenoh.
     return cfg, router, sa, sb
 
 
-def _pair(tls: bool = True) -> tuple[Transport, Transport, Echo, Callable[[], None]]:
+def _pair(tls: bool = True) -> tuple[ZenohTransport, ZenohTransport, Echo, Callable[[], None]]:
     _, router, sa, sb = _star(tls)
-    ca, cb = WallClock(keep_alive=True), WallClock(keep_alive=True)
+    ca, cb = NodeClock(), NodeClock()  # what make_clock gives a node on the wall clock
     hosts = {"": "hostA", "a": "hostA", "a.src": "hostA", "a.x": "hostA", "b": "hostB", "b.dst": "hostB"}
     parents = {"a": "", "a.src": "a", "a.x": "b", "b": "", "b.dst": "b"}
     sets = {"s": "b"}
@@ -162,30 +166,6 @@ def control_hop(n: int) -> tuple[float, float]:
     return statistics.median(es), statistics.median(zs)
 
 
-def raw_one_way(n: int, tls: bool) -> float:
-    """A put of one client until the subscriber callback of another, through one router."""
-    _, router, sa, sb = _star(tls)
-    got: list[float] = []
-    pub = sa.declare_publisher("dca/bench/r1/ev/hostA/raw")  # a key hostA may put on
-    sub = sb.declare_subscriber("dca/bench/r1/ev/hostA/raw", lambda s: got.append(time.perf_counter()))
-    time.sleep(0.3)
-    xs = []
-    for _ in range(n):
-        k = len(got)
-        t0 = time.perf_counter()
-        pub.put(b"{}")
-        deadline = time.monotonic() + 2
-        while len(got) == k and time.monotonic() < deadline:
-            time.sleep(0)
-        if len(got) > k:
-            xs.append(got[-1] - t0)
-    sub.undeclare()
-    pub.undeclare()
-    for s in (sa, sb, router):
-        s.close()
-    return statistics.median(xs)
-
-
 def lockstep_tick(n: int) -> float:
     """Wall seconds per tick of lock-step time with two idle members (on hostB) and the
     master (hostA) at hostA's router over TLS: the floor a tick costs, before any work."""
@@ -219,17 +199,53 @@ def lockstep_tick(n: int) -> float:
     return per
 
 
-def event_hop(n: int, tls: bool = True) -> tuple[float, float]:
-    a, _, echo, close = _pair(tls)
-    zs = []
-    for i in range(n):
-        k = len(echo.reports)
+RAW_KEY = "dca/bench/r1/ev/hostA/raw"  # a key hostA may put on, beside the event keys
+
+
+def hop_latency(n: int, tls: bool, warmup: int = 200) -> tuple[list[float], list[float]]:
+    """Raw Zenoh one-way and the event hop, over the same two sessions and router, sample by
+    sample in turn (so that load on the machine colours both alike): ``(raw, hop)`` seconds.
+
+    raw: a publisher's put of a payload as long as an event's record, until the subscriber
+    callback of the other session; hop: ``event()`` of a controller's ``done`` in node a
+    until the supervisor's ``on_report`` in node b (encode, put, the callback, decode, the
+    handoff to b's clock thread). The caller waits on an event that either sets: it
+    takes no CPU (a spinning waiter would compete with the threads it measures for the GIL).
+    The first ``warmup`` pairs are dropped."""
+    a, b, echo, close = _pair(tls)
+    done = threading.Event()
+    echo.on = done.set
+    raw: list[float] = []
+
+    def on_raw(_: zenoh.Sample) -> None:
+        raw.append(time.perf_counter())
+        done.set()
+
+    sub = b.session.declare_subscriber(RAW_KEY, on_raw)
+    pub = a.session.declare_publisher(RAW_KEY)
+    payload = bytes(len(encode(Report("a.x", 0, 1), a.link.tick())))
+    time.sleep(0.3)  # the subscription reaches the router
+    rs, hs = [], []
+    for i in range(warmup + n):
+        done.clear()
+        t0 = time.perf_counter()
+        pub.put(payload)
+        if done.wait(2):
+            rs.append(raw[-1] - t0)
+        time.sleep(0.0002)
+        done.clear()
         t0 = time.perf_counter()
         a.event("b", Report("a.x", i, 1))
-        while len(echo.reports) == k:
-            time.sleep(0)
-        zs.append(echo.reports[-1] - t0)
+        if done.wait(2):
+            hs.append(echo.reports[-1] - t0)
+        time.sleep(0.0002)
+    sub.undeclare()
+    pub.undeclare()
     close()
+    return rs[warmup:], hs[warmup:]
+
+
+def embedded_event_hop(n: int) -> float:
     et, e, clock = _embedded()
     es = []
     for i in range(n):
@@ -237,7 +253,87 @@ def event_hop(n: int, tls: bool = True) -> tuple[float, float]:
         et.event("b", Report("a.x", i, 1))
         clock.run()
         es.append(e.reports[-1] - t0)
-    return statistics.median(es), statistics.median(zs)
+    return statistics.median(es)
+
+
+def p99(xs: list[float]) -> float:
+    return sorted(xs)[min(len(xs) - 1, int(len(xs) * 0.99))]
+
+
+#: the moments of an event hop that :func:`breakdown` stamps, in order: (stamp, what it is)
+STAMPS = (
+    ("encode", "event() has checked the parent and ticked the clock: encode starts"),
+    ("encoded", "encoded (wire.encode); the put starts"),
+    ("check", "b's subscriber callback has the payload's bytes and starts checking"),
+    ("decoded", "decoded (wire.decode); checked, it is posted to b's clock"),
+    ("clock thread", "b's clock thread runs it: delivery starts"),
+    ("report", "the supervisor's on_report"),
+)
+
+
+def breakdown(n: int, tls: bool, warmup: int = 200) -> None:
+    """Where an event hop's time goes: the median time of each moment of :data:`STAMPS`
+    after ``event()`` is called, over ``n`` hops (after ``warmup``), from probes wrapped
+    around the functions the hop calls (so each reads a little later than it would without
+    them)."""
+    from dcagen.dist import control
+
+    plane = control.ControlPlane
+    enc, dec, check, deliver = control.encode, control.decode, plane._check_event, plane.deliver_report
+    st: dict[str, float] = {}
+    pc = time.perf_counter
+
+    def p_enc(*a: Any, **k: Any) -> bytes:
+        st["encode"] = pc()
+        out = enc(*a, **k)
+        st["encoded"] = pc()
+        return out
+
+    def p_dec(data: bytes) -> Any:
+        out = dec(data)
+        st["decoded"] = pc()
+        return out
+
+    def p_check(self: Any, *a: Any) -> Any:
+        st["check"] = pc()
+        return check(self, *a)
+
+    def p_deliver(self: Any, target: str, msg: Report) -> None:
+        st["clock thread"] = pc()
+        deliver(self, target, msg)
+
+    probes = {"_check_event": p_check, "deliver_report": p_deliver}
+    control.encode, control.decode = p_enc, p_dec  # type: ignore[assignment]
+    for name, probe in probes.items():
+        setattr(plane, name, probe)
+    try:
+        a, _, echo, close = _pair(tls)
+        done = threading.Event()
+        echo.on = done.set
+        rows: list[dict[str, float]] = []
+        for i in range(warmup + n):
+            st.clear()
+            done.clear()
+            t0 = pc()
+            a.event("b", Report("a.x", i, 1))
+            if done.wait(2):
+                rows.append({**st, "start": t0, "report": echo.reports[-1]})
+            time.sleep(0.0002)
+        close()
+    finally:
+        control.encode, control.decode = enc, dec
+        for name, orig in (("_check_event", check), ("deliver_report", deliver)):
+            setattr(plane, name, orig)
+    rows = rows[warmup:]
+    print(f"where an event hop's time goes ({'TLS + ACL' if tls else 'tcp'}, {len(rows)} hops, medians):\n")
+    print("| moment | µs after event() | µs after the one before |\n|---|---|---|")
+    before = "start"
+    for stamp, what in STAMPS:
+        at = statistics.median(r[stamp] - r["start"] for r in rows) * 1e6
+        step = statistics.median(r[stamp] - r[before] for r in rows) * 1e6
+        print(f"| {what} | {at:.1f} | {step:.1f} |")
+        before = stamp
+    print()
 
 
 def connection(n: int) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -378,6 +474,10 @@ def host_loss(how: str) -> float:
     return res.epoch + fail.time - t_fault[0]
 
 
+def _us(xs: list[float]) -> str:
+    return f"{statistics.median(xs) * 1e6:.0f} µs"
+
+
 def _spread(xs: list[float], unit: float, fmt: str, suffix: str) -> str:
     return f"{statistics.median(xs) * unit:{fmt}}{suffix} (worst {max(xs) * unit:{fmt}}{suffix})"
 
@@ -387,20 +487,24 @@ def main() -> None:
     p.add_argument("--n", type=int, default=500)
     p.add_argument("--runs", type=int, default=5, help="runs of each fault measure")
     p.add_argument("--hops-only", action="store_true", help="only the hop latencies (no faults)")
+    p.add_argument("--breakdown", action="store_true", help="also where an event hop's time goes")
     args = p.parse_args()
+    print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}, {os.cpu_count()} cores\n")
     rows: list[tuple[str, str, str]] = []
     us = 1e6
     e, z = control_hop(args.n)
     rows.append(("control hop (request + reply)", f"{e * us:.1f} µs", f"{z * us:.0f} µs"))
-    raw_tcp, raw_tls = raw_one_way(args.n, tls=False), raw_one_way(args.n, tls=True)
-    e, z_tcp = event_hop(args.n, tls=False)
-    _, z = event_hop(args.n, tls=True)
-    rows.append(("raw Zenoh one-way, tcp (put → callback)", "—", f"{raw_tcp * us:.0f} µs"))
-    rows.append(("raw Zenoh one-way, TLS + ACL", "—", f"{raw_tls * us:.0f} µs"))
-    rows.append(("event hop, tcp (--insecure)", f"{e * us:.1f} µs", f"{z_tcp * us:.0f} µs"))
-    rows.append(("event hop, TLS + ACL (the default)", f"{e * us:.1f} µs", f"{z * us:.0f} µs"))
-    rows.append(("event hop TLS / raw one-way tcp (target ≤ 1.3)", "—", f"{z / raw_tcp:.2f}×"))
-    rows.append(("event hop TLS / raw one-way TLS", "—", f"{z / raw_tls:.2f}×"))
+    e = embedded_event_hop(args.n)
+    ratios = []
+    for tls, name in ((False, "tcp (--insecure)"), (True, "TLS + ACL (the default)")):
+        raw, hop = hop_latency(args.n, tls)
+        r = statistics.median(hop) / statistics.median(raw)
+        ratios.append(f"{r:.2f}×")
+        rows.append((f"raw Zenoh one-way, {name}", "—", f"{_us(raw)} (p99 {p99(raw) * us:.0f} µs)"))
+        rows.append((f"event hop, {name}", f"{e * us:.1f} µs", f"{_us(hop)} (p99 {p99(hop) * us:.0f} µs)"))
+    rows.append(("event hop / raw one-way, tcp / TLS (target ≤ 1.3)", "—", " / ".join(ratios)))
+    if args.breakdown:
+        breakdown(args.n, tls=True)
     if args.hops_only:
         _print(rows)
         return

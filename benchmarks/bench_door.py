@@ -1,18 +1,29 @@
-"""Benchmark: the door task on all 20 randomised scenarios, run from the spec.
+"""Benchmark: the door task on randomized scenarios, run from the spec with failure paths.
 
-Each scenario runs twice: with ideal sensors and with the sensor models on
-(``models.sensors.SensorSuite.realistic(seed)``: F/T noise and bias drift, camera noise,
-exposure and lighting, laser noise, odometry from wheel motion with slip and drift, one
-control tick of latency). Prints markdown tables: per scenario (success, door angle,
-time to open, peak wrist force, real-time factor, for each sensor setting), the summary,
-and the timing of the control loop: per-tick controller time (all ``calc()`` calls due
-at one control tick, median and p99), the redundancy-resolution QP solve (median, p99),
-and the real-time factor (simulated seconds per wall second; physics 1 kHz, control 500
-Hz).
+Every episode runs ``examples/door/door_opening_robust.dca`` (bounded retry of the
+approach and grasp, grasp/latch/jam monitors, the force limit, a safe stop) on a scenario
+of ``examples.door.scenarios`` (``models.scene.sample_scene(seed, family=...)``, the
+sensor models on, seeded with the scenario). Each ends as one of three outcomes
+(``examples.door.task.Outcome``): **opened** (the door at >= 70 deg within 60 s, peak
+wrist force under the limit), **ended safely** (the root ended through the spec's failure
+path, the robot at rest, the force under the limit) or **unsafe** (the force over the
+limit, the time limit without an end, an exception). Printed as markdown:
 
-    .venv/bin/python benchmarks/bench_door.py [--seeds 20] [--jobs 2] [--sensors both|on|off]
+1. the scenarios: opened / ended safely / unsafe, the per-cause counts of the failures,
+   time to open and peak force (median, max), the real-time factor, the control-loop
+   timing (per-tick controller time and the QP solve, median and p99);
+2. with ``--compliance N``: the ``compliance`` family (the hinge axis tilted 1.5-3 deg,
+   so the door's arc is not the model's) on N seeds, with the compliant controller on
+   and off: outcome, peak force and door angle per seed;
+3. with ``--faults``: the injected faults (jammed latch, a door stuck at 0.5 rad — also
+   with the compliant controller off, where it is what bounds the force —, a gripper that
+   lets go of the lever once / always, the handle out of view): how each episode ended
+   and the failure path it took.
 
-Episodes run in ``--jobs`` processes; each episode's timings are its own (one core each).
+    .venv/bin/python -m benchmarks.bench_door --scenarios 100 --compliance 10 --faults
+
+Episodes run in ``--jobs`` processes (default: the machine's cores); each episode's
+timings are its own (one core each).
 """
 
 from __future__ import annotations
@@ -20,143 +31,174 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from collections import Counter
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import replace
 
 import numpy as np
 
-
-@dataclass(frozen=True)
-class Row:
-    seed: int
-    success: bool
-    door_deg: float
-    time_to_open: float | None
-    peak_force: float
-    sim_time: float
-    wall_time: float
-    cpu_time: float
-    ticks: tuple[float, ...]
-    qp: tuple[float, ...]
-    qp_failures: int
-    ended_by: str
-    sensors: bool
+from examples.door.scenarios import EpisodeSummary, Scenario, run_scenario, scenarios
+from examples.door.task import Faults, Outcome
+from models.scene import sample_scene
 
 
-def one(seed: int, jammed: bool = False, sensors: bool = False) -> Row:
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    from examples.door.loop import DoorLoop
-    from examples.door.task import RUNNABLE_SPEC, SAFE_SPEC, DoorTask
-    from models.sensors import SensorSuite
+def _run(sc: Scenario) -> EpisodeSummary:
+    return run_scenario(sc)
 
-    task = DoorTask.from_seed(seed, jammed_latch=jammed)
-    suite = SensorSuite.realistic(seed) if sensors else None
-    r = DoorLoop(task, SAFE_SPEC if jammed else RUNNABLE_SPEC, sensors=suite).run()
-    return Row(
-        seed,
-        r.success,
-        float(np.rad2deg(r.max_door_angle)),
-        r.time_to_open,
-        r.peak_force,
-        r.sim_time,
-        r.wall_time,
-        r.cpu_time,
-        tuple(r.tick_times),
-        tuple(r.qp_times),
-        r.qp_failures,
-        r.ended_by,
-        sensors,
-    )
+
+def _run_fault(item: tuple[str, Scenario]) -> tuple[str, EpisodeSummary]:
+    return item[0], run_scenario(item[1])
 
 
 def _ms(xs: np.ndarray, q: float) -> str:
     return f"{np.percentile(xs, q) * 1e3:.3f}" if xs.size else "-"
 
 
-def _ok(r: Row) -> bool:
-    return r.success and r.peak_force < 60.0
+def _med_max(xs: Sequence[float], fmt: str = "{:.1f}") -> str:
+    if not xs:
+        return "-"
+    return f"{fmt.format(float(np.median(xs)))} / {fmt.format(max(xs))}"
 
 
-def _cells(r: Row) -> str:
-    tto = f"{r.time_to_open:.2f}" if r.time_to_open is not None else "-"
-    rtf = r.sim_time / r.cpu_time
-    return f"{'yes' if _ok(r) else 'NO'} | {r.door_deg:.1f} | {tto} | {r.peak_force:.1f} | {rtf:.2f}"
+def _path(r: EpisodeSummary) -> str:
+    """The failure path the spec took: every failing controller, in order."""
+    short = [inst.removeprefix("main.dooropensyst.") for _, inst, _ in r.failures]
+    return " → ".join(short) if short else "-"
+
+
+def scenario_table(rows: list[EpisodeSummary], title: str) -> None:
+    n = len(rows)
+    by = Counter(r.outcome for r in rows)
+    print(f"## {title}\n")
+    print("| metric | value |\n|---|---:|")
+    for o in Outcome:
+        print(f"| {o.value} | {by.get(o, 0)} / {n} |")
+    failed = [r for r in rows if r.outcome is not Outcome.OPENED]
+    safe = sum(1 for r in failed if r.outcome is Outcome.ENDED_SAFELY)
+    print(f"| failures that ended safely | {safe} / {len(failed)} |")
+    retried = sum(1 for r in rows if r.outcome is Outcome.OPENED and r.attempts > 1)
+    print(f"| opened after a retry of the approach and grasp | {retried} |")
+    opened = [r.time_to_open for r in rows if r.time_to_open is not None]
+    print(f"| time to open, median / max (s) | {_med_max(opened, '{:.2f}')} |")
+    print(f"| peak wrist force, median / max (N) | {_med_max([r.peak_force for r in rows])} |")
+    sim, wall, cpu = (sum(getattr(r, k) for r in rows) for k in ("sim_time", "wall_time", "cpu_time"))
+    print(
+        f"| real-time factor, wall (sum simulated / sum wall, one core each) | {sim / wall:.2f} |"
+        if wall
+        else ""
+    )
+    print(f"| real-time factor, CPU (sum simulated / sum process CPU) | {sim / cpu:.2f} |" if cpu else "")
+    ticks = np.concatenate([np.asarray(r.ticks) for r in rows]) if rows else np.zeros(0)
+    qp = np.concatenate([np.asarray(r.qp) for r in rows]) if rows else np.zeros(0)
+    print(f"| controller time per control tick, median / p99 (ms) | {_ms(ticks, 50)} / {_ms(ticks, 99)} |")
+    print(f"| QP solve, median / p99 (ms) | {_ms(qp, 50)} / {_ms(qp, 99)} |")
+    print(f"| QP failures | {sum(r.qp_failures for r in rows)} |")
+    causes = Counter((r.outcome, r.verdict.cause) for r in failed)
+    if causes:
+        print("\n| failure cause | outcome | episodes | seeds |\n|---|---|---:|---|")
+        for (o, cause), k in sorted(causes.items(), key=lambda x: (-x[1], x[0][1])):
+            seeds = ", ".join(
+                str(r.scenario.seed) for r in failed if (r.outcome, r.verdict.cause) == (o, cause)
+            )
+            print(f"| {cause} | {o.value} | {k} | {seeds} |")
+        print("\n| seed | outcome | failure path (controllers that failed) | detail |\n|---:|---|---|---|")
+        for r in failed:
+            print(f"| {r.scenario.seed} | {r.outcome.value} | {_path(r)} | {r.verdict.detail} |")
+    print()
+
+
+def compliance_table(on: list[EpisodeSummary], off: list[EpisodeSummary]) -> None:
+    print("## Compliance where it matters: the hinge axis tilted 1.5-3 deg (family `compliance`)\n")
+    print(
+        "| seed | tilt (deg) | on: outcome | on: peak force (N) | on: door (deg) "
+        "| off: outcome | off: peak force (N) | off: door (deg) |\n|---:|---:|---|---:|---:|---|---:|---:|"
+    )
+    for a, b in zip(on, off, strict=True):
+        tilt = float(np.rad2deg(a.scenario.scene.hinge_tilt))
+        print(
+            f"| {a.scenario.seed} | {tilt:.2f} | {a.outcome.value} | {a.peak_force:.1f} | {a.door_deg:.1f} "
+            f"| {b.outcome.value} | {b.peak_force:.1f} | {b.door_deg:.1f} |"
+        )
+
+    def line(label: str, fn: Callable[[list[EpisodeSummary]], str]) -> None:
+        print(f"| {label} | {fn(on)} | {fn(off)} |")
+
+    print("\n| metric | compliance on | compliance off |\n|---|---:|---:|")
+    line("opened", lambda rs: f"{sum(r.outcome is Outcome.OPENED for r in rs)} / {len(rs)}")
+    line("unsafe", lambda rs: f"{sum(r.outcome is Outcome.UNSAFE for r in rs)} / {len(rs)}")
+    line("peak wrist force, median / max (N)", lambda rs: _med_max([r.peak_force for r in rs]))
+    print()
+
+
+def fault_table(rows: list[tuple[str, EpisodeSummary]]) -> None:
+    print("## Injected faults: each ends through the spec's failure path\n")
+    print("| fault | outcome | cause | ended at (s) | peak force (N) | failure path | root |")
+    print("|---|---|---|---:|---:|---|---|")
+    for label, r in rows:
+        print(
+            f"| {label} | {r.outcome.value} | {r.verdict.cause} | {r.sim_time:.2f} | {r.peak_force:.1f} "
+            f"| {_path(r)} | {r.ended_by} |"
+        )
+    print()
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=20)
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--faults", type=int, default=3, help="jammed-latch scenarios (safe spec) to run too")
-    ap.add_argument("--sensors", choices=("both", "on", "off"), default="both")
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    ap.add_argument("--scenarios", type=int, default=100, help="scenarios of --family (seeds 0..N-1)")
+    ap.add_argument("--family", default="standard", help="sample_scene family (models.scene.FAMILIES)")
+    ap.add_argument("--first", type=int, default=0, help="first seed")
+    ap.add_argument("--compliance", type=int, default=0, metavar="N",
+                    help="also run N compliance-family seeds, compliant controller on and off")  # fmt: skip
+    ap.add_argument("--faults", action="store_true", help="also run the injected faults")
+    ap.add_argument("--sensors", choices=("on", "off"), default="on", help="sensor models (default on)")
+    ap.add_argument(
+        "--jobs", type=int, default=os.cpu_count() or 1, help="parallel episodes (default: cores)"
+    )
     args = ap.parse_args()
-    settings = {"both": (False, True), "on": (True,), "off": (False,)}[args.sensors]
-    seeds = [s for _ in settings for s in range(args.seeds)]
-    flags = [f for f in settings for _ in range(args.seeds)]
+    if args.scenarios < 0 or args.compliance < 0 or args.jobs < 1:
+        ap.error("--scenarios and --compliance must be >= 0, --jobs >= 1")
+    runs = scenarios(args.scenarios, family=args.family, first=args.first, sensors=args.sensors == "on")
+    comp_on = [Scenario(s, "compliance") for s in range(args.compliance)]
+    comp_off = [replace(sc, compliance=False) for sc in comp_on]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(args.jobs) as ex:
-        runs = list(ex.map(one, seeds, [False] * len(seeds), flags))
-        faults = list(ex.map(one, range(args.faults), [True] * args.faults))
+        rows = list(ex.map(_run, runs))
+        on = list(ex.map(_run, comp_on))
+        off = list(ex.map(_run, comp_off))
+        faults = list(ex.map(_run_fault, FAULT_SCENARIOS)) if args.faults else []
     total = time.perf_counter() - t0
-    by = {(r.seed, r.sensors): r for r in runs}
-    print(f"## Door opening, {args.seeds} randomised scenarios (sample_scene(0..{args.seeds - 1}))\n")
-    cols = ("success", "door angle (deg)", "time to open (s)", "peak wrist force (N)", "RTF CPU")
-    names = {False: "ideal sensors", True: "sensor models on"}
-    print("| seed | " + " | ".join(f"{c} ({names[f]})" for f in settings for c in cols) + " |")
-    print("|---:|" + "|".join([":---:|---:|---:|---:|---:"] * len(settings)) + "|")
-    for seed in range(args.seeds):
-        print(f"| {seed} | " + " | ".join(_cells(by[(seed, f)]) for f in settings) + " |")
-    print("\n| metric | " + " | ".join(names[f] for f in settings) + " |\n|---|" + "---:|" * len(settings))
-
-    def line(label: str, fn: object) -> None:
-        assert callable(fn)
-        print(f"| {label} | " + " | ".join(fn([r for r in runs if r.sensors == f]) for f in settings) + " |")
-
-    line(
-        "success (door >= 70 deg within 60 s, peak force < 60 N)",
-        lambda rs: f"{sum(map(_ok, rs))} / {len(rs)}",
-    )
-    line(
-        "time to open, median / max (s)",
-        lambda rs: (lambda t: f"{np.median(t):.2f} / {t.max():.2f}" if t.size else "-")(
-            np.array([r.time_to_open for r in rs if r.success and r.time_to_open is not None])
-        ),
-    )
-    line(
-        "peak wrist force, median / max (N)",
-        lambda rs: f"{np.median([r.peak_force for r in rs]):.1f} / {max(r.peak_force for r in rs):.1f}",
-    )
-    line(
-        "real-time factor, wall (sum simulated / sum wall, each episode on one core)",
-        lambda rs: f"{sum(r.sim_time for r in rs) / sum(r.wall_time for r in rs):.2f}",
-    )
-    line(
-        "real-time factor, CPU (sum simulated / sum process CPU time)",
-        lambda rs: f"{sum(r.sim_time for r in rs) / sum(r.cpu_time for r in rs):.2f}",
-    )
-    failed = [r for r in runs if not _ok(r)]
-    for r in failed:
-        print(f"\nfailed: seed {r.seed}, {names[r.sensors]}: {r.ended_by}, peak {r.peak_force:.1f} N")
-    print(f"\nload average during the run (1 min, {os.cpu_count()} cores): {os.getloadavg()[0]:.1f}; "
-          f"wall time of the whole benchmark ({args.jobs} jobs): {total:.1f} s")  # fmt: skip
-    ticks = np.concatenate([np.asarray(r.ticks) for r in runs]) if runs else np.zeros(0)
-    qp = np.concatenate([np.asarray(r.qp) for r in runs]) if runs else np.zeros(0)
-    print("\n| timing (ms) | median | p99 | samples |\n|---|---:|---:|---:|")
-    print(
-        "| controller time per control tick (every calc due at that tick) "
-        f"| {_ms(ticks, 50)} | {_ms(ticks, 99)} | {ticks.size} |"
-    )
-    print(
-        "| QP solve (redundancy resolution, daqp, one fused CasADi call) "
-        f"| {_ms(qp, 50)} | {_ms(qp, 99)} | {qp.size} |"
-    )
-    print(f"\nQP failures: {sum(r.qp_failures for r in runs)}")
+    if rows:
+        last = args.first + args.scenarios - 1
+        scenario_table(
+            rows,
+            f"Door opening, {args.scenarios} randomized scenarios "
+            f"(sample_scene({args.first}..{last}, family={args.family!r}), sensor models {args.sensors})",
+        )
+    if on:
+        compliance_table(on, off)
     if faults:
-        print("\n## Jammed latch (door_opening_safe.dca): ends through the force-limit preemption\n")
-        print("| seed | door angle (deg) | ended at (s) | peak wrist force (N) | ended by |")
-        print("|---:|---:|---:|---:|---|")
-        for r in faults:
-            print(f"| {r.seed} | {r.door_deg:.1f} | {r.sim_time:.2f} | {r.peak_force:.1f} | {r.ended_by} |")
+        fault_table(faults)
+    print(
+        f"load average at the end (1 min, {os.cpu_count()} cores): {os.getloadavg()[0]:.1f}; "
+        f"wall time of the whole benchmark ({args.jobs} jobs): {total:.1f} s"
+    )
+
+
+#: ``--faults``: the legacy scene of seed 0 with each fault (the handle out of view: the
+#: door moved 1.2 m sideways, so the camera never sees the handle).
+_SCENE = sample_scene(0)
+FAULT_SCENARIOS: tuple[tuple[str, Scenario], ...] = (
+    ("jammed latch", Scenario(0, "legacy", scene_override=replace(_SCENE, jammed_latch=True))),
+    ("door stuck at 0.5 rad", Scenario(0, "legacy", faults=Faults(door_stuck_at=0.5))),
+    (
+        "door stuck at 0.5 rad, compliance off",
+        Scenario(0, "legacy", compliance=False, faults=Faults(door_stuck_at=0.5)),
+    ),
+    ("gripper lets go once", Scenario(0, "legacy", faults=Faults(grasp_drops=1))),
+    ("gripper always lets go", Scenario(0, "legacy", faults=Faults(grasp_drops=99))),
+    ("handle out of view", Scenario(0, "legacy", scene_override=replace(_SCENE, door_dy=1.2))),
+)
 
 
 if __name__ == "__main__":

@@ -2,14 +2,21 @@
 flat engine and SPIN in the same run (a script, not a test).
 
     .venv/bin/python -m benchmarks.bench_scale [--max-states 1000000] [--flat-tidy 8]
-        [--flat-fleet 2] [--spin-timeout 600] [--spin-memory 8192] [--no-spin] [--quick]
+        [--flat-fleet 2] [--flat-robots 8] [--spin-timeout 600] [--spin-memory 8192] [--no-spin] [--quick]
 
 Specs, generated here:
 
 * **tidy-up** N: ``timeout # (find1 : place1 , … , findN : placeN)``
   (``benchmarks.bench_explore``), N = 2…12, 100, 1,000;
 * **fleet** K: ``robot1 , … , robotK``, each the safe door-opening system
-  (``examples/door/door_opening_safe.dca``), K = 1, 2, 5, 10, 100.
+  (``examples/door/door_opening_safe.dca``), K = 1, 2, 5, 10, 100;
+* **robots** K×N: ``robot1 , … , robotK``, each running tidy-up's branches
+  ``find1 : place1 , … , findN : placeN`` with an arm of its own (nested: the engine
+  follows each robot down to its branches), K×N = 2×2 … 100×100 (10,000 branches);
+* **one arm** K×N: the same robots sharing one arm (every two placing actions conflict:
+  50 million pairs at 100×100, counted rather than listed);
+* **sequence** N: ``init ; (find1 : place1 , … , findN : placeN) ; cleanup`` (a ``;`` at
+  the root, decided part by part), N = 2, 4, 8, 100, 1,000.
 
 Each of our runs is a fresh interpreter (``--one``): *s* is load + all checks, *MiB* that
 run's peak resident memory (``ru_maxrss``). ``--engine compositional`` runs every size;
@@ -50,6 +57,41 @@ def fleet_spec(k: int) -> str:
         head
         + f"process main() {{\n instantiated_processes {{ {insts} }}\n"
         + f" internal_event_actions {{ {term} }}\n}}\n"
+    )
+
+
+def robots_spec(k: int, n: int, one_arm: bool = False) -> str:
+    """``k`` robots, each running the ``n`` branches ``find_i : place_i`` of tidy-up with an
+    arm of its own (robot j's placing actions use ``armj``: they conflict within a robot),
+    or with ``one_arm`` one arm shared by all (every two placing actions conflict)."""
+    insts = " ".join(f"find{i} instof Find(); place{i} instof Place(); " for i in range(1, n + 1))
+    branches = " , ".join(f"find{i} : place{i}" for i in range(1, n + 1))
+    decls = "controller Find() { terminates; may fail; }\n"
+    for j in range(1, k + 1):
+        mine = insts.replace("Place()", f"Place{j}()")
+        decls += (
+            f"controller Place{j}() {{ terminates; uses arm{'' if one_arm else j}; }}\n"
+            f"process Robot{j}() {{\n instantiated_processes {{ {mine} }}\n"
+            f" internal_event_actions {{ {branches} }}\n}}\n"
+        )
+    robots = " ".join(f"robot{j} instof Robot{j}();" for j in range(1, k + 1))
+    team = " , ".join(f"robot{j}" for j in range(1, k + 1))
+    return decls + (
+        f"process main() {{\n instantiated_processes {{ {robots} }}\n"
+        f" internal_event_actions {{ {team} }}\n}}\n"
+    )
+
+
+def sequence_spec(n: int) -> str:
+    """``init ; (find1 : place1 , … , findN : placeN) ; cleanup`` (a `;` at the root)."""
+    insts = " ".join(f"find{i} instof Find(); place{i} instof Place();" for i in range(1, n + 1))
+    branches = " , ".join(f"find{i} : place{i}" for i in range(1, n + 1))
+    return (
+        "controller Find() { terminates; may fail; }\ncontroller Place() { terminates; uses arm; }\n"
+        "controller Step() { terminates; }\n"
+        "process main() {\n instantiated_processes { init instof Step(); cleanup instof Step();"
+        f" {insts} }}\n"
+        f" internal_event_actions {{ init ; ({branches}) ; cleanup }}\n}}\n"
     )
 
 
@@ -122,6 +164,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-states", type=int, default=1_000_000)
     ap.add_argument("--flat-tidy", type=int, default=8, help="run the flat engine up to tidy-up N")
     ap.add_argument("--flat-fleet", type=int, default=2, help="run the flat engine up to fleet K")
+    ap.add_argument("--flat-robots", type=int, default=8, help="run the flat engine up to robots K*N")
     ap.add_argument("--timeout", type=float, default=300.0, help="seconds per run of ours")
     ap.add_argument("--spin-timeout", type=float, default=600.0, help="seconds per SPIN run")
     ap.add_argument("--spin-memory", type=int, default=8192, help="pan's memory bound in MB")
@@ -135,19 +178,27 @@ def main(argv: list[str] | None = None) -> int:
     fleet = [1, 2, 5] if args.quick else [1, 2, 5, 10, 100]
     cases = [("tidy-up", n, tidy_up_spec(n), n <= args.flat_tidy) for n in sizes]
     cases += [("fleet", k, fleet_spec(k), k <= args.flat_fleet) for k in fleet]
+    grid = (
+        [(2, 2), (2, 4), (5, 5)] if args.quick else [(2, 2), (2, 4), (3, 4), (10, 10), (10, 100), (100, 100)]
+    )
+    seq = [2, 4, 8] if args.quick else [2, 4, 8, 100, 1000]
+    cases += [("sequence", n, sequence_spec(n), n <= args.flat_tidy) for n in seq]
+    cases += [("robots", f"{k}x{n}", robots_spec(k, n), k * n <= args.flat_robots) for k, n in grid]
+    cases += [("one arm", f"{k}x{n}", robots_spec(k, n, True), k * n <= args.flat_robots) for k, n in grid]
     print(
         "| spec | n | compositional s | MiB | decided by | failed checks | flat s | MiB | flat states "
         "| same | SPIN states | SPIN compile s | SPIN verify s | SPIN MiB | SPIN verdict |"
     )
     print("|---|---:|---:|---:|---|---|---:|---:|---:|---|---:|---:|---:|---:|---|")
-    spin_on = {"tidy-up": not args.no_spin, "fleet": not args.no_spin}
+    spin_on = {name: not args.no_spin for name in ("tidy-up", "fleet", "sequence", "robots", "one arm")}
     with tempfile.TemporaryDirectory() as tmp:
         for f in DOOR.glob("*.dca"):
             shutil.copy(f, tmp)
         work = Path(tmp) / "spin"
         work.mkdir()
         for name, n, text, with_flat in cases:
-            path = Path(tmp) / f"{name}_{n}.dca"
+            size = n if isinstance(n, str) else f"{n:,}"
+            path = Path(tmp) / f"{name.replace(' ', '_')}_{n}.dca"
             path.write_text(text, encoding="utf-8")
             comp = run(path, "compositional", args.max_states, args.timeout)
             flat = run(path, "flat", args.max_states, args.timeout) if with_flat else None
@@ -180,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
                 spin, done = spin_row(path, args.spin_timeout, args.spin_memory, work)
                 spin_on[name] = done
             print(
-                f"| {name} | {n:,} | {c[0]} | {c[1]} | {c[2]} | {c[3]} | {fl[0]} | {fl[1]} | {fl[2]} "
+                f"| {name} | {size} | {c[0]} | {c[1]} | {c[2]} | {c[3]} | {fl[0]} | {fl[1]} | {fl[2]} "
                 f"| {same} | {spin} |",
                 flush=True,
             )

@@ -20,7 +20,7 @@ BENCHES: list[tuple[str, list[str], list[str]]] = [
     ("benchmarks.bench_verify", ["--max-n", "12", "--max-states", "1000000"], ["--max-n", "6"]),
     ("benchmarks.bench_runtime", [], ["--quick"]),
     ("benchmarks.bench_qp_solvers", [], ["--problems", "20"]),
-    ("benchmarks.bench_door", ["--seeds", "20", "--jobs", "2"], ["--seeds", "2", "--faults", "1"]),
+    ("benchmarks.bench_door", ["--scenarios", "100", "--compliance", "10", "--faults"], ["--scenarios", "2"]),
     ("benchmarks.bench_dist", [], ["--n", "100"]),
     ("benchmarks.bench_config", [], ["--quick"]),
 ]

@@ -8,18 +8,22 @@ prints exactly one JSON object::
      "diagnostics": [{"severity", "code", "message", "file", "line", "column",
                       "end_line", "end_column", "hint"}],
      "checks": [{"check", "status", "subject", "message", "trace", "spans", "intended",
-                 "cycle_start", "partial", "root"[, "overlaps", "overlaps_total"]}],
+                 "cycle_start", "partial", "root"[, "overlaps", "overlaps_listed",
+                 "overlaps_total"][, "members": {"total", "listed", "subjects"}]}],
      "lts": {"states", "transitions"[, "roots"]},       # when the spec was explored
-     "engines": {ROOT: {"decided_by": {CHECK: "flat"|"compositional"}, "note"?,
+     "engines": {ROOT: {"decided_by": {CHECK: "flat"|"compositional"|"stubborn sets"}, "note"?,
                         "compositional"?: {"operands", "distinct", "states", "transitions"},
-                        "flat"?: {"states", "transitions"}}},
-     "limits": {ROOT: MESSAGE}}                          # an engine that gave up (memory)
+                        "flat"?: {"states", "transitions"},
+                        "stubborn_sets"?: {"states", "transitions"}}},
+     "limits": {ROOT: MESSAGE},                          # an engine that gave up (memory)
+     "stopped": {ROOT: MESSAGE}}                         # an exploration --max-states stopped
 
 ``ok`` is true exactly when the exit code is 0; ``complete`` is false when an exploration
 stopped at ``--max-states`` (the verdicts marked ``partial`` could change beyond it).
 
-Exit codes: 0 clean, 1 a check failed, 2 the spec has errors, 6 inconclusive (see
-:class:`dcacli.exitcodes.ExitCode`).
+Exit codes: 0 clean, 1 a check failed, 2 the spec has errors, 6 inconclusive, or an export
+whose flat LTS is too large (:class:`dcacli.exports.ExportTooLarge`; a failed check's 1 wins;
+see :class:`dcacli.exitcodes.ExitCode`).
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ from dataclasses import replace
 from typing import Any, TextIO
 
 from dcacli.exitcodes import ExitCode
-from dcacli.exports import ExportError, add_export_arguments, write_exports
+from dcacli.exports import ExportError, ExportTooLarge, add_export_arguments, write_exports
 from dcacli.guard import Outcome
 from dcacli.operand import (
     BehaviourError,
@@ -64,6 +68,8 @@ from semantics.model import Kind, Model
 __all__ = ["COMMAND", "JSON_VERSION", "Verifier", "model_summary", "run_check", "summary_line"]
 
 JSON_VERSION = 1
+#: How many names a line of the model's description lists before "and N more".
+LISTED = 10
 
 #: What runs the verifier on a model without errors: ``(model, args) -> VerifyReport``.
 Verifier = Callable[[Model, argparse.Namespace], VerifyReport]
@@ -170,7 +176,9 @@ def model_summary(model: Model) -> list[str]:
         f"hosts: {', '.join(hosts)}",
     ]
     if model.runs_forever:
-        lines.append(f"runs forever (intended): {', '.join(sorted(model.runs_forever))}")
+        names = sorted(model.runs_forever)
+        more = f" and {len(names) - LISTED:,} more" if len(names) > LISTED else ""
+        lines.append(f"runs forever (intended): {', '.join(names[:LISTED])}{more}")
     return lines
 
 
@@ -259,6 +267,7 @@ def run_check(
             return outcome.settle(ExitCode.SPEC_ERRORS)
         result = replace(result, diagnostics=(*result.diagnostics, *extra))
     report: VerifyReport | None = None
+    too_large: ExportTooLarge | None = None
     if result.model is not None:
         report = (verifier or verify)(result.model, args)
         try:
@@ -266,13 +275,22 @@ def run_check(
         except ExportError as e:
             sys.stderr.write(f"error: {e}\n")
             return outcome.settle(ExitCode.SPEC_ERRORS)
+        except ExportTooLarge as e:
+            # The verdicts are still reported; the exit code says what was not exported.
+            too_large = e
     if getattr(args, "sarif", None):
         try:
             write_sarif(args.sarif, sarif_log(args.spec, result, report, version()))
         except OSError as e:
             sys.stderr.write(f"error: cannot write the SARIF file `{args.sarif}`: {e.strerror or e}\n")
             return outcome.settle(ExitCode.SPEC_ERRORS)
-    code = outcome.settle(exit_code(result, report))
+    code = exit_code(result, report)
+    if too_large is not None:
+        for line in too_large.lines:
+            sys.stderr.write(f"error: {line}\n")
+        if code is ExitCode.OK:
+            code = ExitCode.INCONCLUSIVE
+    code = outcome.settle(code)
     if args.json:
         obj: dict[str, Any] = {
             "version": JSON_VERSION,

@@ -36,10 +36,20 @@ from dcagen.config.locate import default_db_path, open_named
 from dcagen.config.values import parse_text
 
 if TYPE_CHECKING:
+    import zenoh
+
     from dcagen.config.params import ParameterProblem
+    from dcagen.config.signing import Signing
+    from dcagen.dist.tls import TlsFiles
     from semantics.model import Model
 
-__all__ = ["COMMAND", "add_run_options", "parameter_problems_of"]
+__all__ = ["COMMAND", "DEPLOYED_CONFIG", "add_run_options", "parameter_problems_of"]
+
+#: why ``dca run --deploy`` takes no ``--config-db``/``--config-key``
+DEPLOYED_CONFIG = (
+    "--config-db/--config-key are for embedded runs: with --deploy each host's repository is named "
+    'in the deployment file (`[config] db = "config/{host}.sqlite"`, see docs/config.md)'
+)
 
 
 def add_run_options(p: argparse.ArgumentParser) -> None:
@@ -99,7 +109,14 @@ def configure(p: argparse.ArgumentParser) -> None:
     chk.add_argument("--root", default=None)
     key = sub.add_parser("key-init", help="make the key file secrets are encrypted with (0600)")
     rep = sub.add_parser("replicate", help="keep this robot's replica in step with its peers (Zenoh)")
-    rep.add_argument("--name", required=True, help="this replica's name (unique in the team, e.g. robot1)")
+    rep.add_argument("--name", default=None, help="this replica's name (unique in the team, e.g. robot1)")
+    rep.add_argument(
+        "--deploy", default=None, metavar="FILE",
+        help="replicate on the routers of this deploy.toml, as --host (TLS, access control, every record "
+        "signed with the host's key; the name, system, database and key file come from the file)",
+    )  # fmt: skip
+    rep.add_argument("--host", default=None, help="with --deploy: this robot's host in the file")
+    rep.add_argument("--insecure", action="store_true", help="with --deploy: a deployment without [tls]")
     rep.add_argument("--system", default="dca", help="the team: replicas of one system share keys")
     rep.add_argument(
         "--listen", action="append", default=[], metavar="ENDPOINT", help="e.g. tcp/10.0.0.1:7450"
@@ -235,11 +252,18 @@ def _attach_log(store: ConfigStore) -> None:
     sends them on)."""
     try:
         from dcagen.config.replica import ReplicaLog
+        from dcagen.config.signing import recalled
     except ImportError as e:
         raise ConfigError(
             f"{store.path} is replicated, and writing to it needs pycrdt ({e}): pip install 'dca[dist]'"
         ) from None
-    ReplicaLog(store)
+    try:
+        signing = recalled(store)
+    except ValueError as e:  # KeyFileError: names the file and the fix
+        raise ConfigError(
+            f"{store.path}: its replica signs every write, and the key cannot be used: {e}"
+        ) from None
+    ReplicaLog(store, signing)
 
 
 def _replicate(args: argparse.Namespace) -> ExitCode:
@@ -256,7 +280,13 @@ def _replicate(args: argparse.Namespace) -> ExitCode:
         raise ConfigError(
             f"replication needs pycrdt and eclipse-zenoh ({e}): pip install 'dca[dist]'"
         ) from None
-    if args.zenoh_config:
+    team: list[str] | None = None
+    files: TlsFiles | None = None
+    if args.deploy:
+        conf, team, files = _deployed(args)
+    elif not args.name:
+        raise ConfigError("give --name NAME (or --deploy FILE --host HOST)")
+    elif args.zenoh_config:
         try:
             conf = zenoh.Config.from_file(args.zenoh_config)
         except Exception as e:  # zenoh's own parse error, shown as it is
@@ -273,10 +303,12 @@ def _replicate(args: argparse.Namespace) -> ExitCode:
         conf.insert_json5("connect/retry", '{"period_init_ms": 250, "period_max_ms": 1000}')
     with open_named(args.db, args.key_file, create=True) as store:
         store.claim_name(args.name)
-        session = zenoh.open(conf)
+        signing = _signing(store, files, team)
+        session = _open(conf, args)
         replica = ZenohReplica(
-            store, session, name=args.name, system=args.system, sync_period=args.sync_period
-        )
+            store, session, name=args.name, system=args.system, sync_period=args.sync_period, team=team,
+            signing=signing,
+        )  # fmt: skip
         sys.stderr.write(f"{store.path}: replica {args.name} of dca/{args.system}/config is in step\n")
         sys.stderr.flush()
         try:
@@ -289,6 +321,55 @@ def _replicate(args: argparse.Namespace) -> ExitCode:
             replica.close()
             session.close()
     return ExitCode.OK
+
+
+def _deployed(args: argparse.Namespace) -> tuple[zenoh.Config, list[str], TlsFiles | None]:
+    """The Zenoh config of ``--host``'s processes in ``--deploy`` (a client of that host's
+    router, with its certificate), the team, and the host's TLS files (``None`` without
+    ``[tls]``); fills in name, system, database, key file."""
+    from dcagen.dist.deploy import DeployError, load_deploy
+
+    try:
+        cfg = load_deploy(args.deploy, insecure=args.insecure)
+        if args.host not in cfg.hosts:
+            raise DeployError(f"{args.deploy}: give --host, one of {', '.join(sorted(cfg.hosts))}")
+        if args.name and args.name != args.host:
+            raise DeployError(f"{args.deploy}: a deployed replica is named after its host ({args.host})")
+        h = cfg.hosts[args.host]
+        args.name, args.system = args.host, cfg.system
+        args.db = args.db or h.config_db or None
+        args.key_file = args.key_file or h.config_key or None
+        files = cfg.tls_files(args.host) if cfg.secured else None
+        return cfg.client_config(args.host), list(cfg.hosts), files
+    except DeployError as e:
+        raise ConfigError(str(e)) from None
+
+
+def _signing(store: ConfigStore, files: TlsFiles | None, team: list[str] | None) -> Signing | None:
+    """A deployed replica signs what it writes with its host's key and checks what it takes
+    in against the project CA (``dcagen/config/signing.py``); the database records the files,
+    so that ``dca config set`` signs too. Without ``[tls]`` (``--insecure``): unsigned."""
+    if files is None:
+        return None
+    from dcagen.config.signing import remember
+
+    try:
+        return remember(store, ca=files.ca, cert=files.cert, key=files.key, team=team)
+    except ValueError as e:  # KeyFileError: names the file and the fix
+        raise ConfigError(str(e)) from None
+
+
+def _open(conf: zenoh.Config, args: argparse.Namespace) -> zenoh.Session:
+    import zenoh
+
+    if not args.deploy:
+        return zenoh.open(conf)
+    from dcagen.dist.node import open_checked
+
+    try:
+        return open_checked(conf, f"replica {args.name} on {args.host}", timeout=10.0)
+    except ConnectionError as e:
+        raise ConfigError(str(e)) from None
 
 
 COMMAND = Subcommand(

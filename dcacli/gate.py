@@ -25,7 +25,7 @@ from dcacli.options import add_max_states
 from dcacli.spec import load_spec
 from dcaverify.report import partial_summary, render_result
 from dcaverify.verdict import CheckName, CheckResult
-from dcaverify.verify import VerifyReport, run_checks
+from dcaverify.verify import Engine, VerifyReport, run_checks
 from semantics.diagnostics import render
 from semantics.frontend import FrontendResult
 from semantics.model import Model
@@ -80,8 +80,11 @@ def parse_accept(items: Sequence[str], err: TextIO) -> set[tuple[str, str]] | No
 REFUSED = "nothing generated or run"
 
 
-def admit(spec: str, accept: Sequence[str], max_states: int, err: TextIO) -> Admitted | ExitCode:
-    """Load and verify ``spec``: the admitted spec, or the exit code after saying why not."""
+def admit(
+    spec: str, accept: Sequence[str], max_states: int, err: TextIO, engine: Engine = Engine.FLAT
+) -> Admitted | ExitCode:
+    """Load and verify ``spec`` (with ``engine``): the admitted spec, or the exit code after
+    saying why not."""
     accepted = parse_accept(accept, err)
     if accepted is None:
         return ExitCode.SPEC_ERRORS
@@ -93,7 +96,7 @@ def admit(spec: str, accept: Sequence[str], max_states: int, err: TextIO) -> Adm
         err.write(f"{spec}: {n} error{'s' if n != 1 else ''}: {REFUSED}\n")
         return ExitCode.SPEC_ERRORS
     model = res.model
-    report = run_checks(model, max_states=max_states)
+    report = run_checks(model, max_states=max_states, engine=engine)
     used: set[tuple[str, str]] = set()
     refused: list[CheckResult] = []
     for r in report.all_results:

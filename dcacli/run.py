@@ -7,7 +7,12 @@ classes: its ``CONTROLLERS`` dict (type name -> class) if it has one, else a mod
 attribute named like each controller type. The event trace is printed live
 (``--quiet`` to silence it) and written as JSON lines with ``--trace FILE``.
 ``--monitor`` checks every event against the verified LTS and stops the run at the
-first one it does not allow. ``--clock sim`` (default) runs in simulated time up to
+first one it does not allow: it follows the stored LTS (:class:`dcagen.monitor.LtsMonitor`)
+where the gate explored it, and steps the semantics event by event
+(:class:`dcagen.monitor_step.StepMonitor`) where the compositional engine decided the
+spec without its flat LTS (``--engine``, default ``auto``, as ``dca check``). A distributed
+run (``--deploy``) cannot be monitored: see :data:`NO_DISTRIBUTED_MONITOR`.
+``--clock sim`` (default) runs in simulated time up to
 ``--until`` seconds (default 600); ``--clock wall`` in real time (no limit unless
 ``--until``; Ctrl-C stops it cleanly). ``--deploy FILE`` runs it distributed
 (:mod:`dcagen.dist.run`); there ``SPEC`` may also be a package ``dca gen`` wrote, whose
@@ -28,14 +33,16 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from dcacli.config import add_run_options
+from dcacli.config import DEPLOYED_CONFIG, add_run_options
 from dcacli.exitcodes import ExitCode
 from dcacli.gate import add_gate_arguments, admit
 from dcacli.guard import Outcome
+from dcacli.options import add_engine
 from dcacli.registry import Subcommand
 from dcagen.build import deployment_of
 from dcagen.config.locate import open_for_run
 from dcagen.monitor import LtsMonitor, Violation
+from dcagen.monitor_step import StepMonitor
 from dcagen.runtime import (
     DeploymentError,
     JsonlWriter,
@@ -49,8 +56,22 @@ from dcagen.runtime import (
 )
 from dcagen.runtime.clock import Clock
 from dcagen.runtime.launch import LaunchError, controller_classes, load_module
+from dcaverify.verify import Engine
 
-__all__ = ["COMMAND", "run_run"]
+__all__ = ["COMMAND", "NO_DISTRIBUTED_MONITOR", "run_run"]
+
+#: Why ``--monitor`` refuses ``--deploy``. The runner gets the other hosts' labels only as
+#: stamped records that it merges after the run (:meth:`dcagen.dist.tracing.TracePlane.
+#: merged_trace`); the merged Lamport order keeps each reaction chain in the embedded
+#: order, but the chains of events that happen at once on different hosts may interleave,
+#: and a monitor of the semantics takes one reaction at a time.
+NO_DISTRIBUTED_MONITOR = (
+    "--monitor is not available for distributed runs (--deploy): the runner receives the "
+    "other hosts' events only after the run, merged in Lamport order, where the reactions of "
+    "events that happen at once on different hosts may interleave, so a monitor could neither "
+    "stop the run at a violation nor tell an interleaving from one; run without --monitor, "
+    "or run the spec in one process (without --deploy) to monitor it"
+)
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -70,6 +91,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--quiet", action="store_true", help="do not print the trace live")
     add_gate_arguments(p)
+    add_engine(p)
     add_run_options(p)
     p.add_argument(
         "--deploy",
@@ -116,7 +138,10 @@ def run_run(args: argparse.Namespace, outcome: Outcome) -> int:
     """``dca run`` with parsed arguments."""
     out, err = sys.stdout, sys.stderr
     if args.deploy and args.monitor:
-        err.write("--monitor is not available for distributed runs (--deploy) yet; run without it\n")
+        err.write(NO_DISTRIBUTED_MONITOR + "\n")
+        return outcome.settle(ExitCode.SPEC_ERRORS)
+    if args.deploy and (args.config_db or args.config_key):
+        err.write(DEPLOYED_CONFIG + "\n")
         return outcome.settle(ExitCode.SPEC_ERRORS)
     if args.deploy and not Path(args.deploy).is_file():
         err.write(f"dca run --deploy {args.deploy}: no such file (see docs/distributed.md)\n")
@@ -124,7 +149,7 @@ def run_run(args: argparse.Namespace, outcome: Outcome) -> int:
     if args.deploy and Path(args.spec).is_dir():
         # A package dca-gen wrote: its spec passed the gate when it was generated.
         return _run_deployed(args, outcome)
-    ok = admit(args.spec, args.accept, args.max_states, err)
+    ok = admit(args.spec, args.accept, args.max_states, err, Engine(getattr(args, "engine", "auto")))
     if isinstance(ok, ExitCode):
         return outcome.settle(ok)
     if args.deploy:
@@ -146,10 +171,12 @@ def run_run(args: argparse.Namespace, outcome: Outcome) -> int:
             out.flush()
 
         sinks.append(live)
-    monitor: LtsMonitor | None = None
+    monitor: LtsMonitor | StepMonitor | None = None
     if args.monitor:
-        # The gate explored every root completely: the monitor follows the verified LTS.
-        monitor = LtsMonitor(ok.report.ltss[dep.root])
+        # The gate verified the root completely: the monitor follows its LTS where the gate
+        # explored it, else the semantics itself (the compositional engine decided it).
+        lts = ok.report.ltss.get(dep.root)
+        monitor = LtsMonitor(lts) if lts is not None else StepMonitor(ok.model, dep.root)
         sinks.insert(0, monitor)
     trace_file = open(args.trace, "w", encoding="utf-8") if args.trace else None
     try:

@@ -8,6 +8,10 @@ follows must be exactly the next one of the LTS chain (the embedded runtime emit
 order §4.2 prescribes, so stops inside an abort burst are matched exactly too). On the
 first label that does not fit, the monitor records a :class:`Violation` and calls
 ``on_violation`` (``dca run`` halts the run there); it ignores everything after.
+
+A spec whose flat LTS is too large to hold (decided by the compositional engine) is
+monitored by :class:`dcagen.monitor_step.StepMonitor` instead, which computes the same
+moves from the semantics as the run goes and reports the same :class:`Violation`.
 """
 
 from __future__ import annotations
@@ -21,19 +25,28 @@ from semantics.lts import Lts
 
 @dataclass(frozen=True)
 class Violation:
-    """The first event the LTS does not allow, where it happened, and what was allowed."""
+    """The first event the LTS does not allow, where it happened, and what was allowed.
+    ``state`` is the LTS state (``None`` from a monitor that holds no LTS: ``where`` then
+    says where the run was); ``allowed_total`` counts the allowed moves when ``allowed``
+    lists only the first ones."""
 
     event: TraceEvent
-    state: int
+    state: int | None
     allowed: tuple[str, ...]
     history: tuple[str, ...]  #: the labels before it (the last ones)
+    where: str = ""
+    allowed_total: int = 0
 
     def report(self) -> str:
         allowed = ", ".join(self.allowed) if self.allowed else "nothing (the LTS has no move here)"
+        more = self.allowed_total - len(self.allowed)
+        if more > 0:
+            allowed += f" and {more:,} more"
+        place = f"LTS state {self.state}" if self.state is not None else self.where or "the run"
         lines = [
             f"monitor: event #{self.event.seq} {self.event.label} at t={self.event.time:.6f} "
             "is not allowed by the verified LTS",
-            f"  LTS state {self.state} allows: {allowed}",
+            f"  {place} allows: {allowed}",
         ]
         if self.event.reason:
             lines.append(f"  reason given: {self.event.reason}")

@@ -5,6 +5,10 @@
 it passes the limit, raises :class:`MemoryLimit` in the main thread (through a signal
 handler, so the exploration stops between two bytecodes instead of being killed by the
 kernel). Outside the main thread, or where signals are missing, the guard does nothing.
+
+:func:`held_states` says how many states the exploration that the limit interrupted held
+(for the message: which engine gave up, where, after how many states, at how much memory);
+:func:`describe_stop` is that message for an exploration stopped by ``--max-states``.
 """
 
 from __future__ import annotations
@@ -17,9 +21,9 @@ import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from types import FrameType
+from types import FrameType, TracebackType
 
-__all__ = ["PERIOD", "MemoryLimit", "memory_guard", "rss_bytes"]
+__all__ = ["PERIOD", "MemoryLimit", "describe_stop", "held_states", "memory_guard", "rss_bytes"]
 
 PERIOD = 0.05
 
@@ -40,6 +44,30 @@ def rss_bytes() -> int:
     except (OSError, ValueError, IndexError):
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
         return peak if sys.platform == "darwin" else peak * 1024
+
+
+def held_states(exc: BaseException) -> int | None:
+    """The number of states the exploration interrupted by ``exc`` held: the longest
+    ``states`` list among the locals of the frames it unwound (an explorer keeps its states
+    in one), or ``None`` when none of them has one."""
+    best: int | None = None
+    tb: TracebackType | None = exc.__traceback__
+    while tb is not None:
+        for v in list(tb.tb_frame.f_locals.values()):
+            states = getattr(v, "states", None) if not isinstance(v, type) else None
+            if isinstance(states, list) and (best is None or len(states) > best):
+                best = len(states)
+        tb = tb.tb_next
+    return best
+
+
+def describe_stop(engine: str, where: str, max_states: int, states: int, transitions: int) -> str:
+    """``the flat engine stopped exploring `main` at --max-states 100: 104 states, 103
+    transitions, 45 MiB resident``."""
+    return (
+        f"the {engine} engine stopped exploring {where} at --max-states {max_states:,}: "
+        f"{states:,} states, {transitions:,} transitions, {rss_bytes() >> 20:,} MiB resident"
+    )
 
 
 @contextmanager

@@ -14,6 +14,8 @@ position that caused it (``file:line:column``) and the text of that source line:
           …
     1 failed, 4 passed, 2 warnings
 
+Many findings of one kind (400 preemption warnings of a fleet of 100 robots) are one line
+with their count, the first few subjects and one witness (:mod:`dcaverify.aggregate`).
 A lasso is printed with ``↻`` before the steps that repeat for ever. A witness of more than
 :data:`LONG_WITNESS` steps (a run through many independent operands' first reactions)
 shows its first :data:`HEAD_STEPS` and its last :data:`TAIL_STEPS` steps (and its whole
@@ -28,18 +30,29 @@ stopped at the state limit, the summary line says so and names every partial ver
 per root); each check is :meth:`~dcaverify.verdict.CheckResult.to_json` (``"partial"``
 included) plus its ``"root"`` and its witness ``"steps"``, each with its label and place
 (:func:`dcaverify.witness.steps_json`); ``"complete"`` is false when an exploration stopped at the
-state limit.
+state limit; ``"limits"`` and ``"stopped"`` (``{ROOT: MESSAGE}``) say which engine gave up at
+the memory limit or stopped at the state limit, where, after how many states, at how much memory.
+An aggregated finding is one entry: its first member's object, with the
+aggregate's subject and message and ``"members": {"total", "listed", "subjects"}`` (at most
+:data:`~dcaverify.verdict.MAX_LISTED` subjects), and the first member's witness steps.
 """
 
 from __future__ import annotations
 
-from dcaverify.verdict import CheckResult, Status, WitnessStep
+from dataclasses import replace
+
+from dcaverify.aggregate import Aggregate, aggregate
+from dcaverify.verdict import AGGREGATE_ABOVE, CheckResult, Status, WitnessStep
 from dcaverify.verify import VerifyReport
 from dcaverify.witness import steps_json
 from semantics.model import Model
 
 __all__ = ["partial_summary", "render_report", "render_result", "report_json"]
 
+#: Subjects and messages longer than these are shown shortened in the text report (the ``#``
+#: of the tidy-up task with 1,000 objects is 20,000 characters of text).
+LONG_SUBJECT = 400
+LONG_MESSAGE = 1_200
 #: Witnesses longer than this are shown shortened in the text report.
 LONG_WITNESS = 120
 HEAD_STEPS = 10
@@ -67,12 +80,20 @@ def _source_line(model: Model, step: WitnessStep, cache: dict[str, list[str]]) -
     return where, line
 
 
+def _elide(text: str, limit: int) -> str:
+    """``text``, or its first ``limit`` characters and how many it leaves out."""
+    if len(text) <= limit:
+        return text
+    return f"{text[:limit]}… ({len(text) - limit:,} more characters; `--json` has them all)"
+
+
 def render_result(r: CheckResult, model: Model, number: int | None = None, color: bool = False) -> str:
     """One result: its status line and, if it has one, its witness (numbered ``number``)."""
     sym = r.status.symbol
-    head = f"{sym} {r.check.value:<18} {r.subject}: {r.message}"
+    subject, message = _elide(r.subject, LONG_SUBJECT), _elide(r.message, LONG_MESSAGE)
+    head = f"{sym} {r.check.value:<18} {subject}: {message}"
     if color:
-        head = f"{_TINT[r.status]}{sym}{_RESET} {r.check.value:<18} \x1b[1m{r.subject}\x1b[0m: {r.message}"
+        head = f"{_TINT[r.status]}{sym}{_RESET} {r.check.value:<18} \x1b[1m{subject}\x1b[0m: {message}"
     lines = [head]
     if r.steps and number is not None:
         kind = "lasso" if r.cycle_start is not None else "trace"
@@ -125,9 +146,11 @@ def render_report(report: VerifyReport, model: Model, color: bool = False) -> st
         if lts is not None and not lts.complete:
             line += " (state limit reached: the LTS is partial)"
         out.append(line)
-        if root in report.limits:
-            out.append(f"  ! {report.limits[root]}")
-        for r in results:
+        for why in (report.limits.get(root), report.stopped.get(root)):
+            if why:
+                out.append(f"  ! {why}")
+        for row in aggregate(results):
+            r = row if isinstance(row, CheckResult) else _as_result(row)
             n = None
             if r.steps:
                 number += 1
@@ -149,15 +172,30 @@ def render_report(report: VerifyReport, model: Model, color: bool = False) -> st
     return "\n".join(out)
 
 
+def _as_result(agg: Aggregate) -> CheckResult:
+    """An aggregate as the one result the text report prints (its first member's witness)."""
+    return replace(agg.first, subject=agg.subject, message=agg.message)
+
+
+def _names(partial: list[tuple[str, CheckResult]]) -> str:
+    """``deadlock (main), dead-code (main)``; counted per check and root when there are many."""
+    if len(partial) <= AGGREGATE_ABOVE:
+        return ", ".join(f"{r.check.value} ({root})" for root, r in partial)
+    counts: dict[tuple[str, str], int] = {}
+    for root, r in partial:
+        counts[(r.check.value, root)] = counts.get((r.check.value, root), 0) + 1
+    return ", ".join(f"{c} ({root})" + (f" ×{n:,}" if n > 1 else "") for (c, root), n in counts.items())
+
+
 def partial_summary(report: VerifyReport) -> str:
     """What the summary line adds when an exploration stopped at the state limit."""
     partial = report.partial
     if report.limits and any(r in report.limits for r, _ in partial):
-        names = ", ".join(f"{r.check.value} ({root})" for root, r in partial)
+        names = _names(partial)
         return f"inconclusive: an engine gave up (see above), so these verdicts are partial: {names}"
     if not partial:
         return "inconclusive: the state limit stopped the exploration (raise --max-states)"
-    names = ", ".join(f"{r.check.value} ({root})" for root, r in partial)
+    names = _names(partial)
     return f"inconclusive: the state limit stopped the exploration, so these verdicts are partial: {names}"
 
 
@@ -165,8 +203,15 @@ def report_json(report: VerifyReport) -> dict[str, object]:
     """The ``--json`` object (see the module docstring)."""
     checks: list[dict[str, object]] = []
     for root, results in report.results.items():
-        for r in results:
-            checks.append({**r.to_json(), "root": root, "steps": steps_json(r.steps)})
+        for row in aggregate(results):
+            obj = row.to_json()
+            checks.append(
+                {
+                    **obj,
+                    "root": root,
+                    "steps": steps_json(row.first.steps if isinstance(row, Aggregate) else row.steps),
+                }
+            )
     states = sum(s.get("states", 0) for s in report.lts_sizes.values())
     transitions = sum(s.get("transitions", 0) for s in report.lts_sizes.values())
     lts: dict[str, object] = {"states": states, "transitions": transitions}
@@ -177,4 +222,6 @@ def report_json(report: VerifyReport) -> dict[str, object]:
         out["engines"] = {root: info.to_json() for root, info in report.engines.items()}
     if report.limits:
         out["limits"] = dict(report.limits)
+    if report.stopped:
+        out["stopped"] = dict(report.stopped)
     return out

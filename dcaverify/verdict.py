@@ -9,6 +9,10 @@ position that caused each step. A lasso (an infinite run) is ``trace[:cycle_star
 followed by ``trace[cycle_start:]`` repeated for ever.
 
 ``to_json()`` is the object of ``dca-check --json`` (``checks[]``).
+
+At scale findings aggregate: more than :data:`AGGREGATE_ABOVE` findings of one kind are
+reported as one, listing at most :data:`MAX_LISTED` of their subjects (or pairs) and
+counting them all (:mod:`dcaverify.checks.resource_conflict`, :mod:`dcaverify.aggregate`).
 """
 
 from __future__ import annotations
@@ -18,7 +22,12 @@ from dataclasses import dataclass
 
 from semantics.span import Span
 
-__all__ = ["CheckName", "CheckResult", "Status", "WitnessStep", "span_json"]
+__all__ = ["AGGREGATE_ABOVE", "MAX_LISTED", "CheckName", "CheckResult", "Status", "WitnessStep", "span_json"]
+
+#: More findings of one kind than this are reported as one aggregated finding.
+AGGREGATE_ABOVE = 10
+#: An aggregated finding lists at most this many of its members (and counts them all).
+MAX_LISTED = 1_000
 
 
 class CheckName(enum.Enum):
@@ -92,8 +101,8 @@ class CheckResult:
     (``properties { runs forever; }``), reported as ``warn``; ``partial`` marks a verdict drawn
     from an exploration stopped by the state limit, which may change on the whole LTS (a ``fail``
     with a witness stays real: the witness is a run of the spec). An aggregated finding (one
-    resource conflict for many pairs) lists at most a thousand pairs in ``overlaps`` and counts
-    them all in ``overlaps_total``."""
+    resource conflict for many pairs) lists at most :data:`MAX_LISTED` pairs in ``overlaps`` and
+    counts them all in ``overlaps_total``."""
 
     check: CheckName
     status: Status
@@ -114,7 +123,8 @@ class CheckResult:
 
     def to_json(self) -> dict[str, object]:
         """``{"check", "status", "subject", "message", "trace", "spans", "intended", "cycle_start",
-        "partial"}``, and ``"overlaps"``, ``"overlaps_total"`` for an aggregated finding."""
+        "partial"}``, and ``"overlaps"``, ``"overlaps_listed"``, ``"overlaps_total"`` for an
+        aggregated finding."""
         out: dict[str, object] = {
             "check": self.check.value,
             "status": self.status.value,
@@ -128,5 +138,6 @@ class CheckResult:
         }
         if self.overlaps_total:
             out["overlaps"] = [list(p) for p in self.overlaps]
+            out["overlaps_listed"] = len(self.overlaps)
             out["overlaps_total"] = self.overlaps_total
         return out

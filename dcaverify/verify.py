@@ -21,7 +21,13 @@ of the operands' LTSs is larger than :data:`AUTO_PRODUCT` (below that the flat e
 fast and its witnesses are the reference). :attr:`VerifyReport.engines` says, per root, who
 decided each check and how much each explored. ``max_memory`` (bytes) stops a flat
 exploration that passes it (:mod:`dcaverify.limits`); the checks it would have decided are
-then reported as partial, and :attr:`VerifyReport.limits` says which engine gave up where.
+then reported as partial, and :attr:`VerifyReport.limits` says which engine gave up where,
+after how many states, at how much memory; :attr:`VerifyReport.stopped` says the same of an
+exploration that ``max_states`` stopped. The verdicts an engine decided before another gave
+up stay decided. Where the flat exploration stopped at a limit and the engine is not
+``flat``, deadlock is decided on the stubborn-set reduced LTS
+(:func:`dcaverify.compose.por.por_deadlock`) when that one is complete: the same verdicts,
+witnesses as short.
 """
 
 from __future__ import annotations
@@ -40,8 +46,9 @@ from dcaverify.checks.preemption import check_preemption
 from dcaverify.checks.properties import check_properties
 from dcaverify.checks.resource_conflict import check_resource_conflict
 from dcaverify.compose.engine import Composed, compose_root
+from dcaverify.compose.por import PorDeadlock, por_deadlock
 from dcaverify.compose.structure import Decomposition, decompose
-from dcaverify.limits import MemoryLimit, memory_guard
+from dcaverify.limits import MemoryLimit, describe_stop, held_states, memory_guard
 from dcaverify.verdict import CheckName, CheckResult, Status
 from semantics.explore import explore
 from semantics.gcpause import gc_paused
@@ -76,13 +83,19 @@ class Engine(enum.Enum):
 
 @dataclass(frozen=True)
 class EngineInfo:
-    """For one root: the engine that decided each check (``"flat"``/``"compositional"``), why
-    the root was not decomposed (if it was not), and the states each engine explored."""
+    """For one root: the engine that decided each check (``"flat"``/``"compositional"``, or
+    ``"stubborn sets"`` for a deadlock decided on a reduced LTS where the flat exploration
+    stopped at a limit), why the root was not decomposed (if it was not), and the states each
+    engine explored (``stubborn``: the reduced LTS's); ``product``: for a decomposed root, the
+    product of its operands' LTS sizes (at most ``10**18``), the size its flat LTS is
+    estimated at (0 when not decomposed)."""
 
     decided_by: Mapping[str, str]
     note: str = ""
     compositional: Mapping[str, int] = field(default_factory=dict)
     flat: Mapping[str, int] = field(default_factory=dict)
+    product: int = 0
+    stubborn: Mapping[str, int] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, object]:
         out: dict[str, object] = {"decided_by": dict(self.decided_by)}
@@ -92,6 +105,8 @@ class EngineInfo:
             out["compositional"] = dict(self.compositional)
         if self.flat:
             out["flat"] = dict(self.flat)
+        if self.stubborn:
+            out["stubborn_sets"] = dict(self.stubborn)
         return out
 
 
@@ -131,6 +146,7 @@ class VerifyReport:
     ltss: Mapping[str, Lts] = field(default_factory=dict, compare=False, repr=False)
     engines: Mapping[str, EngineInfo] = field(default_factory=dict, compare=False)
     limits: Mapping[str, str] = field(default_factory=dict, compare=False)
+    stopped: Mapping[str, str] = field(default_factory=dict, compare=False)
 
     @property
     def all_results(self) -> list[CheckResult]:
@@ -198,32 +214,25 @@ def run_checks(
     ltss: dict[str, Lts] = {}
     engines: dict[str, EngineInfo] = {}
     limits: dict[str, str] = {}
+    stopped: dict[str, str] = {}
     wanted = [c for c in CheckName if only is None or c in only]
     for root in model.roots:
         composed, note = _composed(model, root, only, max_states, engine, max_memory)
         decided = {c: composed.results.get(c) for c in wanted} if composed is not None else {}
         rest = frozenset(c for c in wanted if decided.get(c) is None)
         out: list[CheckResult] = []
-        flat_size: dict[str, int] = {}
         if rest:
-            t0 = time.perf_counter()
-            try:
-                with memory_guard(max_memory):
-                    lts = explore(model, root, max_states=max_states, progress=progress)
-                    flat = check_lts(model, lts, rest)
-            except MemoryLimit as e:
-                limits[root] = (
-                    f"the flat engine gave up exploring `{root}` after {time.perf_counter() - t0:.1f} s: {e}"
-                    f" (checks left undecided: {', '.join(c.value for c in sorted(rest, key=wanted.index))})"
-                )
-                flat = tuple(
-                    _undecided(c, root, str(e)) for c in wanted if c in rest and c is not CheckName.PROPERTY
-                )
-            else:
-                ltss[root] = lts
-                flat_size = {"states": lts.n_states, "transitions": len(lts.transitions)}
+            got_flat = _flat(model, root, wanted, rest, note, max_states, engine, max_memory, progress)
+            flat = got_flat.results
+            if got_flat.lts is not None:
+                ltss[root] = got_flat.lts
+            if got_flat.limit:
+                limits[root] = got_flat.limit
+            if got_flat.stopped:
+                stopped[root] = got_flat.stopped
+            flat_size, por_size = got_flat.size, got_flat.stubborn
         else:
-            flat = ()
+            flat, flat_size, por_size = (), {}, {}
         by_check: dict[CheckName, list[CheckResult]] = {}
         for r in flat:
             by_check.setdefault(r.check, []).append(r)
@@ -251,9 +260,112 @@ def run_checks(
             }
         )
         engines[root] = EngineInfo(
-            {c.value: ("flat" if c in rest else "compositional") for c in wanted}, note, comp_size, flat_size
+            {c.value: _decider(c, rest, bool(por_size)) for c in wanted},
+            note,
+            comp_size,
+            flat_size,
+            0 if composed is None else composed.product,
+            por_size,
         )
-    return VerifyReport(results, sizes, ltss, engines, limits)
+    return VerifyReport(results, sizes, ltss, engines, limits, stopped)
+
+
+@dataclass(frozen=True)
+class _Flat:
+    """What the flat engine (and, past its limit, stubborn sets) said of one root: the
+    results, the LTS (``None`` when memory stopped it), why it stopped, and the sizes."""
+
+    results: tuple[CheckResult, ...]
+    lts: Lts | None
+    limit: str
+    stopped: str
+    size: dict[str, int]
+    stubborn: dict[str, int]
+
+
+def _flat(
+    model: Model,
+    root: str,
+    wanted: list[CheckName],
+    rest: frozenset[CheckName],
+    note: str,
+    max_states: int,
+    engine: Engine,
+    max_memory: int | None,
+    progress: bool,
+) -> _Flat:
+    """The checks ``rest`` of ``root`` on its flat LTS; where that stopped at a limit and the
+    engine is not ``flat``, deadlock from the stubborn-set reduced LTS when that is complete."""
+    t0 = time.perf_counter()
+    lts: Lts | None = None
+    gave_up: MemoryLimit | None = None
+    try:
+        with memory_guard(max_memory):
+            lts = explore(model, root, max_states=max_states, progress=progress)
+            flat = check_lts(model, lts, rest)
+    except MemoryLimit as e:
+        lts, gave_up = None, e  # check_lts may give up after the exploration: nothing is kept
+        flat = tuple(_undecided(c, root, str(e)) for c in wanted if c in rest and c is not CheckName.PROPERTY)
+    elapsed = time.perf_counter() - t0
+    stubborn: dict[str, int] = {}
+    if (lts is None or not lts.complete) and CheckName.DEADLOCK in rest and engine is not Engine.FLAT:
+        # The flat LTS is partial: stubborn sets may still decide deadlock exactly.
+        reduced = _por(model, root, max_states, max_memory)
+        if reduced is not None:
+            flat = (*(r for r in flat if r.check is not CheckName.DEADLOCK), *reduced.results)
+            stubborn = {"states": reduced.lts.n_states, "transitions": len(reduced.lts.transitions)}
+    by_por = (
+        f"; deadlock was decided by stubborn sets on a reduced LTS of {stubborn['states']:,} states"
+        if stubborn
+        else ""
+    )
+    limit = stop = ""
+    if gave_up is not None:
+        held = held_states(gave_up)
+        after = f"{elapsed:.1f} s"
+        if held is not None:
+            after += f" and {held:,} state{'s' if held != 1 else ''}"
+        left = [c.value for c in wanted if c in rest and not (stubborn and c is CheckName.DEADLOCK)]
+        limit = (
+            f"the flat engine gave up exploring `{root}` after {after}: {gave_up}"
+            f" (checks left undecided: {', '.join(left)})" + _also(note) + by_por
+        )
+    size: dict[str, int] = {}
+    if lts is not None:
+        size = {"states": lts.n_states, "transitions": len(lts.transitions)}
+        if not lts.complete:
+            stop = (
+                describe_stop("flat", f"`{root}`", max_states, lts.n_states, len(lts.transitions))
+                + "; the verdicts marked partial may change beyond it (raise --max-states)"
+                + _also(note)
+                + by_por
+            )
+    return _Flat(flat, lts, limit, stop, size, stubborn)
+
+
+def _decider(check: CheckName, rest: AbstractSet[CheckName], by_por: bool) -> str:
+    """Who decided ``check`` of a root: :attr:`EngineInfo.decided_by`'s words."""
+    if check not in rest:
+        return "compositional"
+    return "stubborn sets" if by_por and check is CheckName.DEADLOCK else "flat"
+
+
+def _por(model: Model, root: str, max_states: int, max_memory: int | None) -> PorDeadlock | None:
+    """The deadlock verdicts of ``root`` from its stubborn-set reduced LTS, when that LTS is
+    complete within ``max_states`` and ``max_memory`` (else ``None``: they stay partial)."""
+    try:
+        with memory_guard(max_memory):
+            reduced = por_deadlock(model, root, max_states)
+    except MemoryLimit:
+        return None
+    return reduced if reduced.lts.complete else None
+
+
+def _also(note: str) -> str:
+    """Why the compositional engine did not decide a root, after what stopped the flat one."""
+    if note.startswith("the compositional engine"):
+        return f"; {note}"
+    return f"; the compositional engine did not decide it ({note})" if note else ""
 
 
 def _undecided(check: CheckName, root: str, why: str) -> CheckResult:
@@ -279,7 +391,9 @@ def _composed(
             floor = AUTO_PRODUCT if engine is Engine.AUTO else 0
             got = compose_root(model, dec, None if only is None else frozenset(only), max_states, floor)
     except MemoryLimit as e:
-        return None, f"the compositional engine gave up: {e}"
+        held = held_states(e)
+        after = f" after {held:,} states of an operand" if held is not None else ""
+        return None, f"the compositional engine gave up on `{root}`{after}: {e}"
     if not isinstance(got, Composed):
         return None, f"not decomposed: {got.reason}"
-    return got, ""
+    return got, got.note

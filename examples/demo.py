@@ -4,13 +4,14 @@
    instance names belong, a misspelt group type).
 2. The corrected spec (the paper's own terms, every controller declared) is verified: the
    verifier finds that the task gets stuck after visual servoing, with the witness.
-3. The runnable spec (the detector groups fixed: `laser[lbl1] # threshold`) and the safe
-   spec (plus a force-limit preemption) verify; `dca-gen` compiles the runnable one into a
-   supervisor package.
-4. Supervisors built from the runnable spec drive the mobile manipulator in MuJoCo: the door
-   is opened; a report folder gets metrics, plots, an event timeline and a GIF.
-5. A fault: with a jammed latch, the safe spec's force limit preempts the pull and every
-   controller is stopped cleanly.
+3. The runnable spec (the detector groups fixed: `laser[lbl1] # threshold`), the safe
+   spec (plus a force-limit preemption) and the robust spec (failure paths that end
+   safely: bounded retry, grasp/latch/jam monitors, a safe stop) verify; `dca-gen`
+   compiles the runnable one into a supervisor package.
+4. Supervisors built from the robust spec drive the mobile manipulator in MuJoCo: the door
+   is opened; a report folder gets metrics, plots, an event timeline and a video.
+5. A fault: with a jammed latch, the robust spec's latch monitor gives the pull up, and the
+   safe stop opens the gripper, backs off and halts; every controller is stopped cleanly.
 
 The exit code is 0 when every stage behaved as expected.
 """
@@ -31,6 +32,7 @@ AS_PRINTED = HERE / "door_opening_as_printed.dca"
 CORRECTED = HERE / "door_opening.dca"
 RUNNABLE = HERE / "door" / "door_opening_runnable.dca"
 SAFE = HERE / "door" / "door_opening_safe.dca"
+ROBUST = HERE / "door" / "door_opening_robust.dca"
 REPORT = ROOT / "report"
 GENERATED = ROOT / "build" / "door_supervisors"
 
@@ -72,6 +74,7 @@ def _runnable() -> bool:
 
     ok = _expect("the runnable spec verifies", check_main([_rel(RUNNABLE)]), {0})
     ok &= _expect("the safe spec verifies", check_main([_rel(SAFE)]), {0})
+    ok &= _expect("the robust spec (failure paths) verifies", check_main([_rel(ROBUST)]), {0})
     print(f"\n$ dca-gen {_rel(RUNNABLE)} -o {_rel(GENERATED)}", flush=True)
     ok &= _expect("dca-gen writes the package", gen_main([_rel(RUNNABLE), "-o", _rel(GENERATED)]), {0})
     check_only = gen_main([_rel(RUNNABLE), "-o", _rel(GENERATED), "--check-only"])
@@ -82,7 +85,7 @@ def _runnable() -> bool:
 def _simulate() -> bool:
     from examples.door.report import run_demo
 
-    metrics = run_demo(REPORT, seed=0, spec=RUNNABLE)
+    metrics = run_demo(REPORT, seed=0, spec=ROBUST)
     _print_metrics(metrics)
     print(f"report written to {_rel(REPORT)}/", flush=True)
     return bool(metrics.get("success"))
@@ -92,12 +95,12 @@ def _fault() -> bool:
     from examples.door.report import run_demo
 
     out = REPORT / "jammed-latch"
-    metrics = run_demo(out, seed=0, spec=SAFE, jammed_latch=True, gif=False)
+    metrics = run_demo(out, seed=0, spec=ROBUST, jammed_latch=True, gif=False)
     _print_metrics(metrics)
     print(f"report written to {_rel(out)}/", flush=True)
-    # The pull must be preempted (not succeed), and every process must have ended: nothing
-    # left running, nothing crashed.
-    return not metrics.get("success") and metrics.get("instances_not_ended") == []
+    # The pull must be given up through the spec's safe stop (not succeed), and every
+    # process must have ended: nothing left running, nothing crashed.
+    return metrics.get("outcome") == "ended safely" and metrics.get("instances_not_ended") == []
 
 
 def _print_metrics(metrics: dict[str, object]) -> None:
@@ -115,9 +118,9 @@ def main() -> int:
     stages = [
         ("1. The door-opening system as printed in the paper", _as_printed),
         ("2. The corrected spec, with the paper's own terms: what the verifier finds", _corrected),
-        ("3. The runnable and safe specs verify; dca-gen compiles the supervisors", _runnable),
-        ("4. The supervisors open the door in MuJoCo (seed 0)", _simulate),
-        ("5. Fault: a jammed latch ends through the spec's force-limit preemption", _fault),
+        ("3. The runnable, safe and robust specs verify; dca-gen compiles the supervisors", _runnable),
+        ("4. The robust spec's supervisors open the door in MuJoCo (seed 0)", _simulate),
+        ("5. Fault: a jammed latch ends through the robust spec's safe stop", _fault),
     ]
     results = [_stage(title, body) for title, body in stages]
     _heading("Summary")

@@ -271,16 +271,28 @@ def _distractor_materials() -> str:
     )
 
 
-def _distractor_geoms() -> str:
+def _distractor_geoms(s: float) -> str:
     return "\n".join(
         f'      <geom name="distractor_{x.name}" type="{x.kind}" material="distractor_{x.name}" '
-        f'contype="0" conaffinity="0" pos="{_v(x.pos)}" size="{_v(x.size)}" mass="0"/>'
+        f'contype="0" conaffinity="0" pos="{_v((x.pos[0], s * x.pos[1], x.pos[2]))}" size="{_v(x.size)}" mass="0"/>'
         for x in DISTRACTORS
     )
 
 
-def door_xml(d: DoorParams = DOOR) -> str:
-    """The door document for door parameters ``d`` (see :class:`models.params.DoorParams`)."""
+def door_xml(d: DoorParams = DOOR, *, hinge_side: str = "right", hinge_tilt: float = 0.0) -> str:
+    """The door document for door parameters ``d`` (see :class:`models.params.DoorParams`).
+
+    ``hinge_side`` "right" is the door of :class:`~models.params.DoorParams` (hinge on the
+    -y side, the robot's right); "left" mirrors the leaf, lockset, strike and distractors
+    about the doorway's centre (y -> -y), with the joint axes flipped so that a positive
+    hinge angle still opens the door towards the robot and a positive handle angle still
+    presses the lever down. ``hinge_tilt`` (rad) leans the hinge axis from vertical towards
+    the robot (about the door frame's y axis), so the free edge rises as the door opens.
+    """
+    if hinge_side not in ("right", "left"):
+        raise ValueError(f'door_xml: hinge_side must be "right" or "left", got {hinge_side!r}')
+    s = 1.0 if hinge_side == "right" else -1.0  # mirror factor on every y of the door
+    hinge_axis = (s * math.sin(hinge_tilt), 0.0, s * math.cos(hinge_tilt))
     w2 = d.opening_width / 2.0
     t = d.leaf_thickness
     wt = d.wall_thickness
@@ -301,13 +313,14 @@ def door_xml(d: DoorParams = DOOR) -> str:
     ramp_half_thick = 0.95 * d.strike_lip_thickness / math.sqrt(2.0)
     ramp_half_len = c * math.sqrt(2.0) / 2.0
     off = ramp_half_thick / math.sqrt(2.0)
-    ramp_pos = (ramp_x0 + c / 2.0 + off, c / 2.0 + off, 0.0)
-    ramp_quat = (math.cos(-math.pi / 8.0), 0.0, 0.0, math.sin(-math.pi / 8.0))
+    ramp_pos = (ramp_x0 + c / 2.0 + off, s * (c / 2.0 + off), 0.0)
+    ramp_quat = (math.cos(-math.pi / 8.0), 0.0, 0.0, s * math.sin(-math.pi / 8.0))
     h = d.handle_height
     hy = d.handle_spindle_y
     so = d.handle_standoff
     rgba_h = _v(d.handle_rgba)
     edge_y = d.leaf_gap + d.leaf_width
+    lever_tip = -s * d.handle_length  # the lever points from the spindle towards the hinge
     return _HEADER + f"""<!--
   A door in a wall, pulled open (it swings towards the robot, positive hinge angle),
   with a closer spring (hinge stiffness, springref behind the closed position so it
@@ -346,31 +359,31 @@ def door_xml(d: DoorParams = DOOR) -> str:
   </asset>
   <worldbody>
     <body name="frame" childclass="door_env">
-      <geom name="wall_hinge_side" type="box" material="wall" pos="{_f(wt / 2)} {_f(-side_c)} {_f(d.wall_height / 2)}" size="{_v((wt / 2, side_len / 2, d.wall_height / 2))}"/>
-      <geom name="wall_latch_side" type="box" material="wall" pos="{_f(wt / 2)} {_f(side_c)} {_f(d.wall_height / 2)}" size="{_v((wt / 2, side_len / 2, d.wall_height / 2))}"/>
+      <geom name="wall_hinge_side" type="box" material="wall" pos="{_f(wt / 2)} {_f(-s * side_c)} {_f(d.wall_height / 2)}" size="{_v((wt / 2, side_len / 2, d.wall_height / 2))}"/>
+      <geom name="wall_latch_side" type="box" material="wall" pos="{_f(wt / 2)} {_f(s * side_c)} {_f(d.wall_height / 2)}" size="{_v((wt / 2, side_len / 2, d.wall_height / 2))}"/>
       <geom name="wall_header" type="box" material="wall" pos="{_f(wt / 2)} 0 {_f(d.opening_height + header_h / 2)}" size="{_v((wt / 2, w2, header_h / 2))}"/>
-      <geom name="trim_hinge" type="box" material="trim" contype="0" conaffinity="0" pos="-0.005 {_f(-w2 - 0.03)} {_f(d.opening_height / 2)}" size="0.005 0.03 {_f(d.opening_height / 2)}"/>
-      <geom name="trim_latch" type="box" material="trim" contype="0" conaffinity="0" pos="-0.005 {_f(w2 + 0.03)} {_f(d.opening_height / 2)}" size="0.005 0.03 {_f(d.opening_height / 2)}"/>
-{_distractor_geoms()}
-      <body name="strike" pos="0 {_f(w2)} {_f(h)}" childclass="door_latch">
-        <geom name="strike_lip" type="box" pos="{_f((lip_x0 + lip_x1) / 2)} {_f(d.strike_depth / 2)} 0" size="{_v(((lip_x1 - lip_x0) / 2, d.strike_depth / 2, d.strike_half_height))}" rgba="0.7 0.7 0.72 1"/>
+      <geom name="trim_hinge" type="box" material="trim" contype="0" conaffinity="0" pos="-0.005 {_f(-s * (w2 + 0.03))} {_f(d.opening_height / 2)}" size="0.005 0.03 {_f(d.opening_height / 2)}"/>
+      <geom name="trim_latch" type="box" material="trim" contype="0" conaffinity="0" pos="-0.005 {_f(s * (w2 + 0.03))} {_f(d.opening_height / 2)}" size="0.005 0.03 {_f(d.opening_height / 2)}"/>
+{_distractor_geoms(s)}
+      <body name="strike" pos="0 {_f(s * w2)} {_f(h)}" childclass="door_latch">
+        <geom name="strike_lip" type="box" pos="{_f((lip_x0 + lip_x1) / 2)} {_f(s * d.strike_depth / 2)} 0" size="{_v(((lip_x1 - lip_x0) / 2, d.strike_depth / 2, d.strike_half_height))}" rgba="0.7 0.7 0.72 1"/>
         <geom name="strike_ramp" type="box" pos="{_v(ramp_pos)}" quat="{_v(ramp_quat)}" size="{_v((ramp_half_len, ramp_half_thick, d.strike_half_height))}" rgba="0.7 0.7 0.72 1"/>
       </body>
-      <body name="leaf" pos="0 {_f(-w2)} 0">
-        <joint name="hinge" type="hinge" axis="0 0 1" range="{_v(d.hinge_range)}" stiffness="{_f(d.closer_stiffness)}" springref="{_f(-d.closer_preload_angle)}" damping="{_f(d.hinge_damping)}" frictionloss="{_f(d.hinge_friction)}"/>
-        <geom name="leaf" type="box" material="leaf" pos="{_f(t / 2)} {_f(d.leaf_gap + d.leaf_width / 2)} {_f(d.leaf_floor_gap + leaf_h / 2)}" size="{_v((t / 2, d.leaf_width / 2, leaf_h / 2))}" mass="{_f(d.leaf_mass)}"/>
+      <body name="leaf" pos="0 {_f(-s * w2)} 0">
+        <joint name="hinge" type="hinge" axis="{_v(hinge_axis)}" range="{_v(d.hinge_range)}" stiffness="{_f(d.closer_stiffness)}" springref="{_f(-d.closer_preload_angle)}" damping="{_f(d.hinge_damping)}" frictionloss="{_f(d.hinge_friction)}"/>
+        <geom name="leaf" type="box" material="leaf" pos="{_f(t / 2)} {_f(s * (d.leaf_gap + d.leaf_width / 2))} {_f(d.leaf_floor_gap + leaf_h / 2)}" size="{_v((t / 2, d.leaf_width / 2, leaf_h / 2))}" mass="{_f(d.leaf_mass)}"/>
         <body name="lockset" pos="0 0 {_f(h)}">
-          <geom name="rose" type="cylinder" material="trim" contype="0" conaffinity="0" fromto="0 {_f(hy)} 0 -0.008 {_f(hy)} 0" size="0.027" mass="0"/>
-          <site name="handle_spindle" pos="0 {_f(hy)} 0" size="0.005"/>
-          <body name="handle" pos="0 {_f(hy)} 0">
-            <joint name="handle" type="hinge" axis="1 0 0" range="{_v(d.handle_range)}" stiffness="{_f(d.handle_stiffness)}" springref="{_f(-d.handle_preload_angle)}" damping="{_f(d.handle_damping)}" armature="0.0005" solreflimit="0.005 1"/>
+          <geom name="rose" type="cylinder" material="trim" contype="0" conaffinity="0" fromto="0 {_f(s * hy)} 0 -0.008 {_f(s * hy)} 0" size="0.027" mass="0"/>
+          <site name="handle_spindle" pos="0 {_f(s * hy)} 0" size="0.005"/>
+          <body name="handle" pos="0 {_f(s * hy)} 0">
+            <joint name="handle" type="hinge" axis="{_f(s)} 0 0" range="{_v(d.handle_range)}" stiffness="{_f(d.handle_stiffness)}" springref="{_f(-d.handle_preload_angle)}" damping="{_f(d.handle_damping)}" armature="0.0005" solreflimit="0.005 1"/>
             <geom name="handle_spindle" class="door_handle" type="cylinder" fromto="-0.008 0 0 {_f(-so)} 0 0" size="0.009" mass="{_f(d.handle_mass * 0.2)}"/>
-            <geom name="handle_lever" class="door_handle" type="capsule" fromto="{_f(-so)} 0 0 {_f(-so)} {_f(-d.handle_length)} 0" size="{_f(d.handle_radius)}" mass="{_f(d.handle_mass * 0.8)}"/>
-            <site name="handle_grip" pos="{_f(-so)} {_f(-0.6 * d.handle_length)} 0" size="0.006" rgba="0 1 0 0.5"/>
+            <geom name="handle_lever" class="door_handle" type="capsule" fromto="{_f(-so)} 0 0 {_f(-so)} {_f(lever_tip)} 0" size="{_f(d.handle_radius)}" mass="{_f(d.handle_mass * 0.8)}"/>
+            <site name="handle_grip" pos="{_f(-so)} {_f(0.6 * lever_tip)} 0" size="0.006" rgba="0 1 0 0.5"/>
           </body>
-          <body name="latch" pos="{_f(t / 2)} {_f(edge_y)} 0" childclass="door_latch">
-            <joint name="latch" type="slide" axis="0 -1 0" range="0 {_f(d.latch_travel)}" stiffness="{_f(d.latch_stiffness)}" springref="{_f(-d.latch_preload)}" damping="0.5"/>
-            <geom name="latch_bolt" type="box" pos="0 {_f(d.latch_protrusion - ly)} 0" size="{_v((lx, ly, lz))}" mass="{_f(d.latch_mass)}" rgba="0.8 0.75 0.4 1"/>
+          <body name="latch" pos="{_f(t / 2)} {_f(s * edge_y)} 0" childclass="door_latch">
+            <joint name="latch" type="slide" axis="0 {_f(-s)} 0" range="0 {_f(d.latch_travel)}" stiffness="{_f(d.latch_stiffness)}" springref="{_f(-d.latch_preload)}" damping="0.5"/>
+            <geom name="latch_bolt" type="box" pos="0 {_f(s * (d.latch_protrusion - ly))} 0" size="{_v((lx, ly, lz))}" mass="{_f(d.latch_mass)}" rgba="0.8 0.75 0.4 1"/>
           </body>
         </body>
       </body>

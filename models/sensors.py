@@ -231,9 +231,10 @@ class CameraModel:
     def apply(self, image: ImageArray) -> ImageArray:
         p = self.p
         gain = self.exposure * (1.0 + p.flicker_std * float(self.rng.standard_normal()))
-        signal = image.astype(np.float64) * gain
-        sigma = np.sqrt(p.read_std**2 + p.shot_gain * np.maximum(signal, 0.0))
-        noisy = signal + sigma * self.rng.standard_normal(image.shape)
+        # Single precision throughout: 8-bit pixels need no more, and it halves the cost.
+        signal = image.astype(np.float32) * np.float32(gain)
+        sigma = np.sqrt(np.float32(p.read_std**2) + np.float32(p.shot_gain) * np.maximum(signal, 0.0))
+        noisy = signal + sigma * self.rng.standard_normal(image.shape, dtype=np.float32)
         return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
 
 

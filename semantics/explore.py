@@ -45,7 +45,10 @@ the plain rules, object for object; ``tests/semantics/test_explore_fast.py`` che
 * a state's annotations depend only on its running set (and the fed inputs), so
   :class:`~semantics.lts.StateInfo` objects are shared between states that are equal,
   and the chain states of one reaction from one running set are derived once;
-* transitions are built with :func:`semantics.lts.new_transition`.
+* transitions go into a :class:`~semantics.lts_table.TransitionTable` (parallel integer
+  arrays, equal to the tuple of ``Transition`` objects): a chain is a few ``extend`` calls
+  of its derived template (labels, positions, world flags) and two ranges of state
+  numbers, not one object per step.
 """
 
 from __future__ import annotations
@@ -53,6 +56,7 @@ from __future__ import annotations
 import time
 from collections import deque
 
+from semantics.enabled import ROOT_STATUS, annotate, event_pos
 from semantics.explore_ref import bin_pos, exploring, prepare, progress_display
 from semantics.lts import (
     ConcurrentStart,
@@ -62,42 +66,39 @@ from semantics.lts import (
     Preemption,
     RootStatus,
     StateInfo,
-    Transition,
-    new_transition,
 )
+from semantics.lts_table import TransitionTable
 from semantics.model import Model
 from semantics.reaction_memo import Outcome, ReactionMemo
 from semantics.terms import FAILED, IDLE, OK, RUNNING, Layout
 
-_ROOT_STATUS = {
-    IDLE: RootStatus.IDLE,
-    RUNNING: RootStatus.RUNNING,
-    OK: RootStatus.DONE,
-    FAILED: RootStatus.FAILED,
-}
-
 _EMPTY: frozenset[str] = frozenset()
 
-#: A controller event of a stable state: instance, ``done``?, its label, its term position.
-_Event = tuple[int, bool, Label, "int | None"]
+#: A controller event of a stable state: instance, ``done``?, its label's id in the
+#: transition table, its term position (``-1``: none).
+_Event = tuple[int, bool, int, int]
 
 
 class _Derived:
     """What the explorer derives from one :class:`Outcome`, the reaction to an event of
-    controller ``inst`` (``-1``: the first reaction): the labels as ``(Label, pos)``; per
+    controller ``inst`` (``-1``: the first reaction): the labels as ids of the transition
+    table (``lab_ids``), their positions (``poss``, ``-1`` for none) and the world flags of
+    the chain's transitions (``world``: the event's ``1`` first, if any, then ``0`` s); per
     step of the chain (the event first, if any) the name it adds to (``True``) or removes
     from the running set and the root status code after it (``-1``: unchanged); the
     preemptions and concurrent starts as records relative to the chain. ``chains`` maps a
     running set to the annotations of the chain states from it and the running set at the
     end (kept for cached outcomes)."""
 
-    __slots__ = ("chains", "concurrent", "deltas", "preempt", "steps")
+    __slots__ = ("chains", "concurrent", "deltas", "lab_ids", "poss", "preempt", "world")
 
     def __init__(self, b: _Builder, out: Outcome, inst: int) -> None:
         lay = b.lay
         names = lay.instances
         offset = 0 if inst < 0 else 1
-        self.steps = tuple((b.label(k, i), pos) for k, i, pos in out.labels)
+        self.lab_ids = tuple(b.label_id(k, i) for k, i, _pos in out.labels)
+        self.poss = tuple(-1 if pos is None else pos for _k, _i, pos in out.labels)
+        self.world = bytes(len(out.labels)) if inst < 0 else b"\x01" + bytes(len(out.labels))
         deltas: list[tuple[bool, str, int]] = [] if inst < 0 else [(False, names[inst], -1)]
         for k, i, _pos in out.labels:
             root = -1
@@ -118,7 +119,7 @@ class _Builder:
     def __init__(self, layout: Layout) -> None:
         self.lay = layout
         self.states: list[StateInfo] = []
-        self.transitions: list[Transition] = []
+        self.table = TransitionTable()
         self.preemptions: list[Preemption] = []
         self.concurrent: list[ConcurrentStart] = []
         self.index: dict[int, int] = {}
@@ -127,7 +128,7 @@ class _Builder:
         self.inst_index = {p: i for i, p in enumerate(layout.instances)}
         self._sets: dict[frozenset[str], frozenset[str]] = {}
         # Chain state annotations per root status code, then running set.
-        self._chain_infos: list[dict[frozenset[str], StateInfo]] = [{} for _ in _ROOT_STATUS]
+        self._chain_infos: list[dict[frozenset[str], StateInfo]] = [{} for _ in ROOT_STATUS]
         # Running sets after adding (True) / removing a name, interned.
         self._steps: dict[tuple[frozenset[str], str, bool], frozenset[str]] = {}
         self._stable_infos: dict[
@@ -146,12 +147,16 @@ class _Builder:
             lab = self._labels[key] = Label(kind, self.lay.instances[inst])
         return lab
 
+    def label_id(self, kind: LabelKind, inst: int) -> int:
+        """The transition table's id of :meth:`label` ``(kind, inst)``."""
+        return self.table.label_id(self.label(kind, inst))
+
     def chain_info(self, root: int, run: frozenset[str]) -> StateInfo:
         """The (shared) annotation of a chain state: root status code ``root``, ``run`` running."""
         table = self._chain_infos[root]
         info = table.get(run)
         if info is None:
-            info = table[run] = StateInfo(False, _ROOT_STATUS[root], run)
+            info = table[run] = StateInfo(False, ROOT_STATUS[root], run)
         return info
 
     def step(self, run: frozenset[str], name: str, add: bool) -> frozenset[str]:
@@ -195,38 +200,20 @@ class _Builder:
     def _annotate(
         self, rc: int, running: frozenset[str], fed: frozenset[str]
     ) -> tuple[StateInfo, tuple[_Event, ...], bool]:
-        """A stable state's annotation and events (as the reference derives them), and
-        whether the events' positions are the same in every configuration."""
+        """A stable state's annotation (:func:`semantics.enabled.annotate`) and its events with
+        their label ids and positions, and whether the positions are the same in every
+        configuration."""
         lay = self.lay
+        run = self._sets.setdefault(running, running)
+        info, base = annotate(lay, rc, run, self._sets.setdefault(fed, fed), self.inst_index)
         events: list[_Event] = []
-        enabled: list[str] = []
-        blocked: list[str] = []
-        names = lay.instances
-        index = self.inst_index
-        is_group, can_done, may_fail, needs = lay.inst_is_group, lay.can_done, lay.may_fail, lay.needs
         fixed = True
-        for x in sorted(index[p] for p in running):
-            if is_group[x]:
-                continue
+        for x, ok in base:
             one = self._one_leaf[x]
             fixed = fixed and one
-            pos = lay.pos[lay.inst_leaves[x][0]] if one else None
-            if can_done[x]:
-                if all(p in fed for p in needs[x]):
-                    enabled.append(names[x])
-                    events.append((x, True, self.label(LabelKind.DONE, x), pos))
-                else:
-                    blocked.append(names[x])
-            if may_fail[x]:
-                events.append((x, False, self.label(LabelKind.FAIL, x), pos))
-        info = StateInfo(
-            stable=True,
-            root=_ROOT_STATUS[rc],
-            running=self._sets.setdefault(running, running),
-            enabled=frozenset(enabled) if enabled else _EMPTY,
-            blocked=frozenset(blocked) if blocked else _EMPTY,
-            fed=self._sets.setdefault(fed, fed),
-        )
+            leaf_pos = lay.pos[lay.inst_leaves[x][0]] if one else None
+            pos = -1 if leaf_pos is None else leaf_pos
+            events.append((x, ok, self.label_id(LabelKind.DONE if ok else LabelKind.FAIL, x), pos))
         return info, tuple(events), fixed
 
     def _positions(self, config: int, events: tuple[_Event, ...]) -> tuple[_Event, ...]:
@@ -236,7 +223,8 @@ class _Builder:
         out: list[_Event] = []
         for x, ok, lab, pos in events:
             if not self._one_leaf[x]:
-                pos = next((lay.pos[m] for m in lay.inst_leaves[x] if vec[m] == RUNNING), None)
+                p = event_pos(lay, vec, x)
+                pos = -1 if p is None else p
             out.append((x, ok, lab, pos))
         return tuple(out)
 
@@ -278,9 +266,9 @@ class _Builder:
         """Add the chain of the first reaction ``out`` from ``src``, to its stable configuration
         or, for a divergent reaction, back into the chain."""
         d = self.derive(out, -1)
-        states, transitions = self.states, self.transitions
+        states, tt = self.states, self.table
         infos, run = self.chain_states(d, IDLE, states[src].running)
-        chain_start = len(transitions)
+        chain_start = len(tt)
         base = len(states)
         states.extend(infos)
         if out.cycle_start is None:
@@ -288,21 +276,24 @@ class _Builder:
         else:
             back = out.cycle_start - 1
             dst = base + back if back >= 0 else src
-        last = len(d.steps) - 1
-        cur = src
-        for j, (lab, pos) in enumerate(d.steps):
-            nxt = dst if j == last else base + j
-            transitions.append(new_transition(cur, lab, nxt, pos, False))
-            cur = nxt
+        k = len(d.lab_ids)
+        if k:
+            # src, base, …, base+k-2 → base, …, base+k-2, dst
+            tt.src.append(src)
+            tt.src.extend(range(base, base + k - 1))
+            tt.dst.extend(range(base, base + k - 1))
+            tt.dst.append(dst)
+            tt.label.extend(d.lab_ids)
+            tt.pos.extend(d.poss)
+            tt.world.extend(d.world)
         self.records(d, chain_start)
 
     def expand(self, sid: int, config: int, events: tuple[_Event, ...], memo: ReactionMemo) -> None:
         """Add the chain of every event of stable state ``sid`` (configuration ``config``):
         the event, then its reaction's labels, to the next stable configuration or, for a
         divergent reaction, back into the chain. The hot loop of the explorer."""
-        states, index, tables = self.states, self.index, memo.tables
-        append = self.transitions.append
-        new = new_transition
+        states, index, tables, tt = self.states, self.index, memo.tables, self.table
+        src, dsts, labs, poss, world = tt.src, tt.dst, tt.label, tt.pos, tt.world
         run = states[sid].running
         live = config & ~(config >> 1)  # bit 0 of a node's byte: it runs
         for x, ok, evlab, evpos in events:
@@ -322,9 +313,9 @@ class _Builder:
                 if out.cached:
                     d.chains[run] = hit
             infos, drun = hit
-            chain_start = len(self.transitions)
             base = len(states)
-            if infos:
+            k = len(infos)
+            if k:
                 states.extend(infos)
             if out.cycle_start is None:
                 dc = (config & out.keep) | out.bits
@@ -333,20 +324,20 @@ class _Builder:
                     dst = self.new_stable(dc, drun)
             else:
                 dst = base + out.cycle_start
-            steps = d.steps
-            if not steps:
-                append(new(sid, evlab, dst, evpos, True))
-            else:
-                append(new(sid, evlab, base, evpos, True))
-                cur = base
-                for lab, pos in steps[:-1]:
-                    nxt = cur + 1  # one int object for the state, as dst and as src
-                    append(new(cur, lab, nxt, pos, False))
-                    cur = nxt
-                lab, pos = steps[-1]
-                append(new(cur, lab, dst, pos, False))
             if d.preempt or d.concurrent:
-                self.records(d, chain_start)
+                self.records(d, len(src))
+            # sid, base, …, base+k-1 → base, …, base+k-1, dst: the event, then the reaction.
+            src.append(sid)
+            if k:
+                r = range(base, base + k)
+                src.extend(r)
+                dsts.extend(r)
+            dsts.append(dst)
+            labs.append(evlab)
+            labs.extend(d.lab_ids)
+            poss.append(evpos)
+            poss.extend(d.poss)
+            world.extend(d.world)
 
     def records(self, d: _Derived, chain_start: int) -> None:
         """The preemption and concurrent-start records of a chain beginning at ``chain_start``."""
@@ -405,7 +396,7 @@ def _explore(lay: Layout, root: str, max_states: int, progress: bool) -> Lts:
         root=root,
         initial=0,
         states=tuple(states),
-        transitions=tuple(b.transitions),
+        transitions=b.table,
         preemptions=tuple(b.preemptions),
         concurrent_starts=tuple(b.concurrent),
         complete=complete,

@@ -19,6 +19,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
+from semantics.enabled import ControllerEvent, annotate, event_pos
 from semantics.gcpause import gc_paused
 from semantics.lts import (
     ConcurrentStart,
@@ -32,18 +33,10 @@ from semantics.lts import (
 )
 from semantics.model import Model
 from semantics.rules import Divergence, Emitted, Reactor
-from semantics.terms import FAILED, IDLE, OK, RUNNING, Layout, build_layout
+from semantics.terms import RUNNING, Layout, build_layout
 
 if TYPE_CHECKING:
     from rich.progress import Progress
-
-_ROOT_STATUS = {
-    IDLE: RootStatus.IDLE,
-    RUNNING: RootStatus.RUNNING,
-    OK: RootStatus.DONE,
-    FAILED: RootStatus.FAILED,
-}
-
 
 _EMPTY: frozenset[str] = frozenset()
 
@@ -58,7 +51,7 @@ class _Builder:
         self.preemptions: list[Preemption] = []
         self.concurrent: list[ConcurrentStart] = []
         self.index: dict[bytes, int] = {}
-        self.queue: deque[tuple[int, bytes, list[tuple[int, bool]]]] = deque()
+        self.queue: deque[tuple[int, bytes, tuple[ControllerEvent, ...]]] = deque()
         self._labels: dict[tuple[LabelKind, int], Label] = {}
         self.inst_index = {p: i for i, p in enumerate(layout.instances)}
         self._sets: dict[frozenset[str], frozenset[str]] = {}
@@ -82,33 +75,8 @@ class _Builder:
         sid = len(self.states)
         self.index[config] = sid
         fed = lay.fed(config) if lay.feeds else _EMPTY
-        events: list[tuple[int, bool]] = []
-        enabled: list[str] = []
-        blocked: list[str] = []
-        names = lay.instances
-        index = self.inst_index
-        is_group, can_done, may_fail, needs = lay.inst_is_group, lay.can_done, lay.may_fail, lay.needs
-        for x in sorted(index[p] for p in running):
-            if is_group[x]:
-                continue
-            if can_done[x]:
-                if all(p in fed for p in needs[x]):
-                    enabled.append(names[x])
-                    events.append((x, True))
-                else:
-                    blocked.append(names[x])
-            if may_fail[x]:
-                events.append((x, False))
-        self.states.append(
-            StateInfo(
-                stable=True,
-                root=_ROOT_STATUS[config[0]],
-                running=self._sets.setdefault(running, running),
-                enabled=frozenset(enabled) if enabled else _EMPTY,
-                blocked=frozenset(blocked) if blocked else _EMPTY,
-                fed=fed,
-            )
-        )
+        info, events = annotate(lay, config[0], self._sets.setdefault(running, running), fed, self.inst_index)
+        self.states.append(info)
         if config[0] == RUNNING:
             self.queue.append((sid, config, events))
         return sid
@@ -279,7 +247,7 @@ def _explore(lay: Layout, root: str, max_states: int, progress: bool) -> Lts:
             sid, config, events = b.queue.popleft()
             for x, ok in events:
                 ev = b.label(LabelKind.DONE if ok else LabelKind.FAIL, x)
-                pos = next((lay.pos[m] for m in lay.inst_leaves[x] if config[m] == RUNNING), None)
+                pos = event_pos(lay, config, x)
                 try:
                     dst = reactor.event(config, x, ok)
                     b.chain(sid, (ev, x, pos), reactor.labels, dst, None, reactor)

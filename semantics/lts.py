@@ -9,6 +9,11 @@ The LTS is built from stable configurations: from each, every enabled controller
 event ``e`` starts a chain ``e, r1, …, rk`` (its reaction) that ends in the next stable
 configuration; states inside a chain are not stable and have exactly one successor.
 The root's ``done``/``fail`` leads to a final state (no successors).
+
+:attr:`Lts.transitions` is a sequence of :class:`Transition` s: a tuple, or (from the
+explorer) a :class:`~semantics.lts_table.TransitionTable` equal to that tuple, which holds
+them as integer arrays and makes objects on demand. Walks over the graph read
+:attr:`Lts.table` (the arrays) and :attr:`Lts.out` / :attr:`Lts.into`.
 """
 
 from __future__ import annotations
@@ -17,6 +22,9 @@ import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+
+from semantics.gcpause import gc_paused
+from semantics.lts_table import TransitionTable
 
 
 class LabelKind(enum.Enum):
@@ -140,7 +148,9 @@ class Lts:
     root: str
     initial: int
     states: tuple[StateInfo, ...]
-    transitions: tuple[Transition, ...]
+    # A tuple, or the explorer's compact :class:`~semantics.lts_table.TransitionTable` (equal
+    # to the tuple of the same transitions); graph walks read :attr:`table`.
+    transitions: Sequence[Transition]
     preemptions: tuple[Preemption, ...] = ()
     concurrent_starts: tuple[ConcurrentStart, ...] = ()
     complete: bool = True  # False when exploration stopped at its state limit
@@ -150,20 +160,20 @@ class Lts:
         return len(self.states)
 
     @cached_property
+    def table(self) -> TransitionTable:
+        """The transitions as parallel integer arrays (``src``, ``dst``, ``label``, ``pos``,
+        ``world``): what a walk over the graph reads, without a ``Transition`` object each."""
+        return TransitionTable.of(self.transitions)
+
+    @cached_property
     def out(self) -> tuple[tuple[int, ...], ...]:
         """Outgoing transition indices per state."""
-        table: list[list[int]] = [[] for _ in self.states]
-        for i, t in enumerate(self.transitions):
-            table[t.src].append(i)
-        return tuple(tuple(row) for row in table)
+        return _rows(self.n_states, self.table.src)
 
     @cached_property
     def into(self) -> tuple[tuple[int, ...], ...]:
         """Incoming transition indices per state."""
-        table: list[list[int]] = [[] for _ in self.states]
-        for i, t in enumerate(self.transitions):
-            table[t.dst].append(i)
-        return tuple(tuple(row) for row in table)
+        return _rows(self.n_states, self.table.dst)
 
     def shortest_path(self, targets: Sequence[int] | frozenset[int] | set[int]) -> list[int] | None:
         """Transition indices of a shortest path from the initial state to any target state
@@ -173,11 +183,12 @@ class Lts:
             return []
         parent: dict[int, int] = {self.initial: -1}
         frontier = [self.initial]
+        out, dsts, srcs = self.out, self.table.dst, self.table.src
         while frontier:
             nxt: list[int] = []
             for s in frontier:
-                for ti in self.out[s]:
-                    d = self.transitions[ti].dst
+                for ti in out[s]:
+                    d = dsts[ti]
                     if d in parent:
                         continue
                     parent[d] = ti
@@ -187,11 +198,22 @@ class Lts:
                         while cur != self.initial:
                             t = parent[cur]
                             path.append(t)
-                            cur = self.transitions[t].src
+                            cur = srcs[t]
                         return path[::-1]
                     nxt.append(d)
             frontier = nxt
         return None
 
     def trace(self, path: Sequence[int]) -> list[str]:
-        return [str(self.transitions[t].label) for t in path]
+        table = self.table
+        return [str(table.labels[table.label[t]]) for t in path]
+
+
+@gc_paused()  # one list per state, none freed: see semantics.gcpause
+def _rows(n: int, key: Sequence[int]) -> tuple[tuple[int, ...], ...]:
+    """Per state ``0 .. n-1``, the indices ``i`` with ``key[i]`` that state, in order."""
+    table: list[list[int]] = [[] for _ in range(n)]
+    appends = [row.append for row in table]
+    for i, s in enumerate(key):
+        appends[s](i)
+    return tuple(map(tuple, table))

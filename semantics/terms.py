@@ -92,6 +92,12 @@ class Feed:
     sources: tuple[int, ...]
     port: str  # "path.Port" of the fed input
 
+    def live(self, config: bytes) -> bool:
+        """Whether this connection feeds its input in ``config`` (§4.4)."""
+        return any(config[a] == RUNNING for a in self.activators) and any(
+            config[s] == RUNNING for s in self.sources
+        )
+
 
 @dataclass(frozen=True)
 class Layout:
@@ -139,11 +145,7 @@ class Layout:
         """The input ports fed in ``config`` (§4.4)."""
         out: set[str] = set()
         for f in self.feeds:
-            if f.port in out:
-                continue
-            if any(config[a] == RUNNING for a in f.activators) and any(
-                config[s] == RUNNING for s in f.sources
-            ):
+            if f.port not in out and f.live(config):
                 out.add(f.port)
         return frozenset(out)
 

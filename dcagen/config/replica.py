@@ -2,8 +2,9 @@
 
 Each robot holds a replica: its own :class:`~dcagen.config.store.ConfigStore` (reads and
 writes never wait for the network) and a :class:`ReplicaLog`, a Yjs document (``pycrdt``,
-the Python binding of the Rust Yrs) with one grow-only array of every :class:`Record`
-ever written, one element per transaction (its records as a JSON array). A local
+the Python binding of the Rust Yrs) with one array of every :class:`Record` written,
+one element per transaction (its records as JSON, :mod:`dcagen.config.compact`; what the
+whole team has is folded into a snapshot, so the array stays bounded). A local
 transaction appends its element inside the same SQLite transaction that writes it; the
 document's update is published. Yjs merges arrays by set union with a deterministic order, so
 replicas that exchange updates in any order, any number of times, end with the same
@@ -21,110 +22,194 @@ concurrent writes, :attr:`Record.order`), whatever order the records came in.
   ``sync_period`` seconds (anything a lost put missed);
 * ``member/<name>`` — a liveliness token.
 
+* ``ack/<name>`` — put: the replica's state vector, with each sync: what it has, for
+  compaction (:mod:`dcagen.config.compact`: once every replica known to the team has
+  acknowledged elements, the leader folds them into a snapshot; the log stays bounded).
+
 Persistence: every update the document takes is appended to the store's
-``replica_updates`` table in the SQLite transaction that applies its records; on open
-the log is rebuilt from them (and compacted into one when there are many). That table is
-also how other processes on the same robot write: ``dca config set`` on a replicated
-database (:attr:`ConfigStore.replicated`) logs its transaction there, and the replicating process
-finds it with :meth:`ReplicaLog.poll_file` and sends it on.
+``replica_updates`` table in the SQLite transaction that applies its records; when there
+are many rows they are replaced by one (the whole document) in such a transaction, and on
+open the log is rebuilt from them. That table is also how other processes on the same robot
+write: ``dca config set`` on a replicated database (:attr:`ConfigStore.replicated`) logs its
+transaction there, and the replicating process finds it with :meth:`ReplicaLog.poll_file`
+and sends it on.
+
+**Who may say what.** An update put on ``update/<X>`` holds only ``X``'s own transactions
+(and snapshots of records every replica has): with ``origin`` (a deployed team,
+``team=``), :meth:`ReplicaLog.apply` refuses one that brings another replica's new records.
+On a deployment's routers only host ``X`` may put on ``update/X``, reply on ``state/X`` or
+declare ``member/X``/``ack/X`` (:mod:`dcagen.dist.acl`). A catch-up answer carries anyone's
+records, so on a deployment every record and element is also signed by its writer
+(``signing=``, :mod:`dcagen.config.signing`) and checked, whoever relays it, and an element
+may leave the log only for a snapshot that holds its keys' winners
+(:func:`~dcagen.config.compact.unaccounted`). A refused update changes nothing: its SQLite
+transaction rolls back and the document is rebuilt from the file. Without keys (an embedded
+or lab replica) nothing is signed.
 """
 
 from __future__ import annotations
 
-import json
+import logging
 import threading
-from collections.abc import Sequence
+import time
+from collections.abc import Collection, Sequence
 from typing import Any
 
 from pycrdt import Array, ArrayEvent, Doc, TransactionEvent
 
+from dcagen.config.compact import (
+    Element,
+    covered,
+    decode_state,
+    fold_signed,
+    from_json,
+    runs,
+    to_json,
+    unaccounted,
+)
+from dcagen.config.signing import Invalid, Signer, Signing
 from dcagen.config.store import ConfigStore, Record
-from dcagen.config.values import ValueType
 
 __all__ = ["ReplicaLog", "ZenohReplica"]
 
+#: rows of replica_updates after which they are replaced by one (the whole document)
 _COMPACT_AFTER = 256
+#: elements of the log after which a leader folds what the team has acknowledged
+COMPACT_AT = 64
+
+_log = logging.getLogger(__name__)
 
 
-def _to_json(records: Sequence[Record]) -> str:
-    """One element of the log: the records of one transaction, as a JSON array."""
-    return json.dumps(
-        [[r.key, r.type.value, r.text, r.at, r.who, r.host, r.clock, r.txn] for r in records],
-        separators=(",", ":"),
-    )
-
-
-def _from_json(text: str) -> list[Record]:
-    return [Record(k, ValueType(t), v, a, w, h, int(c), x) for k, t, v, a, w, h, c, x in json.loads(text)]
+class _Refused(Exception):
+    """An update that brings records its sender may not speak for."""
 
 
 class ReplicaLog:
-    """The replication document of one store (see the module docs)."""
+    """The replication document of one store (see the module docs). With ``signing``
+    (:mod:`dcagen.config.signing`), what it writes is signed and what it takes in is checked."""
 
-    def __init__(self, store: ConfigStore) -> None:
+    def __init__(self, store: ConfigStore, signing: Signing | None = None) -> None:
         self.store = store
-        self.doc: Doc = Doc()
-        self.log: Array[str] = self.doc.get("log", type=Array)
+        self.signing = signing
         self._inserted: list[str] = []
+        self._deleted: list[str] = []  # elements the last change took out of the log
+        self._mirror: list[str] = []  # the log's elements, kept in step by its events
         self._updates: list[bytes] = []
         #: Updates of local transactions not yet sent (the network side takes them).
         self.outbox: list[bytes] = []
+        #: Each replica's last acknowledged state vector (client id -> the first clock it lacks).
+        self.acks: dict[str, dict[int, int]] = {}
+        #: Why each refused update was refused.
+        self.refused: list[str] = []
         self._own: set[int] = set()  # rows of replica_updates this process wrote
         self._last_id = 0
-        self._load()
-        self._subs = [self.log.observe(self._on_insert), self.doc.observe(self._on_update)]
+        self._rows = 0
+        self._open()
         store.on_write.append(self._local)
 
-    def _load(self) -> None:
+    def _open(self) -> None:
+        """(Re)build the document from the file (seeding it from a store used on its own)."""
+        self.doc: Doc = Doc()
+        self.log: Array[str] = self.doc.get("log", type=Array)
+        self._inserted.clear()
+        self._updates.clear()
         con = self.store._con
         with self.store.lock:
             got = list(con.execute("SELECT id, blob FROM replica_updates ORDER BY id"))
-            rows = [bytes(b) for (_, b) in got]
             self._last_id = got[-1][0] if got else 0
-            for blob in rows:
-                self.doc.apply_update(blob)
+            self._rows = len(got)
+            for _, blob in got:
+                self.doc.apply_update(bytes(blob))
+            self._mirror = list(self.log)
+            self._deleted.clear()
+            self._subs = [self.log.observe(self._on_insert), self.doc.observe(self._on_update)]
             with self.store.raw_transaction():
-                if not rows:
+                if not got:
                     # A store that was used on its own: its history becomes the log's start.
-                    with self.doc.transaction(origin="seed"):
-                        history = self.store.history()
-                        if history:
-                            self.log.append(_to_json(history))
+                    history = self.store.history()
+                    if history:
+                        ident = self._next_id()
+                        with self.doc.transaction(origin="seed"):
+                            self.log.append(to_json(history, ident, signer=self._signer))
+                    self._inserted.clear()
+                    self._updates.clear()
                     self._persist(self.doc.get_update())
-                elif len(rows) > _COMPACT_AFTER:
-                    con.execute("DELETE FROM replica_updates")
-                    self._persist(self.doc.get_update())
+                elif len(got) > _COMPACT_AFTER:
+                    self._rewrite_file()
+                self._updates.clear()
+
+    @property
+    def _signer(self) -> Signer | None:
+        return self.signing.signer if self.signing is not None else None
+
+    def _next_id(self) -> tuple[int, int]:
+        """The Yjs id the next item this document makes will have."""
+        client = self.doc.client_id
+        return client, decode_state(bytes(self.doc.get_state())).get(client, 0)
 
     def _persist(self, blob: bytes) -> None:
         cur = self.store._con.execute("INSERT INTO replica_updates (blob) VALUES (?)", (blob,))
+        self._rows += 1
         if cur.lastrowid is not None:
             self._own.add(cur.lastrowid)
+
+    def _persist_all(self, blobs: Sequence[bytes]) -> None:
+        for blob in blobs:
+            self._persist(blob)
+        if self._rows > _COMPACT_AFTER:
+            self._rewrite_file()
+
+    def _rewrite_file(self) -> None:
+        """Replace every row of ``replica_updates`` by the whole document, inside the caller's
+        write transaction (no other process adds a row meanwhile; the rows it added before
+        are taken in first, so nothing unseen is deleted)."""
+        self._poll_rows()
+        self.store._con.execute("DELETE FROM replica_updates")
+        self._own.clear()
+        self._rows = 0
+        self._persist(bytes(self.doc.get_update()))
 
     def poll_file(self) -> int:
         """Take in what other processes logged in the file since the last look (their records
         are in the store already) and queue it for sending; returns how many updates."""
         with self.store.lock:
-            rows = list(
-                self.store._con.execute(
-                    "SELECT id, blob FROM replica_updates WHERE id > ? ORDER BY id", (self._last_id,)
-                )
-            )
-            n = 0
-            for rid, blob in rows:
-                self._last_id = max(self._last_id, rid)
-                if rid in self._own:
-                    continue
-                self.doc.apply_update(bytes(blob))
-                self._inserted.clear()
-                self._take_updates()  # persisted already, by the process that wrote it
-                self.outbox.append(bytes(blob))
-                n += 1
-            self._own = {i for i in self._own if i > self._last_id}
-            return n
+            return self._poll_rows()
+
+    def _poll_rows(self) -> int:
+        sql = "SELECT id, blob FROM replica_updates WHERE id > ? ORDER BY id"
+        rows = list(self.store._con.execute(sql, (self._last_id,)))
+        n = 0
+        for rid, blob in rows:
+            self._last_id = max(self._last_id, rid)
+            self._rows += 1
+            if rid in self._own:
+                continue
+            pending = self._take_updates()  # not this row's: keep them for their owner
+            self.doc.apply_update(bytes(blob))
+            self._inserted.clear()
+            self._deleted.clear()
+            self._take_updates()  # persisted already, by the process that wrote it
+            self._updates = pending
+            self.outbox.append(bytes(blob))
+            n += 1
+        self._own = {i for i in self._own if i > self._last_id}
+        return n
 
     def _on_insert(self, ev: ArrayEvent) -> None:
+        """Keep :attr:`_mirror` in step, noting what came in and what went out."""
+        at = 0
         for d in getattr(ev, "delta", ()):  # pycrdt's stubs do not declare it
-            self._inserted.extend(d.get("insert", ()))
+            if "retain" in d:
+                at += int(d["retain"])
+            elif "delete" in d:
+                n = int(d["delete"])
+                self._deleted.extend(self._mirror[at : at + n])
+                del self._mirror[at : at + n]
+            elif "insert" in d:
+                new = [str(t) for t in d["insert"]]
+                self._mirror[at:at] = new
+                self._inserted.extend(new)
+                at += len(new)
 
     def _on_update(self, ev: TransactionEvent) -> None:
         self._updates.append(ev.update)
@@ -132,12 +217,13 @@ class ReplicaLog:
     def _local(self, records: Sequence[Record]) -> None:
         """Inside the store's transaction: the records join the log; the update is kept
         for :attr:`outbox` and persisted with them."""
+        ident = self._next_id()
         with self.doc.transaction(origin="local"):
-            self.log.append(_to_json(records))
+            self.log.append(to_json(records, ident, signer=self._signer))
         self._inserted.clear()
-        for blob in self._take_updates():
-            self._persist(blob)
-            self.outbox.append(blob)
+        blobs = self._take_updates()
+        self.outbox.extend(blobs)
+        self._persist_all(blobs)
 
     def _take_updates(self) -> list[bytes]:
         out, self._updates = self._updates, []
@@ -153,27 +239,133 @@ class ReplicaLog:
         with self.store.lock:
             return bytes(self.doc.get_update(state))
 
-    def apply(self, update: bytes) -> list[Record]:
-        """Take in an update from another replica; returns the records that were new."""
-        with self.store.lock, self.store.raw_transaction():
-            self._inserted.clear()
-            self.doc.apply_update(update)
-            records = [r for t in self._inserted for r in _from_json(t)]
-            self._inserted.clear()
-            blobs = self._take_updates()
-            if not records:
-                return []
-            for blob in blobs:
-                self._persist(blob)
-            return self.store.merge(records)
+    def apply(self, update: bytes, origin: str | None = None) -> list[Record]:
+        """Take in an update from another replica; returns the records that were new. A
+        malformed update is refused; so is, with ``origin`` (the replica that put it), one
+        bringing another replica's new records, and, with :attr:`signing`, one with an element
+        whose signatures do not hold or a deletion no snapshot accounts for. Refused: nothing
+        changes, the reason goes to :attr:`refused` and to the log (``logging``)."""
+        try:
+            with self.store.lock, self.store.raw_transaction():
+                self._inserted.clear()
+                self._deleted.clear()
+                try:
+                    self.doc.apply_update(update)
+                    elements = [from_json(t) for t in self._inserted]
+                except Exception as e:  # pycrdt's or the element's own error: not an update of ours
+                    raise _Refused(f"a malformed update ({type(e).__name__}: {e})") from None
+                deleted, self._deleted = self._deleted, []
+                self._inserted.clear()
+                blobs = self._take_updates()
+                if origin is not None:
+                    self._check_origin(elements, origin)
+                if self.signing is not None:
+                    self._check_signed(elements, deleted)
+                records = [r for e in elements for r in e.records]
+                if not records:
+                    return []
+                self._persist_all(blobs)
+                return self.store.merge(records)
+        except _Refused as e:
+            _log.warning("config replica %s refused an update: %s", self.store.host, e)
+            with self.store.lock:
+                self.refused.append(str(e))
+                self._open()  # the document as the file has it: without the refused update
+            return []
+
+    def _known(self, r: Record) -> bool:
+        """Whether this replica holds ``r`` already, exactly as it is."""
+        sql = "SELECT type, value, at, who, txn FROM history WHERE key = ? AND host = ? AND clock = ?"
+        row = self.store._con.execute(sql, (r.key, r.host, r.clock)).fetchone()
+        return row is not None and tuple(row) == (r.type.value, r.text, r.at, r.who, r.txn)
+
+    def _check_signed(self, elements: Sequence[Element], deleted: Sequence[str]) -> None:
+        """Every new element sealed by its maker and every new record signed by its writer
+        (:meth:`dcagen.config.signing.Verifier.check`); every element taken out of the log
+        superseded, key by key, by a record of a snapshot still in it (compaction's rule)."""
+        assert self.signing is not None
+        check = self.signing.verifier.check
+        for e in elements:
+            try:
+                check(
+                    by=e.by, seal=e.seal, body=e.body, records=e.records, proofs=e.proofs,
+                    snapshot=e.snapshot, certs=dict(e.certs), known=self._known,
+                )  # fmt: skip
+            except Invalid as x:
+                raise _Refused(f"{x}") from None
+        if deleted:
+            r = unaccounted([from_json(t) for t in deleted], [from_json(t) for t in self._mirror])
+            if r is not None:
+                raise _Refused(f"a deletion of {r.key}'s record from {r.host} that no snapshot holds")
+
+    def _check_origin(self, elements: Sequence[Any], origin: str) -> None:
+        con = self.store._con
+        for e in elements:
+            for r in e.records:
+                if e.snapshot:
+                    sql = "SELECT value FROM history WHERE key = ? AND host = ? AND clock = ?"
+                    row = con.execute(sql, (r.key, r.host, r.clock)).fetchone()
+                    if row is None or row[0] != r.text:
+                        raise _Refused(f"update/{origin}: a snapshot with a record of {r.key} it never had")
+                elif r.host != origin:
+                    raise _Refused(f"update/{origin}: a record of {r.key} written on {r.host}, not {origin}")
+
+    def acknowledge(self, name: str, state: bytes) -> None:
+        """Replica ``name`` has everything of ``state`` (its state vector); malformed: ignored."""
+        try:
+            sv = decode_state(state)
+        except ValueError:
+            return
+        with self.store.lock:
+            self.acks[name] = sv
+
+    def compact(self, team: Collection[str]) -> int:
+        """Fold the elements every replica of ``team`` has acknowledged (this one's own state
+        counts for itself) into one snapshot; returns how many elements were folded (0 while
+        a member of the team has not acknowledged anything, or fewer than two are covered)."""
+        with self.store.lock:
+            others = [n for n in team if n != self.store.host]
+            if any(n not in self.acks for n in others):
+                return 0
+            with self.store.raw_transaction():
+                self._poll_rows()
+                self._updates.clear()
+                acks = [self.acks[n] for n in others] + [decode_state(bytes(self.doc.get_state()))]
+                elements = [from_json(t) for t in self.log]
+                any_ok = self.signing is None  # when signing, only signed elements fold
+                idx = [i for i, e in enumerate(elements) if covered(e, acks) and (any_ok or e.seal)]
+                if len(idx) < 2:
+                    return 0
+                winners = fold_signed(elements[i] for i in idx)
+                proofs = [p for _, p in winners if p is not None]
+                certs = {n: c for i in idx for n, c in elements[i].certs}
+                ident = self._next_id()
+                text = to_json(
+                    [r for r, _ in winners], ident, snapshot=True,
+                    signer=self._signer, proofs=proofs if self.signing else None, certs=certs,
+                )  # fmt: skip
+                with self.doc.transaction(origin="compact"):
+                    for lo, hi in reversed(runs(idx)):
+                        del self.log[lo:hi]
+                    self.log.append(text)
+                self._inserted.clear()
+                self._deleted.clear()
+                self.outbox.extend(self._take_updates())
+                self._rewrite_file()
+            return len(idx)
 
     def records(self) -> list[Record]:
         with self.store.lock:
-            return [r for t in self.log for r in _from_json(t)]
+            return [r for t in self.log for r in from_json(t).records]
 
 
 class ZenohReplica:
-    """A :class:`ReplicaLog` on a Zenoh session (see the module docs). ``close()`` ends it."""
+    """A :class:`ReplicaLog` on a Zenoh session (see the module docs). ``close()`` ends it.
+
+    ``team``: the names a replica of the team may have (a deployment's hosts). With it, only
+    their keys are heard and an update on ``update/<X>`` must hold only ``X``'s own
+    transactions. Who must acknowledge before the log is compacted is every replica this one
+    has seen since it started (a token or an acknowledgement), among ``team`` when given."""
 
     def __init__(
         self,
@@ -183,6 +375,8 @@ class ZenohReplica:
         name: str | None = None,
         system: str = "dca",
         sync_period: float = 1.0,
+        team: Collection[str] | None = None,
+        signing: Signing | None = None,
     ) -> None:
         import zenoh
 
@@ -190,14 +384,18 @@ class ZenohReplica:
         self.name = name or store.host
         self.prefix = f"dca/{system}/config"
         self.session = session
-        self.log = ReplicaLog(store)
+        self.team = frozenset(team) if team is not None else None
+        self.seen: set[str] = {self.name}
+        self.log = ReplicaLog(store, signing)
         self.received: int = 0  #: updates taken in that held new records
+        self.compactions: int = 0  #: elements this replica folded
         self._stop = threading.Event()
         self._wake = threading.Event()
         self._pub = session.declare_publisher(f"{self.prefix}/update/{self.name}")
         store.on_commit.append(self._send)
         self._keep = [
             session.declare_subscriber(f"{self.prefix}/update/*", self._on_update),
+            session.declare_subscriber(f"{self.prefix}/ack/*", self._on_ack),
             session.declare_queryable(f"{self.prefix}/state/{self.name}", self._on_query),
             session.liveliness().declare_token(f"{self.prefix}/member/{self.name}"),
             session.liveliness().declare_subscriber(f"{self.prefix}/member/*", self._on_member),
@@ -212,6 +410,10 @@ class ZenohReplica:
     def _sender(self, key: object) -> str:
         return str(key).rsplit("/", 1)[-1]
 
+    def _heard(self, sender: str) -> bool:
+        """Whether a key of ``sender`` is taken: another replica, of the team when there is one."""
+        return sender != self.name and (self.team is None or sender in self.team)
+
     def _send(self, records: Sequence[Record] = ()) -> None:
         with self.log.store.lock:
             out, self.log.outbox = self.log.outbox, []
@@ -219,10 +421,18 @@ class ZenohReplica:
             self._pub.put(blob)
 
     def _on_update(self, sample: Any) -> None:
-        if self._sender(sample.key_expr) == self.name:
+        sender = self._sender(sample.key_expr)
+        if not self._heard(sender):
             return
-        if self.log.apply(sample.payload.to_bytes()):
+        origin = sender if self.team is not None else None
+        if self.log.apply(sample.payload.to_bytes(), origin=origin):
             self.received += 1
+
+    def _on_ack(self, sample: Any) -> None:
+        sender = self._sender(sample.key_expr)
+        if self._heard(sender):
+            self.seen.add(sender)
+            self.log.acknowledge(sender, sample.payload.to_bytes())
 
     def _on_query(self, query: Any) -> None:
         state = query.payload.to_bytes() if query.payload is not None else b""
@@ -230,31 +440,44 @@ class ZenohReplica:
             answer = self.log.missing(state) if state else self.log.missing(Doc().get_state())
         except Exception:  # a malformed state vector from a peer: nothing to give it
             return
-        query.reply(query.key_expr, answer)
+        query.reply(f"{self.prefix}/state/{self.name}", answer)
 
     def _on_member(self, sample: Any) -> None:
-        if sample.kind == self._zenoh.SampleKind.PUT and self._sender(sample.key_expr) != self.name:
+        sender = self._sender(sample.key_expr)
+        if sample.kind == self._zenoh.SampleKind.PUT and self._heard(sender):
+            self.seen.add(sender)
             self._wake.set()  # a peer appeared (started, or came back in range): catch up now
 
     def sync(self, timeout: float = 2.0) -> int:
-        """Ask every peer for what this replica lacks and take it in; returns how many
-        replies held new records."""
+        """Ask every peer for what this replica lacks and take it in, then acknowledge what
+        it has; returns how many replies held new records."""
         got = 0
         replies = self.session.get(f"{self.prefix}/state/*", payload=self.log.state(), timeout=timeout)
         for reply in replies:
             ok = getattr(reply, "ok", None)
-            if ok is None or self._sender(ok.key_expr) == self.name:
+            if ok is None or not self._heard(self._sender(ok.key_expr)):
                 continue
             try:
                 if self.log.apply(ok.payload.to_bytes()):
                     got += 1
             except Exception:  # a malformed update from a peer changes nothing here
                 continue
+        self.session.put(f"{self.prefix}/ack/{self.name}", self.log.state())
         return got
 
-    def _loop(self) -> None:
-        import time
+    def compact(self) -> int:
+        """Fold what the team has acknowledged, if this replica is its leader (the least
+        name it knows) and the log is long enough (:data:`COMPACT_AT` elements)."""
+        team = frozenset(self.seen)
+        if self.name != min(team) or len(self.log.log) < COMPACT_AT:
+            return 0
+        n = self.log.compact(team)
+        if n:
+            self.compactions += n
+            self._send()
+        return n
 
+    def _loop(self) -> None:
         due = time.monotonic() + self._period
         while not self._stop.is_set():
             woken = self._wake.wait(min(self.poll_interval, max(0.0, due - time.monotonic())))
@@ -267,6 +490,7 @@ class ZenohReplica:
                     self._wake.clear()
                     due = time.monotonic() + self._period
                     self.sync()
+                    self.compact()
             except Exception:  # the session closing under us: the loop ends with it
                 if self._stop.is_set() or self.session.is_closed():
                     return

@@ -12,11 +12,16 @@ deployment host that owns it (``P`` = ``dca/<system>/<run id>``; ``F`` the host 
     P/set/F/H/<node>         query by F (a connection-set switch), queryable and reply by H
     P/alive/H/<path>         liveliness token by H;  P/alive/H/_node/<node> likewise
     P/trace/H/<node>         put by H: that node's trace records, collected by the runner
+    P/problem/H/<node>       put by H: why that node cannot start (its parameters), to the runner
     P/ctl/shutdown           put by the runner host only
     dca/<system>/exec/H      executer requests: query by the runner host, queryable/reply by H
     dca/<system>/exec/H/exit put by H;   dca/<system>/executer/H: token by H
     dca/<system>/time/ack/H/...     put by H;  dca/<system>/time/member/H/...: token by H
     dca/<system>/time/tick          put by the time master's host (lock-step simulated time)
+    dca/<system>/config/update/H    put by H: its replica's transactions (docs/config.md)
+    dca/<system>/config/ack/H       put by H: its replica's state vector (for compaction)
+    dca/<system>/config/state/H     queryable and reply by H; query (state/*) by any host
+    dca/<system>/config/member/H    liveliness token by H
 
 **Enforced twice.** (1) Each router's Zenoh ACL (:func:`router_acl`) lets a link whose TLS
 certificate has common name ``X`` put, reply, declare queryables and tokens only on
@@ -127,14 +132,16 @@ def _rule(rid: str, messages: Sequence[str], keys: Sequence[str], *, deny: bool 
 def _own_keys(system: str, h: str) -> dict[str, list[str]]:
     """Per message kind, the ``h``-keyed key expressions host ``h`` may use as itself."""
     E, P = f"dca/{system}", f"dca/{system}/*"
-    answer = [f"{P}/ep/*/{h}/**", f"{P}/set/*/{h}/**", f"{P}/out/{h}/**", f"{E}/exec/{h}"]
+    C = f"{E}/config"
+    answer = [f"{P}/ep/*/{h}/**", f"{P}/set/*/{h}/**", f"{P}/out/{h}/**", f"{E}/exec/{h}", f"{C}/state/{h}"]
     return {
-        "put": [f"{P}/ev/{h}/**", f"{P}/out/{h}/**", f"{P}/trace/{h}/**", f"{E}/exec/{h}/exit",
-                f"{E}/time/ack/{h}/**"],
+        "put": [f"{P}/ev/{h}/**", f"{P}/out/{h}/**", f"{P}/trace/{h}/**", f"{P}/problem/{h}/**",
+                f"{E}/exec/{h}/exit", f"{E}/time/ack/{h}/**", f"{C}/update/{h}", f"{C}/ack/{h}"],
         "query": [f"{P}/ep/{h}/**", f"{P}/set/{h}/**"],
         "reply": answer,
         "declare_queryable": answer,
-        "liveliness_token": [f"{P}/alive/{h}/**", f"{E}/executer/{h}", f"{E}/time/member/{h}/**"],
+        "liveliness_token": [f"{P}/alive/{h}/**", f"{E}/executer/{h}", f"{E}/time/member/{h}/**",
+                             f"{C}/member/{h}"],
     }  # fmt: skip
 
 
@@ -147,7 +154,7 @@ def _allowed(
     sent = [f"{E}/{k.replace('{host}', h)}" for k in send]
     keys = _own_keys(system, h)
     keys["put"] += [*served, *sent]
-    keys["query"] += [f"{P}/out/**", *sent]  # pulls read a source's latest value
+    keys["query"] += [f"{P}/out/**", f"{E}/config/state/*", *sent]  # pulls; a replica's catch-up
     keys["reply"] += served
     keys["declare_queryable"] += served
     keys["liveliness_token"] += served

@@ -44,7 +44,6 @@ import math
 import os
 import re
 import secrets
-import stat
 import threading
 import time
 import tomllib
@@ -56,6 +55,8 @@ from typing import Any
 from cryptography.exceptions import InvalidSignature
 from cryptography.hazmat.primitives import serialization
 from cryptography.hazmat.primitives.asymmetric.ed25519 import Ed25519PrivateKey, Ed25519PublicKey
+
+from dcagen.config.keyfiles import KeyFileError, read_checked
 
 VERSION = 2
 MAX_BYTES = 64 * 1024
@@ -72,36 +73,25 @@ class AuthError(ValueError):
     """A request or reply was refused; the message says why."""
 
 
-class KeyFileError(ValueError):
-    """A key file is missing, unreadable, not a key, or readable by others."""
-
-
 # ====================================================================== keys
 def load_private_key(path: Path) -> Ed25519PrivateKey:
-    """The Ed25519 private key in ``path`` (PEM), refused if group or others may read it."""
+    """The Ed25519 private key in ``path`` (PEM), refused if group or others may read it
+    (:func:`dcagen.config.keyfiles.read_checked`)."""
+    data = read_checked(path, secret=True)
     try:
-        st = path.stat()
-    except OSError as e:
-        raise KeyFileError(f"{path}: cannot read the private key: {e.strerror}") from None
-    if st.st_mode & (stat.S_IRWXG | stat.S_IRWXO):
-        raise KeyFileError(
-            f"{path}: the private key is accessible to others (mode {stat.S_IMODE(st.st_mode):04o}); "
-            f"run `chmod 600 {path}`"
-        )
-    try:
-        key = serialization.load_pem_private_key(path.read_bytes(), password=None)
-    except (OSError, ValueError, TypeError) as e:
+        key = serialization.load_pem_private_key(data, password=None)
+    except (ValueError, TypeError) as e:
         raise KeyFileError(f"{path}: not a PEM private key ({e})") from None
     if not isinstance(key, Ed25519PrivateKey):
-        raise KeyFileError(f"{path}: not an Ed25519 key (make one with write_keypair)")
+        raise KeyFileError(f"{path}: not an Ed25519 key (make the executer keys with `dca keys issue --deploy FILE`)")
     return key
 
 
 def load_public_key(path: Path) -> Ed25519PublicKey:
+    """The Ed25519 public key in ``path`` (PEM), refused if others may replace it."""
+    data = read_checked(path, secret=False, what="public key")
     try:
-        key = serialization.load_pem_public_key(path.read_bytes())
-    except OSError as e:
-        raise KeyFileError(f"{path}: cannot read the public key: {e.strerror}") from None
+        key = serialization.load_pem_public_key(data)
     except ValueError as e:
         raise KeyFileError(f"{path}: not a PEM public key ({e})") from None
     if not isinstance(key, Ed25519PublicKey):

@@ -37,7 +37,7 @@ from typing import Any
 import zenoh
 
 from dcagen.dist.link import Link
-from dcagen.dist.wire import WireError, decode, encode
+from dcagen.dist.wire import Op, WireError, decode, encode
 from dcagen.runtime.messages import Ended, Init, Ready, Reply, Report, Request, Start, Started, Stop, Stopped
 from dcagen.runtime.trace import EventKind
 from dcagen.runtime.transport import Endpoint
@@ -66,6 +66,7 @@ class ControlPlane:
         #: child path -> activation of its last Start sent from here (a lost child's ``fail``)
         self.started: dict[str, int] = {}
         self.messages = 0  #: control messages sent to other nodes
+        self._event_pubs: dict[str, Any] = {}  #: source path -> publisher on its event key
 
     @property
     def endpoints(self) -> Mapping[str, Endpoint]:
@@ -97,14 +98,15 @@ class ControlPlane:
         if key is None:
             return self._unreachable(target, msg, "the deployment places it on no host")
         self.messages += 1
-        call = self.link.call(key, encode(msg, self.link.tick(), op="req"))
+        call = self.link.call(key, encode(msg, self.link.tick(), Op.REQ))
         if call.replies:
             try:
-                reply, lc, _ = decode(call.replies[0])
+                reply, lc, op = decode(call.replies[0])
             except WireError as e:
                 return self._unreachable(target, msg, f"bad reply: {e}")
             want = _REPLY_TYPES[type(msg)]
-            if not isinstance(reply, Ready | Started | Ended | Stopped) or not isinstance(reply, want):
+            ok = isinstance(reply, want) and op is Op.NONE
+            if not isinstance(reply, Ready | Started | Ended | Stopped) or not ok:
                 return self._unreachable(target, msg, f"bad reply: {reply!r} to {msg!r}")
             if reply.source != target:
                 return self._unreachable(target, msg, f"bad reply: {reply!r} is not from {target}")
@@ -135,7 +137,7 @@ class ControlPlane:
             log.warning("%s: report %r to %s: no host runs it", self.link.node, msg, target)
             return
         self.messages += 1
-        call = self.link.call(key, encode(msg, self.link.tick(), op="rep"))
+        call = self.link.call(key, encode(msg, self.link.tick(), Op.REP))
         if not call.replies:
             log.warning(
                 "%s: report %r to %s was not acknowledged: %s",
@@ -160,8 +162,14 @@ class ControlPlane:
             log.warning("%s: not sending %r: %s is not its parent", self.link.node, msg, target)
             return
         self.messages += 1
-        key = self.link.key("ev", self.link.host, path=msg.source)
-        self.link.session.put(key, encode(msg, self.link.tick()))
+        pub = self._event_pubs.get(msg.source)
+        if pub is None:
+            # One publisher per source, declared at its first event: a put through it skips
+            # parsing and routing the key expression each time (a few µs of every hop).
+            pub = self.link.session.declare_publisher(self.link.key("ev", self.link.host, path=msg.source))
+            self.link.keep(pub)
+            self._event_pubs[msg.source] = pub
+        pub.put(encode(msg, self.link.tick()))
 
     def deliver_report(self, target: str, msg: Report) -> None:
         ep = self._endpoints.get(target)
@@ -170,29 +178,38 @@ class ControlPlane:
 
     # ------------------------------------------------------------ receiving
     def _event_callback(self, child: str) -> Callable[[zenoh.Sample], None]:
+        target = self.parents.get(child, "")
+        post, tick, deliver = self.link.clock.post, self.link.tick, self.deliver_report
+
         def cb(sample: zenoh.Sample) -> None:
-            self._on_event_sample(child, sample)
+            # Zenoh's thread: decode and check the event here, then hand it to the clock's
+            # thread as the last thing done, so that the woken thread finds the GIL free soon.
+            item = self._check_event(child, target, sample.payload.to_bytes())
+            if item is None:
+                return
+            report, lc = item
+
+            def run() -> None:
+                tick(lc)
+                deliver(target, report)
+
+            post(run)
 
         return cb
 
-    def _on_event_sample(self, child: str, sample: zenoh.Sample) -> None:
-        target = self.parents.get(child, "")
+    def _check_event(self, child: str, target: str, data: bytes) -> tuple[Report, int] | None:
+        """``(report, clock value)`` of an event on ``child``'s key to ``target``, or None
+        (refused and logged)."""
         try:
-            msg, lc, _ = decode(sample.payload.to_bytes())
-            if not isinstance(msg, Report):
-                raise WireError(f"{type(msg).__name__} is no report")
+            msg, lc, op = decode(data)
+            if not isinstance(msg, Report) or op is not Op.NONE:
+                raise WireError(f"{type(msg).__name__} ({op or 'put'}) is no event")
             if msg.source != child:
                 raise WireError(f"a report about {msg.source} on {child}'s key")
         except WireError as e:
             log.warning("%s: refused an event from %s to %s: %s", self.link.node, child, target, e)
-            return
-        report = msg
-
-        def deliver() -> None:
-            self.link.tick(lc)
-            self.deliver_report(target, report)
-
-        self.link.clock.post(deliver)
+            return None
+        return msg, lc
 
     def _on_query(self, query: zenoh.Query) -> None:
         # Zenoh thread: hand it to the clock's thread (a waiting call, or the clock's loop).
@@ -204,19 +221,19 @@ class ControlPlane:
         try:
             (sender, _), target = self.link.split(query.key_expr, "ep", 2)
             payload = query.payload.to_bytes() if query.payload is not None else b""
-            msg, lc, obj = decode(payload)
+            msg, lc, op = decode(payload)
             ep = self._endpoints.get(target)
             if ep is None:
                 query.reply_err(f"{target} is not bound in node {node}".encode())
                 return
             pl = self.link.placement
-            if obj.get("op") == "rep" and isinstance(msg, Report):
+            if op is Op.REP and isinstance(msg, Report):
                 if not pl.may_report(sender, msg.source, target):
                     raise WireError(f"host {sender} may not report {msg.source}'s end to {target}")
                 self.link.tick(lc)
                 ep.on_report(msg)
                 answer: Any = Stopped(target, note="ack")
-            elif obj.get("op") == "req" and isinstance(msg, Init | Start | Stop):
+            elif op is Op.REQ and isinstance(msg, Init | Start | Stop):
                 if msg.target != target:
                     raise WireError(f"a request for {msg.target} on {target}'s key")
                 if not pl.may_request(sender, target):

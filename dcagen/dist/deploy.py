@@ -28,6 +28,11 @@ Example (every field but ``[hosts.*].listen`` has a default)::
     [alias]                         # optional: more spec host names for one deployment host
     localhost = "c3.nada.kth.se"
 
+    [config]                        # optional: each host's configuration repository (docs/config.md)
+    db = "config/{host}.sqlite"     # the replica the nodes on a host read ({host}: its name)
+    key_file = "config/{host}.key"  # optional: the key file of its secrets
+    # [hosts."X"] config_db = "..."; config_key = "..."   override both for host X
+
     [time]                          # optional: lock-step simulated time (dcagen/dist/lockstep.py)
     source = "lockstep"             # default "wall": every process on its wall clock
     master = "c3.nada.kth.se"       # the host whose simulation ticks (default: runner_host)
@@ -61,8 +66,8 @@ from typing import Any
 
 import zenoh
 
+from dcagen.config.keyfiles import KeyFileError, read_secret
 from dcagen.dist.acl import Placement, router_acl
-from dcagen.dist.keys import KeyFileError, read_secret
 from dcagen.dist.lockstep import TimeConfig, time_config
 from dcagen.dist.tls import INSECURE_COST, TlsFiles, apply_tls
 from dcagen.runtime import Deployment
@@ -94,6 +99,8 @@ class HostSpec:
     key: str = ""  #: this host's private key (default: ``<tls dir>/<name>.key``)
     serve: tuple[str, ...] = ()  #: application keys under ``dca/<system>/`` it serves
     send: tuple[str, ...] = ()  #: application keys it puts on or queries
+    config_db: str = ""  #: its configuration repository (``""``: as an embedded run finds one)
+    config_key: str = ""  #: the key file of that repository's secrets (``""``: the default)
 
     @property
     def local_endpoint(self) -> str:
@@ -317,7 +324,8 @@ def parse_deploy(
         key = _path_in(base, h["key"], f"{where}.key") if "key" in h else ""
         serve = _app_keys(h.get("serve", []), f"{where}.serve")
         send = _app_keys(h.get("send", []), f"{where}.send")
-        hosts[name] = HostSpec(name, listen, connect, local, cert, key, serve, send)
+        db, db_key = _config_files(doc.get("config", {}), h, name, path, base)
+        hosts[name] = HostSpec(name, listen, connect, local, cert, key, serve, send, db, db_key)
     lease = doc.get("lease_ms", 1000)
     if not isinstance(lease, int) or not 50 <= lease <= 60_000:
         raise DeployError(f"{path}: lease_ms = {lease!r}: give milliseconds between 50 and 60000")
@@ -368,6 +376,28 @@ def parse_deploy(
         time_master=str(master),
         time=timing,
     )
+
+
+def _config_files(t: Any, h: Mapping[str, Any], host: str, path: str, base: Path) -> tuple[str, str]:
+    """``(db, key_file)`` of ``host``'s configuration repository (absolute; ``""`` for none
+    named): its ``[hosts]`` table's ``config_db``/``config_key``, else the ``[config]`` table's
+    ``db``/``key_file`` with ``{host}`` replaced by its name."""
+    if not isinstance(t, dict):
+        raise DeployError(f'{path}: [config] is a table: db = "config/{{host}}.sqlite"')
+    unknown = sorted(set(t) - {"db", "key_file"})
+    if unknown:
+        raise DeployError(f"{path}: [config] has no field {unknown[0]!r} (db, key_file)")
+    out = []
+    for own, shared in (("config_db", "db"), ("config_key", "key_file")):
+        if own in h:
+            out.append(_path_in(base, h[own], f'{path}: [hosts."{host}"].{own}'))
+        elif shared in t:
+            v = t[shared]
+            out.append(_path_in(base, v.replace("{host}", host) if isinstance(v, str) else v,
+                                f"{path}: [config] {shared}"))  # fmt: skip
+        else:
+            out.append("")
+    return out[0], out[1]
 
 
 def _tls_table(t: Any, path: str, base: Path) -> tuple[str, str]:

@@ -33,6 +33,8 @@ from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.hazmat.primitives.asymmetric import ec
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
+from dcagen.config.keyfiles import KeyFileError, common_name, read_private, read_public, verify_issued
+
 #: where ``dca keys`` puts keys when no directory is given
 DEFAULT_DIR = "~/.config/dca/keys"
 #: host names a certificate may carry (the deployment file's host names)
@@ -40,75 +42,8 @@ HOST_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.\-]{0,127}$")
 CA_NAME = "ca"
 
 
-class KeyFileError(ValueError):
-    """A key or certificate that cannot be used; the message names the file and the fix."""
-
-
 def default_dir() -> Path:
     return Path(os.environ.get("DCA_KEYS_DIR", DEFAULT_DIR)).expanduser()
-
-
-# ---------------------------------------------------------------------- reading, with permission checks
-def _read_checked(path: Path, *, secret: bool, what: str = "private key") -> bytes:
-    """The bytes of ``path``, refused if its mode is too loose (checked on the open file)."""
-    try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
-    except FileNotFoundError:
-        raise KeyFileError(f"{path}: no such file (make it with `dca keys`)") from None
-    except OSError as e:
-        raise KeyFileError(f"{path}: cannot read it: {e.strerror}") from None
-    try:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            raise KeyFileError(f"{path}: not a regular file")
-        mode = stat.S_IMODE(st.st_mode)
-        if secret and mode & 0o077:
-            raise KeyFileError(
-                f"{path}: the {what} is accessible to others (mode {mode:04o}); "
-                f"only its owner may read it: run `chmod 600 {path}`"
-            )
-        if not secret and mode & 0o022:
-            raise KeyFileError(
-                f"{path}: the certificate can be replaced by others (mode {mode:04o}); run `chmod 644 {path}`"
-            )
-        if secret and hasattr(os, "getuid") and st.st_uid != os.getuid():
-            raise KeyFileError(f"{path}: the {what} belongs to another user (uid {st.st_uid})")
-        chunks = []
-        while True:
-            b = os.read(fd, 65536)
-            if not b:
-                break
-            chunks.append(b)
-        return b"".join(chunks)
-    finally:
-        os.close(fd)
-
-
-def read_secret(path: str | Path) -> bytes:
-    """A secret file's bytes (a password), refused unless only its owner can read it."""
-    return _read_checked(Path(path), secret=True, what="secret")
-
-
-def read_private(path: str | Path) -> bytes:
-    """A private key's PEM, refused unless only its owner can read it (0600 or 0400)."""
-    p = Path(path)
-    data = _read_checked(p, secret=True)
-    try:
-        serialization.load_pem_private_key(data, password=None)
-    except (ValueError, TypeError) as e:
-        raise KeyFileError(f"{p}: not an unencrypted PEM private key ({e})") from None
-    return data
-
-
-def read_public(path: str | Path) -> bytes:
-    """A certificate's PEM, refused if others can write it (they could swap in their own)."""
-    p = Path(path)
-    data = _read_checked(p, secret=False)
-    try:
-        x509.load_pem_x509_certificate(data)
-    except ValueError as e:
-        raise KeyFileError(f"{p}: not a PEM certificate ({e})") from None
-    return data
 
 
 # ---------------------------------------------------------------------- writing
@@ -252,24 +187,6 @@ class CertInfo:
     not_after: dt.datetime
     key_file: str  #: its private key's file, "" when it is not in the directory
     problem: str  #: why it cannot be used ("" when it can)
-
-
-def common_name(cert: x509.Certificate) -> str:
-    attrs = cert.subject.get_attributes_for_oid(NameOID.COMMON_NAME)
-    return str(attrs[0].value) if attrs else ""
-
-
-def verify_issued(cert: x509.Certificate, ca: x509.Certificate) -> str:
-    """Why ``cert`` is not a valid certificate issued by ``ca`` now ("" when it is)."""
-    try:
-        cert.verify_directly_issued_by(ca)
-    except Exception as e:  # InvalidSignature, ValueError, TypeError: all say 'not this CA's'
-        return f"not issued by this CA ({type(e).__name__})"
-    now = _now()
-    if not cert.not_valid_before_utc <= now <= cert.not_valid_after_utc:
-        a, b = cert.not_valid_before_utc, cert.not_valid_after_utc
-        return f"not valid now (valid {a:%Y-%m-%d} to {b:%Y-%m-%d})"
-    return ""
 
 
 def list_dir(directory: str | Path) -> list[CertInfo]:

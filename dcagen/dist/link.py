@@ -67,7 +67,7 @@ class Link:
         self.request_timeout = request_timeout
         self._lc = 0
         self._lock = threading.Lock()
-        self._inbox: queue.Queue[tuple[Any, ...]] = queue.Queue()
+        self._inbox: queue.SimpleQueue[tuple[Any, ...]] = queue.SimpleQueue()
         self._calls: dict[int, Call] = {}
         self._call_ids = 0
         self._decls: list[Any] = []

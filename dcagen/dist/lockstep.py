@@ -33,12 +33,18 @@ Contract:
 
 Values put on the data keys between ticks may reach another host after it acknowledged:
 a sample crossing hosts is seen one tick later (a zero-order hold of one tick per hop).
+
+On the wall clock (the default) a node follows a :class:`NodeClock`. Both clocks, and the
+master, sleep on a :class:`Bell`, which the thread of a Zenoh callback that posts work
+rings (an event hop crosses this handoff once; most of what it costs is the operating
+system waking the clock's thread).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import queue
 import threading
 import time
 from dataclasses import dataclass
@@ -87,13 +93,52 @@ def time_config(doc: Any, where: str) -> TimeConfig:
     return TimeConfig(str(source), float(tick) / 1000.0, float(timeout))
 
 
+class Bell:
+    """What a clock's thread sleeps on and any thread rings: a C queue of rings, so that a
+    ring and a wake-up run no Python-level lock or condition (``threading.Event`` runs
+    both: a few µs more per handoff). A ring before the wait counts; one waiter at a time."""
+
+    def __init__(self) -> None:
+        self._rings: queue.SimpleQueue[None] = queue.SimpleQueue()
+
+    def ring(self) -> None:
+        self._rings.put(None)
+
+    def wait(self, timeout: float) -> None:
+        """Return once rung (at once if rung since the last wait) or after ``timeout`` s;
+        every ring so far is used up."""
+        rings = self._rings
+        if timeout > 0:
+            try:
+                rings.get(timeout=timeout)
+            except queue.Empty:
+                return
+        while not rings.empty():
+            rings.get_nowait()
+
+
+class NodeClock(WallClock):
+    """The wall clock of a node or the runner of a distributed run: a
+    ``WallClock(keep_alive=True)`` whose thread sleeps on a :class:`Bell`."""
+
+    def __init__(self) -> None:
+        super().__init__(keep_alive=True)
+        self._bell = Bell()
+
+    def _wake(self) -> None:
+        self._bell.ring()
+
+    def _sleep(self, delay: float) -> None:
+        self._bell.wait(delay)
+
+
 def make_clock(
     timing: TimeConfig, session: zenoh.Session, system: str, member: str, *, connect_timeout: float = 10.0
 ) -> Clock:
     """The clock a process of a run follows: the wall clock, or lock-step time (connected:
     :class:`TimeError` when no master ticks). ``member`` is ``"<host>/<run>/<node>"``."""
     if not timing.lockstep:
-        return WallClock(keep_alive=True)
+        return NodeClock()
     clock = LockstepClock(session, system, member)
     try:
         clock.connect(connect_timeout)
@@ -129,7 +174,7 @@ class LockstepClock(Clock):
         self._acked = -2  # the tick this clock acknowledged last
         self._heard = time.monotonic()
         self._go = False
-        self._event = threading.Event()
+        self._bell = Bell()
         self._state = threading.Lock()
         self._ack = session.declare_publisher(f"{ack_key}/{member}")
         self._sub = session.declare_subscriber(tick_key, self._on_tick)
@@ -155,7 +200,7 @@ class LockstepClock(Clock):
                 self._tick_n, self._tick_t = n, float(t)
             elif n == self._tick_n and self._acked == n:
                 self._acked = n - 1  # the master repeats the tick: say it again
-        self._event.set()
+        self._bell.ring()
 
     def connect(self, timeout: float = 10.0) -> None:
         """Wait for the master's first tick; :class:`TimeError` if none comes."""
@@ -166,8 +211,7 @@ class LockstepClock(Clock):
                     f"no tick of lock-step time within {timeout:g} s: the time master (the "
                     f"simulation, e.g. the world service) is not running"
                 )
-            self._event.wait(0.05)
-            self._event.clear()
+            self._bell.wait(0.05)
         self._now = self._tick_t
 
     def release(self) -> None:
@@ -186,7 +230,7 @@ class LockstepClock(Clock):
         return self._now
 
     def _wake(self) -> None:
-        self._event.set()
+        self._bell.ring()
 
     def _next_tick(self) -> bool:
         """Nothing is due before the next tick: acknowledge this one and wait (a little) for
@@ -204,8 +248,7 @@ class LockstepClock(Clock):
         self._now = max(self._now, t)
         if due:
             self._ack.put(json.dumps({"n": n, "go": self._go}).encode())
-        self._event.wait(0.05)
-        self._event.clear()
+        self._bell.wait(0.05)
         if time.monotonic() - self._heard > self.stall_timeout:
             self.failure = f"no tick of lock-step time for {self.stall_timeout:g} s: the time master is gone"
             self._halted = True
@@ -249,7 +292,7 @@ class TimeMaster:
         self._acks: dict[str, int] = {}
         self._go = False
         self._lock = threading.Lock()
-        self._event = threading.Event()
+        self._bell = Bell()
         self._published = time.monotonic()
         self._repeated = self._published
         self._tick = session.declare_publisher(tick_key)
@@ -270,7 +313,7 @@ class TimeMaster:
         with self._lock:
             self._acks[who] = max(n, self._acks.get(who, -1))
             self._go = self._go or go is True
-        self._event.set()
+        self._bell.ring()
 
     def _on_member(self, sample: zenoh.Sample) -> None:
         who = str(sample.key_expr).removeprefix(self._member_prefix)
@@ -282,7 +325,7 @@ class TimeMaster:
                 self._acks.pop(who, None)
                 if not self._members:
                     self._go = False  # every member left: time stands still until the next run
-        self._event.set()
+        self._bell.ring()
 
     @property
     def members(self) -> list[str]:
@@ -303,15 +346,14 @@ class TimeMaster:
 
     def wake(self) -> None:
         """Make a waiting :meth:`wait` return (work for the master's thread has come)."""
-        self._event.set()
+        self._bell.ring()
 
     def wait(self, timeout: float) -> bool:
         """Wait up to ``timeout`` for every member to acknowledge the current tick; True when
         they have and time runs (then the master steps and publishes the next tick)."""
         if self._ready():
             return True
-        self._event.wait(timeout)
-        self._event.clear()
+        self._bell.wait(timeout)
         if self._ready():
             return True
         now = time.monotonic()

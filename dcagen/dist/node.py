@@ -9,20 +9,31 @@ way out it stops every controller of its own that still runs (their ``stop()`` h
 bring the hardware to a safe state); from ``SIGTERM`` on, the kernel ends it after
 ``--stop-grace`` seconds whatever it is doing (``SIGALRM``).
 
-It loads no key: the deployment file gives it the hosts, the system and the lease only.
-The controllers module is imported from ``--module-dir`` (the directory its executer
+It loads no key of the run: the deployment file gives it the hosts, the system and the
+lease. The controllers module is imported from ``--module-dir`` (the directory its executer
 allowed), the only directory it adds to ``sys.path``.
+
+**Parameters.** Its controllers read their host's configuration repository (the deployment
+file's ``[config]``; else found as an embedded run finds one, :mod:`dcagen.config.locate`),
+resolved for this node's own instances only (so a secret is decrypted only on the node
+whose controller declares it) before anything is bound or announced. When one cannot be
+provided, the node puts the located problems on ``P/problem/<host>/<node>`` (the runner
+reports them and ends the start-up, as ``dca run`` does for an embedded run) and exits 6.
+Every label, report and reply it sends has each secret's text replaced by ``***``
+(:class:`RedactingTransport`): a secret handed to one of its controllers leaves the node
+only in what that controller itself sends on its ports.
 
 Exit codes: 0 shut down by the runner, 2 bad arguments or spec, 3 orphaned (the
 parent supervisor or the executer is gone), 4 the Zenoh router cannot be reached, 5
 lock-step time stopped (``[time] source = "lockstep"``: no master, or a member is stuck;
-see :mod:`dcagen.dist.lockstep`).
+see :mod:`dcagen.dist.lockstep`), 6 a controller parameter cannot be provided.
 """
 
 from __future__ import annotations
 
 import argparse
 import ctypes
+import dataclasses
 import faulthandler
 import importlib.util
 import json
@@ -32,16 +43,23 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import zenoh
 
+from dcagen.config import ConfigError, ConfigStore
+from dcagen.config.locate import open_for_run
+from dcagen.config.params import declared
 from dcagen.dist.deploy import NAME_RE, PATH_RE, DeployConfig, DeployError, load_deploy
 from dcagen.dist.lockstep import LockstepClock, TimeError, make_clock
 from dcagen.dist.zenoh_transport import ZenohTransport
-from dcagen.runtime import Deployment, Runtime
+from dcagen.runtime import ConfigurationError, Deployment, Runtime
+from dcagen.runtime.deployment import parameter_problems
+from dcagen.runtime.messages import Reply, Report, Request
 from dcagen.runtime.messages import Stop as StopMsg
+from dcagen.runtime.transport import Endpoint
 
 log = logging.getLogger("dca.dist.node")
 
@@ -50,6 +68,98 @@ EXIT_BAD_INPUT = 2
 EXIT_ORPHANED = 3
 EXIT_UNREACHABLE = 4
 EXIT_NO_TIME = 5
+EXIT_CONFIG = 6
+#: the most characters of a problem report the runner takes
+PROBLEM_LIMIT = 8000
+
+
+def _unchanged(text: str) -> str:
+    return text
+
+
+def _cleaned(msg: Any, redact: Callable[[str], str]) -> Any:
+    """``msg`` with ``redact`` applied to the strings it carries (``value``, ``reason``)."""
+    fields = {f: redact(v) for f in ("value", "reason") if isinstance(v := getattr(msg, f, None), str)}
+    return dataclasses.replace(msg, **fields) if fields else msg
+
+
+class _RedactedEndpoint:
+    """One of the node's endpoints, whose replies leave with every secret's text redacted."""
+
+    def __init__(self, inner: Endpoint, transport: RedactingTransport) -> None:
+        self.inner = inner
+        self.transport = transport
+
+    def handle(self, msg: Request) -> Reply:
+        return _cleaned(self.inner.handle(msg), self.transport.redact)  # type: ignore[no-any-return]
+
+    def on_report(self, msg: Report) -> None:
+        self.inner.on_report(msg)
+
+
+class RedactingTransport(ZenohTransport):
+    """A node's transport: its labels, reports and replies leave with every secret's text
+    replaced (:meth:`redact_with`, given the node's :meth:`Runtime.redact` once it is built)."""
+
+    redact: Callable[[str], str] = staticmethod(_unchanged)
+
+    def redact_with(self, redact: Callable[[str], str]) -> None:
+        self.redact = redact
+        self.tracing.redact = redact
+
+    def bind(self, address: str, endpoint: Endpoint) -> None:
+        super().bind(address, _RedactedEndpoint(endpoint, self))
+
+    def report(self, target: str, msg: Report) -> None:
+        super().report(target, _cleaned(msg, self.redact))
+
+    def event(self, target: str, msg: Report) -> None:
+        super().event(target, _cleaned(msg, self.redact))
+
+
+def problem_key(system: str, run: str, host: str, node: str) -> str:
+    """Where node ``node`` on ``host`` says why it cannot start (put by that host only)."""
+    return f"dca/{system}/{run}/problem/{host}/{node}"
+
+
+def watch_problems(
+    session: zenoh.Session, system: str, run: str, hosts_of: dict[str, str], into: dict[str, str]
+) -> zenoh.Subscriber[None]:
+    """The runner's watch on why nodes cannot start: ``into[node]`` gets the first problem
+    node ``node`` reports, if it comes from the host ``hosts_of`` says runs it (the routers
+    let a host put only under its own name). Undeclare the subscriber when the start-up is over."""
+
+    def on_problem(sample: zenoh.Sample) -> None:
+        host, node = str(sample.key_expr).split("/")[-2:]
+        try:
+            body = json.loads(sample.payload.to_bytes()[: 2 * PROBLEM_LIMIT])
+            text = str(body["problem"])[:PROBLEM_LIMIT]
+        except (ValueError, KeyError, TypeError):
+            return
+        if hosts_of.get(node) == host:
+            into.setdefault(node, f"node {node} on {host}: {text}")
+
+    return session.declare_subscriber(problem_key(system, run, "*", "*"), on_problem)
+
+
+def host_config(
+    cfg: DeployConfig, host: str, dep: Deployment, classes: dict[str, type], instances: Sequence[str]
+) -> ConfigStore | None:
+    """``host``'s configuration repository, once every declared parameter of ``instances``
+    resolves from it: raises :class:`ConfigError` (the file) or :class:`ConfigurationError`
+    (the parameters, every one listed), before anything of the node is bound or announced.
+    ``None`` when none of them declares a parameter (a supervisor's node opens no file)."""
+    mine = [i for i in dep.controllers() if i.path in instances and i.type_name in classes]
+    if not any(declared(classes[i.type_name]) for i in mine):
+        return None
+    h = cfg.hosts[host]
+    store = open_for_run(h.config_db or None, h.config_key or None)
+    problems = parameter_problems(dep, classes, store, only=set(instances))
+    if problems:
+        if store is not None:
+            store.close()
+        raise ConfigurationError(problems)
+    return store
 
 
 def die_with_parent(parent_pid: int) -> None:
@@ -200,18 +310,28 @@ def node_main(argv: Sequence[str] | None = None) -> int:
     if unknown:
         sys.stderr.write(f"node {args.node}: no such instances in the spec: {unknown}\n")
         return EXIT_BAD_INPUT
+    problem = ""
+    store: ConfigStore | None = None
+    try:
+        store = host_config(cfg, args.host, dep, classes, instances)
+    except (ConfigError, ConfigurationError) as e:
+        db = cfg.hosts[args.host].config_db
+        where = db or "found as for an embedded run"
+        problem = f"{e}\n(the configuration repository of {args.host}: {where})"
     try:
         session = open_checked(cfg.client_config(args.host), f"node {args.node} on {args.host}")
     except ConnectionError as e:
         sys.stderr.write(f"{e}\n")
         return EXIT_UNREACHABLE
+    if problem:
+        return _refuse_start(session, cfg, args, problem)
     try:
         clock = make_clock(cfg.time, session, cfg.system, f"{args.host}/{args.run}/{args.node}")
     except TimeError as e:
         sys.stderr.write(f"node {args.node}: {e}\n")
         session.close()
         return EXIT_NO_TIME
-    transport = ZenohTransport(
+    transport = RedactingTransport(
         session,
         f"{cfg.system}/{args.run}",
         args.node,
@@ -221,7 +341,8 @@ def node_main(argv: Sequence[str] | None = None) -> int:
         groups=[i.path for i in dep.groups()],
         epoch=args.epoch,
     )
-    rt = Runtime(dep, classes, clock=clock, transport=transport)
+    rt = Runtime(dep, classes, clock=clock, transport=transport, config=store, config_for=instances)
+    transport.redact_with(rt.redact)  # no secret's text leaves this node but on a port
 
     def on_term(*_: object) -> None:
         # The stop() hooks get the grace period; then SIGALRM's default action ends the
@@ -280,6 +401,18 @@ def node_main(argv: Sequence[str] | None = None) -> int:
         closer.start()
         closer.join(timeout=2.0)
     return code
+
+
+def _refuse_start(session: zenoh.Session, cfg: DeployConfig, args: argparse.Namespace, problem: str) -> int:
+    """Tell the runner why this node cannot start (its log gets it too), and leave."""
+    sys.stderr.write(f"node {args.node} on {args.host}: {problem}\n")
+    body = json.dumps({"host": args.host, "node": args.node, "problem": problem[:PROBLEM_LIMIT]})
+    try:
+        session.put(problem_key(cfg.system, args.run, args.host, args.node), body.encode())
+        time.sleep(0.2)  # the put leaves before the session closes
+    finally:
+        session.close()
+    return EXIT_CONFIG
 
 
 if __name__ == "__main__":

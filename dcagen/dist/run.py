@@ -11,6 +11,11 @@ created, wired and bound its part), sends ``Init`` down the tree (each controlle
 ``init()``, confirmed up the tree), and only then ``Start``. Data flows from
 controller node to controller node; supervisors see only control messages.
 
+Each node resolves its controllers' parameters from its host's configuration repository
+before it announces anything; a node that cannot says why on ``P/problem/<host>/<node>``,
+and the runner ends the start-up with :class:`NodeConfigurationError` (``dca run`` exit 2,
+as for an embedded run). The runner's own runtime resolves only the root's.
+
 When the root ends (or ``until`` passes, or a start-up step fails) the runner stops
 what still runs, tells every node to exit, and the launcher makes sure that every
 process it started is gone (waiting, then ``SIGKILL``): no orphans.
@@ -35,10 +40,15 @@ import zenoh
 
 from dcagen.dist.deploy import DeployConfig, DeployError, load_deploy
 from dcagen.dist.lockstep import LockstepClock, TimeError, make_clock
-from dcagen.dist.node import build_deployment, controller_table, open_checked
+from dcagen.dist.node import build_deployment, controller_table, host_config, open_checked, watch_problems
 from dcagen.dist.policy import INSECURE_HELP
 from dcagen.dist.zenoh_transport import ZenohTransport
 from dcagen.runtime import Deployment, RunResult, RunStatus, Runtime, TraceEvent, format_event
+
+
+class NodeConfigurationError(DeployError):
+    """A node's controller parameters cannot be provided by its host's configuration
+    repository: nothing was started (the message holds each node's located problems)."""
 
 
 @dataclass(frozen=True)
@@ -288,8 +298,11 @@ def run_distributed(
         epoch=epoch,
     )
     notes: list[str] = []
+    problems: dict[str, str] = {}
+    watch = watch_problems(session, cfg.system, run_id, {p.node: p.host for p in plans}, problems)
     try:
-        rt = Runtime(dep, classes, clock=clock, transport=transport)
+        store = host_config(cfg, cfg.runner_host, dep, classes, [dep.root])
+        rt = Runtime(dep, classes, clock=clock, transport=transport, config=store, config_for={dep.root})
         dpath, spath = str(Path(deploy).resolve()), str(Path(spec).resolve())
         module, module_dir = controllers_module(controllers)
         commands = [
@@ -298,7 +311,12 @@ def run_distributed(
         ]
         launcher.start(commands)
         want = [p for plan in plans for p in plan.instances]
-        missing = transport.wait_alive(want, startup_timeout)
+        deadline = time.monotonic() + startup_timeout
+        missing = transport.wait_alive(want, 0.0)
+        while missing and not problems and time.monotonic() < deadline:
+            missing = transport.wait_alive(want, min(0.1, max(0.0, deadline - time.monotonic())))
+        if problems:
+            raise NodeConfigurationError("\n".join(problems[n] for n in sorted(problems)))
         if missing:
             why = launcher.failures()
             result = RunResult(
@@ -319,6 +337,7 @@ def run_distributed(
                 result = RunResult(RunStatus.HALTED, reason=clock.failure)
         time.sleep(trace_grace)  # the last trace samples of other nodes are in flight
     finally:
+        watch.undeclare()
         transport.request_shutdown()
         launcher.finish(timeout=5.0)
         transport.close()
@@ -365,6 +384,7 @@ __all__ = [
     "Launcher",
     "LocalLauncher",
     "NodeCommand",
+    "NodeConfigurationError",
     "NodePlan",
     "controllers_module",
     "plan_nodes",

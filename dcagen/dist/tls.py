@@ -7,7 +7,7 @@ endpoint's address (``verify_name_on_connect``). Both sides check that the other
 at the project CA (:mod:`dcagen.dist.keys`); Zenoh then knows the other side's *common name*,
 which the routers' access control (:mod:`dcagen.dist.acl`) is keyed by.
 
-The PEM files are read here, through :func:`dcagen.dist.keys.read_private` (which refuses a
+The PEM files are read here, through :func:`dcagen.config.keyfiles.read_private` (which refuses a
 key others can read) and handed to Zenoh inline (``*_base64``): Zenoh never opens a file, and
 no copy of a key is written anywhere. Only ``tls`` links are allowed in a secured session
 (``transport/link/protocols``), so a ``tcp/`` endpoint cannot open a plaintext side door.
@@ -28,7 +28,7 @@ from pathlib import Path
 
 import zenoh
 
-from dcagen.dist.keys import read_private, read_public
+from dcagen.config.keyfiles import read_private, read_public
 
 #: what ``--insecure`` gives up, said wherever it is accepted
 INSECURE_COST = (
@@ -54,7 +54,7 @@ def _b64(data: bytes) -> str:
 def apply_tls(config: zenoh.Config, files: TlsFiles, *, listen: bool) -> None:
     """Make ``config`` mutually authenticated TLS with ``files`` (``listen``: it also accepts links).
 
-    Raises :class:`dcagen.dist.keys.KeyFileError` for a missing file, a key others can read or
+    Raises :class:`dcagen.config.keyfiles.KeyFileError` for a missing file, a key others can read or
     a certificate others can write."""
     ca = read_public(files.ca)
     cert = read_public(files.cert)

@@ -22,7 +22,7 @@ import json
 import logging
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import zenoh
@@ -57,6 +57,9 @@ class TracePlane:
         self._sinks = list(sinks)
         self._seq = 0
         self._lock = threading.Lock()
+        #: replaces every secret's text in a label's strings before a sink or the runner sees
+        #: it (the node sets it to its Runtime's ``redact``); None: labels go out as they are
+        self.redact: Callable[[str], str] | None = None
         if collect:
             link.keep(link.session.declare_subscriber(link.key("trace", "**"), self._on_sample))
 
@@ -67,6 +70,8 @@ class TracePlane:
         self, kind: EventKind, instance: str, *, reason: str = "", value: str = "", note: str = ""
     ) -> None:
         lc = self.link.tick()
+        if self.redact is not None:
+            reason, value, note = self.redact(reason), self.redact(value), self.redact(note)
         ev = TraceEvent(self._seq, time.time() - self.epoch, kind, instance, reason, value, note)
         self._seq += 1
         for sink in self._sinks:

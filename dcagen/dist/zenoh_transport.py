@@ -20,9 +20,9 @@ The transport is the runtime's interface over five parts, each in its own module
 * :mod:`dcagen.dist.liveness` — liveliness tokens, lost children and parents, shutdown
   (``P/alive/...``, ``P/ctl/shutdown``).
 
-Threads. Zenoh calls back on its own threads; those only put items on a queue or
-post to the clock. Every supervisor and controller method runs on the thread that
-runs the clock, as in the embedded run.
+Threads. Zenoh calls back on its own threads; those do no more than decode and check
+an event, put a query or a reply on a queue, and post to the clock. Every supervisor and controller method
+runs on the thread that runs the clock, as in the embedded run.
 """
 
 from __future__ import annotations

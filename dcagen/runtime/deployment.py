@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import enum
 import json
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
@@ -88,14 +88,18 @@ class ConfigurationError(DeploymentError):
 
 
 def parameter_problems(
-    deployment: Deployment, classes: Mapping[str, type[Controller]], config: ConfigSource | None
+    deployment: Deployment,
+    classes: Mapping[str, type[Controller]],
+    config: ConfigSource | None,
+    only: Collection[str] | None = None,
 ) -> list[ParameterProblem]:
-    """Every declared parameter of ``deployment``'s controllers that ``config`` cannot
-    provide (what ``dca config check`` reports, without running anything)."""
+    """Every declared parameter of ``deployment``'s controllers (of the instances ``only``
+    names, when given) that ``config`` cannot provide (what ``dca config check`` reports,
+    without running anything)."""
     problems: list[ParameterProblem] = []
     for inst in deployment.controllers():
         cls = classes.get(inst.type_name)
-        if cls is not None:
+        if cls is not None and (only is None or inst.path in only):
             _, found = resolve(
                 declared(cls), config, instance=inst.path, controller=inst.type_name, host=inst.host
             )
@@ -225,7 +229,9 @@ class Runtime:
     ``controllers`` maps a controller type name to its class (called with no
     arguments) or to a factory ``f(instance) -> Controller``. ``sinks`` receive every
     trace event in order. ``on_calc`` observes every ``calc()`` call. ``config`` is the
-    repository the controllers' ``PARAMETERS`` come from (``None``: their defaults only).
+    repository the controllers' ``PARAMETERS`` come from (``None``: their defaults only);
+    ``config_for``, when given, the instance paths whose parameters this runtime resolves
+    (a node of a distributed run resolves its own: the others run, and are checked, elsewhere).
     The text of every secret handed to a controller is replaced by ``***`` in every trace
     event before a sink sees it.
     """
@@ -240,9 +246,11 @@ class Runtime:
         sinks: Sequence[TraceSink] = (),
         on_calc: Callable[[CalcRecord], None] | None = None,
         config: ConfigSource | None = None,
+        config_for: Collection[str] | None = None,
     ) -> None:
         self.deployment = deployment
         self._config = config
+        self._config_for = config_for
         self._secrets: set[str] = set()
         self.clock = (
             clock if clock is not None else (transport.clock if transport is not None else SimClock())
@@ -338,11 +346,15 @@ class Runtime:
                                 f"{type(impl).__name__} ({inst.type_name}) lacks output port {p!r}"
                             )
                 params = ct.params if ct is not None else ()
+                mine = self._config_for is None or inst.path in self._config_for
                 try:
-                    values, found = resolve(
-                        declared(type(impl)), self._config,
-                        instance=inst.path, controller=inst.type_name, host=inst.host,
-                    )  # fmt: skip
+                    values: dict[str, object] = {}
+                    found: list[ParameterProblem] = []
+                    if mine:
+                        values, found = resolve(
+                            declared(type(impl)), self._config,
+                            instance=inst.path, controller=inst.type_name, host=inst.host,
+                        )  # fmt: skip
                 except ConfigError as e:
                     raise DeploymentError(f"{type(impl).__name__} ({inst.type_name}): {e}") from None
                 missing_params.extend(found)
@@ -379,15 +391,18 @@ class Runtime:
         for sink in self._sinks:
             sink(ev)
 
-    def _redacted(self, ev: TraceEvent) -> TraceEvent:
-        def clean(text: str) -> str:
-            for secret in self._secrets:
-                # the plain text, and the text as a JSON string holds it (a done value)
-                for form in {secret, json.dumps(secret)[1:-1]}:
-                    if form:
-                        text = text.replace(form, REDACTED)
-            return text
+    def redact(self, text: str) -> str:
+        """``text`` with every secret handed to a controller replaced by ``***`` (what
+        :meth:`_emit` does to each trace event; a distributed node applies it to what it sends)."""
+        for secret in self._secrets:
+            # the plain text, and the text as a JSON string holds it (a done value)
+            for form in {secret, json.dumps(secret)[1:-1]}:
+                if form:
+                    text = text.replace(form, REDACTED)
+        return text
 
+    def _redacted(self, ev: TraceEvent) -> TraceEvent:
+        clean = self.redact
         return replace(ev, reason=clean(ev.reason), value=clean(ev.value), note=clean(ev.note))
 
     def add_sink(self, sink: TraceSink) -> None:

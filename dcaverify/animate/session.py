@@ -28,6 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from dcaverify.animate.trace import Step, TracingReactor, explain, short_name, where_of
+from semantics.enabled import StableEvents, stable_events
 from semantics.lts import Lts
 from semantics.model import Leaf as _ModelLeaf
 from semantics.model import Model
@@ -174,29 +175,30 @@ class Session:
     def _fed(self) -> frozenset[str]:
         return self.layout.fed(self.config)
 
+    def _stable(self) -> StableEvents:
+        """The controller events of the current configuration (§4.3, :mod:`semantics.enabled`)."""
+        lay = self.layout
+        return stable_events(lay, lay.running(self.config), self._fed())
+
     @property
     def events(self) -> tuple[Event, ...]:
         """The controller events possible now (none once the run has ended or diverged)."""
         if self.ended or self.diverged:
             return ()
-        lay, fed = self.layout, self._fed()
-        out: list[Event] = []
-        for x in lay.running(self.config):
-            if lay.inst_is_group[x]:
-                continue
-            name = self.name(lay.instances[x])
-            if lay.can_done[x] and all(p in fed for p in lay.needs[x]):
-                out.append(Event(len(out) + 1, f"done({name})", lay.instances[x], True))
-            if lay.may_fail[x]:
-                out.append(Event(len(out) + 1, f"fail({name})", lay.instances[x], False))
-        return tuple(out)
+        names = self.layout.instances
+        return tuple(
+            Event(n, f"{'done' if ok else 'fail'}({self.name(names[x])})", names[x], ok)
+            for n, (x, ok) in enumerate(self._stable().events, 1)
+        )
 
     @property
     def blocked(self) -> tuple[Blocked, ...]:
-        """Running controllers that cannot end now, with the reason."""
+        """Running controllers that cannot end now, with the reason: those that run forever
+        and those that are blocked (§4.3: an input they need is not fed)."""
         if self.ended or self.diverged:
             return ()
         lay, fed = self.layout, self._fed()
+        stuck = set(stable_events(lay, lay.running(self.config), fed).blocked)
         out: list[Blocked] = []
         for x in lay.running(self.config):
             if lay.inst_is_group[x]:
@@ -205,9 +207,8 @@ class Session:
             if not lay.can_done[x]:
                 tail = " (it may still fail)" if lay.may_fail[x] else ""
                 out.append(Blocked(name, f"runs forever: it never ends by itself{tail}"))
-                continue
-            missing = [p for p in lay.needs[x] if p not in fed]
-            if missing:
+            elif x in stuck:
+                missing = [p for p in lay.needs[x] if p not in fed]
                 out.append(Blocked(name, "; ".join(self._why_unfed(p) for p in missing)))
         return tuple(out)
 

@@ -20,7 +20,9 @@ __all__ = ["check_dead_code", "dead_code_results"]
 
 def check_dead_code(model: Model, lts: Lts) -> list[CheckResult]:
     """Instances below the root that no transition starts; see the module docstring."""
-    started = {t.label.instance for t in lts.transitions if t.label.kind is LabelKind.START}
+    tt = lts.table
+    used = (tt.labels[lid] for lid in set(tt.label))
+    started = {lab.instance for lab in used if lab.kind is LabelKind.START}
     return dead_code_results(model, lts.root, started, lts.complete)
 
 

@@ -32,7 +32,7 @@ MAX_FINDINGS = 5
 
 def deadlock_states(model: Model, lts: Lts) -> list[int]:
     """The deadlocked states of ``lts``, in state order."""
-    trans = lts.transitions
+    world = lts.table.world
     may_fail = {
         p
         for p, inst in model.instances.items()
@@ -44,7 +44,7 @@ def deadlock_states(model: Model, lts: Lts) -> list[int]:
             continue
         if info.enabled or (info.running & may_fail):
             continue
-        if any(trans[ti].world for ti in lts.out[s]):
+        if any(world[ti] for ti in lts.out[s]):
             continue
         if info.blocked & info.running:
             out.append(s)

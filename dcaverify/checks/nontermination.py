@@ -163,17 +163,18 @@ def _recurrence_note(model: Model, lts: Lts, comp: Iterable[int]) -> tuple[str, 
 
 def _sealed_at(an: Analysis, path: list[int], doomed: frozenset[int]) -> int:
     """How many steps of ``path`` happen before the first state of ``doomed``."""
-    trans = an.lts.transitions
+    dsts = an.lts.table.dst
     if an.lts.initial in doomed:
         return 0
     for k, ti in enumerate(path):
-        if trans[ti].dst in doomed:
+        if dsts[ti] in doomed:
             return k + 1
     return len(path)
 
 
 def _any_cycle(lts: Lts, comp: frozenset[int], entry: int) -> list[int]:
-    inside = lambda ti: lts.transitions[ti].dst in comp  # noqa: E731
+    dsts = lts.table.dst
+    inside = lambda ti: dsts[ti] in comp  # noqa: E731
     return bfs_path(lts, entry, lambda s: s == entry, inside, within=comp, nonempty=True) or []
 
 

@@ -50,13 +50,13 @@ from dcaverify.graph.analysis import Analysis, analysis
 from dcaverify.graph.reaction import chain_from, settle
 from dcaverify.verdict import CheckName, CheckResult, Status
 from dcaverify.witness import Witness, pos_span
-from semantics.lts import LabelKind, Lts, Preemption, Side
+from semantics.lts import Label, LabelKind, Lts, Preemption, Side
 from semantics.model import Bin, Kind, Leaf, Model, TermNode
 from semantics.printer import show_term
 from semantics.span import Span
 from semantics.syntax import Op
 
-__all__ = ["can_end", "check_preemption", "rule_violations"]
+__all__ = ["RuleMemo", "can_end", "check_preemption", "rule_violations"]
 
 
 @dataclass(frozen=True)
@@ -113,15 +113,57 @@ def _side_instances(model: Model, group: str, node: TermNode) -> set[str]:
     return out
 
 
-def rule_violations(model: Model, lts: Lts, pre: Preemption, bin_node: Bin) -> list[str]:
-    """What breaks the winner/loser rule in the chain of decision ``pre`` (empty: it holds)."""
-    win_node = bin_node.left if pre.winner is Side.LEFT else bin_node.right
-    lose_node = bin_node.right if pre.winner is Side.LEFT else bin_node.left
-    winners = _side_instances(model, pre.group, win_node)
-    losers = _side_instances(model, pre.group, lose_node) - winners
-    win_children = {f"{pre.group}.{leaf.child}" for leaf in leaves(win_node)}
+@dataclass(frozen=True)
+class _Sides:
+    """What the winner/loser rule of one ``#`` needs to know when ``winner`` wins."""
+
+    winners: frozenset[str]  # every instance below the winning side
+    losers: frozenset[str]  # every instance below the losing side only
+    win_children: frozenset[str]  # the winning side's leaves, as instance paths
+    ancestors: frozenset[str]  # the composite's group and the groups above it
+
+
+def _sides(model: Model, group: str, bin_node: Bin, winner: Side) -> _Sides:
+    win_node = bin_node.left if winner is Side.LEFT else bin_node.right
+    lose_node = bin_node.right if winner is Side.LEFT else bin_node.left
+    winners = _side_instances(model, group, win_node)
+    ancestors = set()
+    g: str | None = group
+    while g is not None:
+        ancestors.add(g)
+        g = model.instances[g].parent
+    return _Sides(
+        frozenset(winners),
+        frozenset(_side_instances(model, group, lose_node) - winners),
+        frozenset(f"{group}.{leaf.child}" for leaf in leaves(win_node)),
+        frozenset(ancestors),
+    )
+
+
+class RuleMemo:
+    """What :func:`rule_violations` keeps between the decisions of one ``#`` of one LTS: the
+    sides per winner, and the verdict per chain (its labels) and running set at the decision,
+    which is all the verdict depends on (thousands of decisions share a few of them)."""
+
+    def __init__(self) -> None:
+        self.sides: dict[Side, _Sides] = {}
+        self.verdicts: dict[tuple[Side, tuple[int, ...], frozenset[str]], list[str]] = {}
+
+
+def rule_violations(
+    model: Model, lts: Lts, pre: Preemption, bin_node: Bin, memo: RuleMemo | None = None
+) -> list[str]:
+    """What breaks the winner/loser rule in the chain of decision ``pre`` (empty: it holds).
+    ``memo``: share it between the decisions of one ``#`` of ``lts`` (a fresh one if none)."""
+    memo = RuleMemo() if memo is None else memo
+    sides = memo.sides.get(pre.winner)
+    if sides is None:
+        sides = memo.sides[pre.winner] = _sides(model, pre.group, bin_node, pre.winner)
     chain = chain_from(lts, pre.transition)
-    labels = [lts.transitions[ti].label for ti in chain]
+    tt = lts.table
+    lids = tuple(tt.label[ti] for ti in chain)
+    labels = [tt.labels[lid] for lid in lids]
+    losers, win_children = sides.losers, sides.win_children
     first_stop = next(
         (k for k, lab in enumerate(labels) if lab.kind is LabelKind.STOP and lab.instance in losers),
         len(labels),
@@ -131,16 +173,24 @@ def rule_violations(model: Model, lts: Lts, pre: Preemption, bin_node: Bin) -> l
         lab = labels[k]
         if lab.kind in (LabelKind.DONE, LabelKind.FAIL) and lab.instance in win_children:
             decision = k
-    running = set(lts.states[lts.transitions[chain[decision]].src].running)
+    at = lts.states[tt.src[chain[decision]]].running
+    key = (pre.winner, lids, at)
+    found = memo.verdicts.get(key)
+    if found is None:
+        found = memo.verdicts[key] = _violations(model, sides, labels, decision, at)
+    return list(found)
+
+
+def _violations(
+    model: Model, sides: _Sides, labels: list[Label], decision: int, at: frozenset[str]
+) -> list[str]:
+    """The broken rules of a chain of ``labels`` decided at step ``decision``, ``at`` running there."""
+    losers, ancestors = sides.losers, sides.ancestors
+    running = set(at)
     lab0 = labels[decision]
     if lab0.kind is not LabelKind.START:
         running.discard(lab0.instance)
     must_stop = {x for x in losers & running}
-    ancestors = set()
-    g: str | None = pre.group
-    while g is not None:
-        ancestors.add(g)
-        g = model.instances[g].parent
     problems: list[str] = []
     stopped: set[str] = set()
     for k in range(decision + 1, len(labels)):
@@ -171,13 +221,18 @@ def rule_violations(model: Model, lts: Lts, pre: Preemption, bin_node: Bin) -> l
 def check_preemption(model: Model, lts: Lts) -> list[CheckResult]:
     """One verdict per ``#`` composite; see the module docstring."""
     an = analysis(lts)
-    trans = lts.transitions
+    tt = lts.table
     started_at: dict[tuple[str, int], list[int]] = {}  # (parent group, leaf pos) -> start transitions
-    for ti, t in enumerate(trans):
-        if t.label.kind is LabelKind.START and t.pos is not None and t.label.instance in model.instances:
-            parent = model.instances[t.label.instance].parent
-            if parent is not None:
-                started_at.setdefault((parent, t.pos), []).append(ti)
+    # The parent group of each label's instance, for the labels that are starts of one.
+    parent_of: list[str | None] = [None] * len(tt.labels)
+    for lid, lab in enumerate(tt.labels):
+        if lab.kind is LabelKind.START and lab.instance in model.instances:
+            parent_of[lid] = model.instances[lab.instance].parent
+    poss = tt.pos
+    for ti, lid in enumerate(tt.label):
+        parent = parent_of[lid]
+        if parent is not None and poss[ti] >= 0:
+            started_at.setdefault((parent, poss[ti]), []).append(ti)
     decisions: dict[tuple[str, int], list[Preemption]] = {}
     for pre in lts.preemptions:
         decisions.setdefault((pre.group, pre.pos), []).append(pre)
@@ -226,11 +281,13 @@ def _one(
 
     out: list[CheckResult] = []
     # The winner/loser rule on every decision.
-    for pre in sorted(decided, key=lambda p: (an.bfs[0][lts.transitions[p.transition].src], p.transition)):
-        problems = rule_violations(model, lts, pre, node)
+    srcs, dist = lts.table.src, an.bfs[0]
+    memo = RuleMemo()
+    for pre in sorted(decided, key=lambda p: (dist[srcs[p.transition]], p.transition)):
+        problems = rule_violations(model, lts, pre, node, memo)
         if problems:
             chain = chain_from(lts, pre.transition)
-            path = [*an.path_to(lts.transitions[pre.transition].src), *chain]
+            path = [*an.path_to(srcs[pre.transition]), *chain]
             out.append(
                 result(
                     model,
@@ -279,10 +336,9 @@ def _one(
         wins_other = [p for p in decided if p.winner is other]
         witness = None
         if wins_other:
-            first = min(
-                wins_other, key=lambda p: (an.bfs[0][lts.transitions[p.transition].src], p.transition)
-            )
-            src = lts.transitions[first.transition].src
+            srcs = lts.table.src
+            first = min(wins_other, key=lambda p: (an.bfs[0][srcs[p.transition]], p.transition))
+            src = srcs[first.transition]
             witness = Witness((*an.path_to(src), *chain_from(lts, first.transition)))
         if not starts(n):
             status = Status.WARN
@@ -375,7 +431,7 @@ def _undecided(
     witness = None
     first = an.nearest_transition(starts(node))
     if first is not None:
-        rest = settle(lts, lts.transitions[first].dst)
+        rest = settle(lts, lts.table.dst[first])
         witness = Witness((*an.path_through(first), *rest.path), rest.cycle)
         if rest.diverges:
             msg += (

@@ -11,30 +11,35 @@ of the nearest pair; the pairs themselves (at most :data:`MAX_LISTED`) are in
 :attr:`~dcaverify.verdict.CheckResult.overlaps`.
 
 :func:`conflict_results` states the verdicts from :class:`Overlap` s, whichever engine
-found them (this module's flat search, or :mod:`dcaverify.compose`).
+found them (this module's flat search, or :mod:`dcaverify.compose`), and from
+:class:`Counted` summaries: a resource's pairs counted rather than listed (the
+compositional engine's path for millions of pairs), which give the same finding.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
 from functools import partial
 from itertools import combinations
 from typing import NamedTuple
 
 from dcaverify.checks.outcome import PARTIAL
 from dcaverify.graph.analysis import analysis
-from dcaverify.verdict import CheckName, CheckResult, Status, WitnessStep
+from dcaverify.verdict import AGGREGATE_ABOVE, MAX_LISTED, CheckName, CheckResult, Status, WitnessStep
 from dcaverify.witness import steps_of
 from semantics.lts import Lts
 from semantics.model import Kind, Model
 from semantics.span import Span
 
-__all__ = ["AGGREGATE_ABOVE", "MAX_LISTED", "Overlap", "check_resource_conflict", "conflict_results"]
-
-#: A resource with more overlapping pairs than this gets one aggregated finding.
-AGGREGATE_ABOVE = 10
-#: At most this many pairs are listed in an aggregated finding (the total is counted).
-MAX_LISTED = 1_000
+__all__ = [
+    "AGGREGATE_ABOVE",
+    "MAX_LISTED",
+    "Counted",
+    "Overlap",
+    "check_resource_conflict",
+    "conflict_results",
+]
 
 _NONE = "no resource is used by two controllers at once"
 
@@ -51,31 +56,57 @@ class Overlap(NamedTuple):
     witness: Callable[[], Sequence[WitnessStep]]
 
 
+@dataclass(frozen=True)
+class Counted:
+    """Every overlapping pair of ``resource`` in one decomposed term, counted: ``total``
+    pairs, the ``controllers`` in some pair, and the ``nearest`` pairs (at most
+    :data:`MAX_LISTED`, in ``(dist, a, b)`` order, as :class:`Overlap` s). Two summaries of
+    one resource, or a summary and :class:`Overlap` s of it, must be about disjoint pairs."""
+
+    resource: str
+    total: int
+    controllers: frozenset[str]
+    nearest: tuple[Overlap, ...]
+
+
 def _spans(model: Model, names: Iterable[str]) -> tuple[Span, ...]:
-    out: list[Span] = []
+    out: dict[Span, None] = {}  # in first-seen order; 10,000 controllers are a few types
     for n in names:
         s = model.controller_type_of(n).span
-        if s is not None and s != Span.unknown() and s not in out:
-            out.append(s)
+        if s is not None and s != Span.unknown():
+            out.setdefault(s)
     return tuple(out)
 
 
 def conflict_results(
-    model: Model, root: str, overlaps: Iterable[Overlap], complete: bool
+    model: Model, root: str, overlaps: Iterable[Overlap | Counted], complete: bool
 ) -> list[CheckResult]:
     """The verdicts for ``overlaps`` (the nearest of each pair counts); see the module docstring."""
     best: dict[tuple[str, str, str], Overlap] = {}
+    counts: dict[str, list[Counted]] = {}
     for o in overlaps:
+        if isinstance(o, Counted):
+            counts.setdefault(o.resource, []).append(o)
+            continue
         key = (o.resource, o.a, o.b)
         if key not in best or o.dist < best[key].dist:
             best[key] = o
     by_res: dict[str, list[Overlap]] = {}
     for o in best.values():
         by_res.setdefault(o.resource, []).append(o)
+    for r in counts:
+        by_res.setdefault(r, [])
     rows: list[tuple[int, tuple[str, ...], CheckResult]] = []
     for r, os in by_res.items():
         os.sort(key=lambda o: (o.dist, o.a, o.b))
-        if len(os) <= AGGREGATE_ABOVE:
+        total, names = len(os), {x for o in os for x in (o.a, o.b)}
+        if r in counts:
+            # the listed pairs of every summary and the enumerated ones: the nearest overall
+            total += sum(c.total for c in counts[r])
+            names.update(x for c in counts[r] for x in c.controllers)
+            os = sorted((*os, *(o for c in counts[r] for o in c.nearest)), key=lambda o: (o.dist, o.a, o.b))
+            os = os[:MAX_LISTED] if total > AGGREGATE_ABOVE else os
+        if total <= AGGREGATE_ABOVE:
             for o in os:
                 steps = tuple(o.witness())
                 msg = f"`{o.a}` and `{o.b}` both use `{r}` and run at the same time"
@@ -90,15 +121,14 @@ def conflict_results(
                 )
                 rows.append((o.dist, (r, o.a, o.b), res))
             continue
-        near = os[0]
-        names = sorted({x for o in os for x in (o.a, o.b)})
+        near, listed = os[0], sorted(names)
         steps = tuple(near.witness())
-        shown = ", ".join(f"`{n}`" for n in names[:5]) + (
+        shown = ", ".join(f"`{n}`" for n in listed[:5]) + (
             f" and {len(names) - 5:,} more" if len(names) > 5 else ""
         )
         msg = (
             f"{len(names):,} controllers that use `{r}` can run at the same time "
-            f"({len(os):,} pairs: {shown}); the witness runs `{near.a}` and `{near.b}` together"
+            f"({total:,} pairs: {shown}); the witness runs `{near.a}` and `{near.b}` together"
         )
         res = CheckResult(
             CheckName.RESOURCE_CONFLICT,
@@ -107,9 +137,9 @@ def conflict_results(
             msg,
             tuple(s.label for s in steps),
             steps,
-            _spans(model, names),
+            _spans(model, listed),
             overlaps=tuple((o.a, o.b) for o in os[:MAX_LISTED]),
-            overlaps_total=len(os),
+            overlaps_total=total,
         )
         rows.append((near.dist, (r,), res))
     rows.sort(key=lambda row: (row[0], row[1]))

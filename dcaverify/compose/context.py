@@ -4,6 +4,8 @@ witness prefix (``start(root)`` and every operand's first chain, left to right).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from dcaverify.checks.term_walk import leaves
 from dcaverify.verdict import CheckName, CheckResult, Status, WitnessStep
 from dcaverify.witness import pos_span
@@ -32,40 +34,94 @@ def make_result(
 class Ctx:
     """One decomposed root: its operands, their sides (:meth:`Decomposition.side`) and the head."""
 
-    def __init__(self, model: Model, dec: Decomposition, comps: list[Component]) -> None:
+    def __init__(
+        self,
+        model: Model,
+        dec: Decomposition,
+        comps: list[Component],
+        prefix: list[WitnessStep] | None = None,
+    ) -> None:
         self.model, self.root, self.comps, self.dec = model, dec.root, comps, dec
         self.sides = [dec.side(k) for k in range(len(comps))]
         self.group = dec.group
         self.w = len(dec.chain)  # the starts of the root and of the groups down to the split one
-        self.head = comps[0].prefix_steps()
+        # the flat first chain: the chain's starts, then per operand the starts of its nest
+        # groups not started yet (a nest group starts just before its first leaf) and its own
+        # first reaction; head_pos[k][t]: where operand k's local transition t lies in it
+        # ``prefix``: for a part of a root `;`, the flat run that ends the parts before it
+        # (it starts with the chain's starts)
+        self.head: list[WitnessStep] = list(prefix) if prefix else comps[0].first_steps()[: self.w]
+        self.then: list[WitnessStep] = []  # the next part's first chain (set by the caller)
+        self.last = False  # the last part of a root `;` (set by the caller)
+        self.head_pos: list[list[int]] = []
+        started: dict[str, int] = {}
+        self.leaves_under: dict[str, int] = {}  # nest group -> its operands
         for c in comps:
-            self.head.extend(c.init_steps())
-        self.offset: list[int] = []  # where each operand's first chain starts in the head
-        at = self.w
-        for c in comps:
-            self.offset.append(at)
-            at += c.local.init - self.w
+            steps = c.first_steps()
+            pos = list(range(self.w))
+            for j, g in enumerate(c.nest):
+                self.leaves_under[g] = self.leaves_under.get(g, 0) + 1
+                if g not in started:
+                    started[g] = len(self.head)
+                    self.head.append(steps[self.w + j])
+                pos.append(started[g])
+            for st in steps[self.w + len(c.nest) :]:
+                pos.append(len(self.head))
+                self.head.append(st)
+            self.head_pos.append(pos)
 
-    def run(self, k: int, path: list[int], settle: bool = False) -> list[WitnessStep]:
+    def run(
+        self, k: int, path: list[int], settle: bool = False, comp: Component | None = None
+    ) -> list[WitnessStep]:
         """The flat run of operand ``k``'s local ``path`` (from its initial state), the others
         staying where their first chain left them. ``settle``: ``path`` is followed to the end
         of its reaction, and so is the flat run (for a path to the end of the first chain: the
-        whole first chain of the flat LTS, every operand's part)."""
-        c = self.comps[k]
+        whole first chain of the flat LTS, every operand's part). ``comp``: ``path`` is in
+        that exploration of operand ``k`` (its own, not its shape's representative)."""
+        c = self.comps[k] if comp is None else comp
         if settle and len(path) == c.local.init:
             return list(self.head)
         if len(path) <= c.local.init:
-            return (
-                self.head[: self.offset[k] + len(path) - self.w]
-                if len(path) > self.w
-                else self.head[: len(path)]
-            )
+            return self.head[: self.head_pos[k][len(path) - 1] + 1] if path else []
         steps = self.witness([c.segment(path)])
         end = c.local.lts.states[c.local.lts.transitions[path[-1]].dst].root
+        if settle and end.ended and len(self.comps) == 1 and self.last:
+            # the last part of a root `;` ends: so does the root, with its result
+            kind = "done" if end is RootStatus.DONE else "fail"
+            steps.extend(
+                WitnessStep(f"{kind}({g})", None, None, self.model.instances[g].span)
+                for g in reversed(self.dec.chain)
+            )
+        elif settle and end.ended and len(self.comps) == 1:
+            steps.extend(self.then)  # a part of a root `;` ends: the next one starts in the chain
         if end.ended and self.dec.dis is not None and self.sides.count(self.sides[k]) == 1:
             # the operand is its side of the root's `#`: its end decides it
             steps.extend(self.decision(self.sides[k], end is RootStatus.DONE))
         return steps
+
+    def arrange(self, parts: list[list[WitnessStep]]) -> list[list[WitnessStep]]:
+        """Local segments placed one after the other: a nest group's ``done``/``fail`` (which
+        each of its operands' local runs shows when it ends) is kept only where its last
+        operand ends, ``done`` iff every one of them ended ``done`` (§4.2, ``P , Q``)."""
+        if not self.leaves_under:
+            return parts
+        ended: dict[str, int] = {}
+        ok: dict[str, bool] = {}
+        out: list[list[WitnessStep]] = []
+        for part in parts:
+            seg: list[WitnessStep] = []
+            for st in part:
+                kind, _, inst = st.label.partition("(")
+                inst = inst[:-1]
+                if kind not in ("done", "fail") or inst not in self.leaves_under:
+                    seg.append(st)
+                    continue
+                ended[inst] = ended.get(inst, 0) + 1
+                ok[inst] = ok.get(inst, True) and kind == "done"
+                if ended[inst] == self.leaves_under[inst]:
+                    seg.append(replace(st, label=f"{'done' if ok[inst] else 'fail'}({inst})"))
+            out.append(seg)
+        return out
 
     def decision(self, side: int, ok: bool) -> list[WitnessStep]:
         """The end of the decision's chain once every operand of ``side`` has ended (the others
@@ -78,8 +134,10 @@ class Ctx:
             c = self.comps[k]
             running.update(c.ren.path(x) for x in c.local.lts.states[c.first_stable].running)
         out: list[WitnessStep] = []
-        for k in losers:
-            self._stops(self.group, self.dec.operands[k].term, running, out)
+        dis = self.dec.dis
+        assert dis is not None, "only for a root `#`"
+        # the losing side's whole term (its operands may be nested groups' leaves)
+        self._stops(self.group, dis.left if side == 1 else dis.right, running, out)
         end = "done" if ok else "fail"
         for g in reversed(self.dec.chain):
             out.append(WitnessStep(f"{end}({g})", None, None, self.model.instances[g].span))
@@ -102,10 +160,8 @@ class Ctx:
         """Steps of the flat witness up to operand ``k``'s local transition ``t`` (its segment
         placed at flat step ``at``)."""
         init = self.comps[k].local.init
-        if t < self.w:
-            return t + 1
         if t < init:
-            return self.offset[k] + t - self.w + 1
+            return self.head_pos[k][t] + 1
         return at + t - init + 1
 
     def head_upto(self, n: int) -> list[WitnessStep]:
@@ -116,7 +172,8 @@ class Ctx:
         return self.witness([c.to_state(s) for c, s in at])
 
     def witness(self, parts: list[list[WitnessStep]]) -> list[WitnessStep]:
+        """The head, then the segments in this order (:meth:`arrange`)."""
         out = list(self.head)
-        for p in parts:
+        for p in self.arrange(parts):
             out.extend(p)
         return out

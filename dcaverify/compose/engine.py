@@ -17,7 +17,9 @@ exact) and returns ``None`` for the others, which the caller leaves to the flat 
   (:mod:`dcaverify.compose.deadlock`);
 * **non-termination**, both forms, intended or not — from the products of the operands'
   components (:mod:`dcaverify.compose.nonterm`);
-* **properties** — left to the flat engine (a root with properties is not decomposed).
+* **properties** — ``never``/``always``/``only after`` over one operand's instances from
+  that operand (:mod:`dcaverify.compose.props`); the others to the flat engine, with the
+  reason in :attr:`Composed.note`.
 
 Witnesses are flat runs: ``start(root)``, every operand's first chain, then the local
 segments of the operands involved (:class:`~dcaverify.compose.local.Component`).
@@ -25,25 +27,32 @@ segments of the operands involved (:class:`~dcaverify.compose.local.Component`).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, replace
-from functools import partial
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field, replace
+from typing import assert_never
 
 from dcaverify.checks.dead_code import dead_code_results
 from dcaverify.checks.preemption import check_preemption
-from dcaverify.checks.resource_conflict import Overlap, conflict_results
+from dcaverify.checks.resource_conflict import conflict_results
+from dcaverify.checks.term_walk import nodes
 from dcaverify.verdict import CheckName, CheckResult, Status, WitnessStep
 from dcaverify.witness import pos_span
 from semantics.explore import explore
 from semantics.lts import LabelKind, Lts
-from semantics.model import Kind, Model
+from semantics.model import Bin, Kind, Model
+from semantics.operators import Op
+from semantics.printer import show_term
 from semantics.span import Span
+from semantics.syntax import RunsForever
 
+from .conflict import overlaps
 from .context import Ctx, make_result
 from .deadlock import compose_deadlock
 from .dis import root_preemption
 from .local import Component, Local, first_chain, renamer
 from .nonterm import compose_nontermination
+from .props import compose_properties
+from .seq import end_run, merge
 from .structure import Decomposition, NotDecomposable, Renaming, operand_model, renaming
 
 __all__ = ["Composed", "compose_root"]
@@ -60,6 +69,17 @@ class Composed:
     states: int
     transitions: int
     sides: int = 1  # 2 for a root `L # R`
+    #: the product of the operands' LTS sizes (at most 10**18): what the flat LTS would be
+    product: int = 0
+    #: check -> why the engine left it to the flat engine (where that is not plain)
+    fallback: Mapping[str, str] = field(default_factory=dict)
+
+    @property
+    def note(self) -> str:
+        """The fall-backs in words ("" when every check was decided or none needs a why)."""
+        if not self.fallback:
+            return ""
+        return "left to the flat engine: " + "; ".join(f"{c} ({why})" for c, why in self.fallback.items())
 
 
 def _components(
@@ -77,11 +97,13 @@ def _components(
             init = first_chain(lts)
             if init is None:
                 return NotDecomposable(f"operand {k + 1} ends or diverges in its first reaction")
+            if init < len(dec.chain) + len(op.nest):
+                return NotDecomposable(f"operand {k + 1}'s first reaction does not start its groups")
             found = (k, Local(sub, lts, init, dec.chain))
             reps[op.shape] = found
         rep_k, local = found
         ren = renaming(model, dec.group, dec.operands[rep_k], op) if rep_k != k else Renaming({}, {})
-        comps.append(Component(local, ren, model))
+        comps.append(Component(local, ren, model, op.nest))
     return comps, [loc for _, loc in reps.values()]
 
 
@@ -160,162 +182,84 @@ def _concurrent_use(ctx: Ctx) -> list[CheckResult]:
     return out
 
 
-def _dead_code(ctx: Ctx) -> list[CheckResult]:
+def _started(ctx: Ctx) -> set[str]:
     started = set(ctx.dec.chain)
     for c in ctx.comps:
         lts = c.local.lts
         started.update(
             c.ren.path(t.label.instance) for t in lts.transitions if t.label.kind is LabelKind.START
         )
-    return dead_code_results(ctx.model, ctx.root, started, True)
+    return started
 
 
-def _resource_conflict(ctx: Ctx) -> list[CheckResult]:
-    model = ctx.model
-    # per controller that uses something: (component, nearest any state, nearest stable state)
-    first_any: dict[str, tuple[int, int, int]] = {}  # ctrl -> (dist, comp, state)
-    first_stable: dict[str, tuple[int, int, int]] = {}
-    local_pairs: dict[tuple[str, str, str], tuple[int, int, int]] = {}  # (r, a, b) -> (dist, comp, state)
-    seen: dict[
-        int,
-        tuple[
-            dict[str, tuple[int, int]],
-            dict[str, tuple[int, int]],
-            dict[tuple[str, str, str], tuple[int, int]],
-        ],
-    ] = {}
-    for k, c in enumerate(ctx.comps):
-        key = id(c.local)
-        if key not in seen:
-            seen[key] = _local_users(c.local)
-        fa, fs, lp = seen[key]
-        for x, (d, s) in fa.items():
-            first_any[c.ren.path(x)] = (d, k, s)
-        for x, (d, s) in fs.items():
-            first_stable[c.ren.path(x)] = (d, k, s)
-        for (r, a, b), (d, s) in lp.items():
-            a2, b2 = sorted((c.ren.path(a), c.ren.path(b)))
-            local_pairs[(r, a2, b2)] = (d, k, s)
-    users: dict[str, list[str]] = {}
-    for x in model.descendants(ctx.root):
-        if model.instances[x].kind is Kind.CONTROLLER:
-            for r in model.controller_type_of(x).uses:
-                users.setdefault(r, []).append(x)
-
-    # overlaps inside the flat first chain (a prefix of every run): the head's own prefix
-    # (a pair starts to overlap when its later controller starts)
-    head_first: dict[tuple[str, str, str], int] = {}
-    resources_of: dict[str, list[str]] = {}
-    for r, us in users.items():
-        for x in us:
-            resources_of.setdefault(x, []).append(r)
-    running: dict[str, set[str]] = {}  # resource -> its users running now
-    for i, st in enumerate(ctx.head):
-        kind, _, inst = st.label.partition("(")
-        inst = inst[:-1]
-        for r in resources_of.get(inst, ()):
-            now = running.setdefault(r, set())
-            if kind == "start":
-                for y in now - {inst}:
-                    a, b = sorted((inst, y))
-                    head_first.setdefault((r, a, b), i + 1)
-                now.add(inst)
-            elif kind in ("stop", "done", "fail"):
-                now.discard(inst)
-    overlaps: list[Overlap] = [
-        Overlap(r, a, b, n, partial(ctx.head_upto, n)) for (r, a, b), n in head_first.items()
-    ]
-    for r, us in users.items():
-        if len(us) < 2:
-            continue
-        overlaps.extend(_overlaps(ctx, r, us, first_any, first_stable, local_pairs))
-    return conflict_results(model, ctx.root, overlaps, True)
+_NO_DIS = "no `#` composite in the spec"
 
 
-def _overlaps(
-    ctx: Ctx,
-    r: str,
-    us: list[str],
-    first_any: dict[str, tuple[int, int, int]],
-    first_stable: dict[str, tuple[int, int, int]],
-    local_pairs: dict[tuple[str, str, str], tuple[int, int, int]],
-) -> list[Overlap]:
-    """The pairs of ``r``'s users that overlap: inside one operand (from its LTS), or across
-    two — ``a`` in some stable state of its operand and ``b`` in some state of its own,
-    either order (the cheaper one is the shortest flat run to the overlap)."""
-    out: list[Overlap] = []
-    head = len(ctx.head)
-    for (rr, a, b), (d, k, s) in local_pairs.items():
-        if rr == r:
-            c = ctx.comps[k]
-            out.append(Overlap(r, a, b, head + d, partial(ctx.through_states, [(c, s)])))
-    running = sorted(x for x in us if x in first_any)
-    anys = [first_any[x] for x in running]
-    stables = [first_stable.get(x) for x in running]
-    through = _through2
-    for i, a in enumerate(running):
-        da, ka, sa = anys[i]
-        sta = stables[i]
-        for j in range(i + 1, len(running)):
-            db, kb, sb = anys[j]
-            if ka == kb:
-                continue
-            stb = stables[j]
-            # a stable, then b anywhere; or b stable, then a anywhere
-            c1 = sta[0] + db if sta is not None else None
-            c2 = stb[0] + da if stb is not None else None
-            if c1 is not None and (c2 is None or c1 <= c2):
-                assert sta is not None
-                out.append(Overlap(r, a, running[j], head + c1, partial(through, ctx, ka, sta[2], kb, sb)))
-            elif c2 is not None:
-                assert stb is not None
-                out.append(Overlap(r, a, running[j], head + c2, partial(through, ctx, kb, stb[2], ka, sa)))
-    return out
-
-
-def _through2(ctx: Ctx, k1: int, s1: int, k2: int, s2: int) -> list[WitnessStep]:
-    return ctx.through_states([(ctx.comps[k1], s1), (ctx.comps[k2], s2)])
-
-
-def _local_users(
-    local: Local,
-) -> tuple[
-    dict[str, tuple[int, int]], dict[str, tuple[int, int]], dict[tuple[str, str, str], tuple[int, int]]
-]:
-    model, lts = local.model, local.lts
-    uses = {
-        x: model.controller_type_of(x).uses for x in local.controllers if model.controller_type_of(x).uses
-    }
-    fa: dict[str, tuple[int, int]] = {}
-    fs: dict[str, tuple[int, int]] = {}
-    lp: dict[tuple[str, str, str], tuple[int, int]] = {}
-    for s, info in enumerate(lts.states):
-        d = local.dist(s)
-        if d < 0:
-            continue
-        here = [x for x in info.running if x in uses]
-        for x in here:
-            if x not in fa or (d, s) < fa[x]:
-                fa[x] = (d, s)
-            if info.stable and (x not in fs or (d, s) < fs[x]):
-                fs[x] = (d, s)
-        for i, a in enumerate(sorted(here)):
-            for b in sorted(here)[i + 1 :]:
-                for r in set(uses[a]) & set(uses[b]):
-                    key = (r, a, b)
-                    if key not in lp or (d, s) < lp[key]:
-                        lp[key] = (d, s)
-    return fa, fs, lp
-
-
-def _preemption(ctx: Ctx) -> list[CheckResult]:
-    """The operands' own ``#`` composites (local to each), and the root's ``#`` if any."""
-    none = "no `#` composite in the spec"
-    local = _local_union(ctx, CheckName.PREEMPTION, check_preemption, none)
+def _preemption(ctx: Ctx, covered: set[str]) -> list[CheckResult]:
+    """The operands' own ``#`` composites (local to each), those of groups that no operand
+    runs (outside ``covered``), and the root's ``#`` if any."""
+    local = _local_union(ctx, CheckName.PREEMPTION, check_preemption, _NO_DIS)
+    unreached = _unreached_composites(ctx, covered)
+    if unreached:
+        local = [*(r for r in local if not (r.status is Status.PASS and r.message == _NO_DIS)), *unreached]
     if ctx.dec.dis is None:
         return local
     mine = root_preemption(ctx)
-    return mine + [r for r in local if not (r.status is Status.PASS and r.message == none)]
+    return mine + [r for r in local if not (r.status is Status.PASS and r.message == _NO_DIS)]
+
+
+def _covered(ctx: Ctx) -> set[str]:
+    """The instances that ``ctx``'s operands run (the chain, nest groups, their subtrees)."""
+    covered: set[str] = set(ctx.dec.chain)
+    for op in ctx.dec.operands:
+        covered.update(op.nest)
+        for child in op.children:
+            covered.update(ctx.model.descendants(child))
+    return covered
+
+
+def _unreached_composites(
+    ctx: Ctx, covered: set[str], also: frozenset[str] = frozenset()
+) -> list[CheckResult]:
+    """The ``#`` composites of group instances outside ``covered`` (children of the split
+    group or of a nest group that its term never names, or of a part of a `;` that never
+    starts), and those with a subject in ``also`` (the split group's own ``#`` s in a part of a
+    `;` that never starts): never reached, in the flat check's words (its verdicts on a
+    composite that no run starts do not depend on the LTS)."""
+    model = ctx.model
+    idle = {
+        g
+        for g in model.descendants(ctx.root)
+        if g not in covered and model.instances[g].kind is Kind.GROUP and model.term_of(g) is not None
+    }
+    if not idle and not also:
+        return []
+    lts = ctx.comps[0].local.lts
+    return [
+        r for r in check_preemption(model, lts) if r.subject.split(": ", 1)[0] in idle or r.subject in also
+    ]
+
+
+def _decide(
+    ctx: Ctx, name: CheckName, max_states: int, covered: set[str], doomed_after: bool = False
+) -> list[CheckResult] | str | None:
+    """One check of one decomposed term (a root's, or a part of a root `;`): its verdicts,
+    ``None`` (left to the flat engine), or why it is left to the flat engine."""
+    if name is CheckName.DEADLOCK:
+        return compose_deadlock(ctx)
+    if name is CheckName.NON_TERMINATION:
+        return compose_nontermination(ctx, doomed_after)
+    if name is CheckName.PREEMPTION:
+        return _preemption(ctx, covered)
+    if name is CheckName.CONCURRENT_USE:
+        return _concurrent_use(ctx)
+    if name is CheckName.RESOURCE_CONFLICT:
+        return conflict_results(ctx.model, ctx.root, overlaps(ctx), True)
+    if name is CheckName.DEAD_CODE:
+        return dead_code_results(ctx.model, ctx.root, _started(ctx), True)
+    if name is CheckName.PROPERTY:
+        return compose_properties(ctx, max_states)
+    assert_never(name)
 
 
 def compose_root(
@@ -328,39 +272,26 @@ def compose_root(
     """The checks of ``dec.root`` decided compositionally (see the module docstring); not
     when the product of the operands' LTS sizes is at most ``min_product`` (the flat engine
     is then cheap, and its witnesses are the reference)."""
+    if dec.phases:
+        return _compose_sequence(model, dec, only, max_states, min_product)
     got = _components(model, dec, max_states)
     if isinstance(got, NotDecomposable):
         return got
     comps, locals_ = got
-    prod = 1
-    for c in comps:
-        prod *= c.local.lts.n_states
-        if prod > min_product:
-            break
-    if prod <= min_product:
+    if _capped_product(c.local.lts.n_states for c in comps) <= min_product:
         return NotDecomposable(
             f"small enough for the flat engine (the operands' product has at most {min_product:,} states)"
         )
     ctx = Ctx(model, dec, comps)
-    want = lambda c: only is None or c in only  # noqa: E731
     results: dict[CheckName, list[CheckResult] | None] = {}
+    fallback: dict[str, str] = {}
+    covered = _covered(ctx)
     for name in CheckName:
-        if not want(name):
-            continue
-        if name is CheckName.DEADLOCK:
-            results[name] = compose_deadlock(ctx)
-        elif name is CheckName.NON_TERMINATION:
-            results[name] = compose_nontermination(ctx)
-        elif name is CheckName.PREEMPTION:
-            results[name] = _preemption(ctx)
-        elif name is CheckName.CONCURRENT_USE:
-            results[name] = _concurrent_use(ctx)
-        elif name is CheckName.RESOURCE_CONFLICT:
-            results[name] = _resource_conflict(ctx)
-        elif name is CheckName.DEAD_CODE:
-            results[name] = _dead_code(ctx)
-        elif name is CheckName.PROPERTY:
-            results[name] = [] if not model.properties else None
+        if only is None or name in only:
+            got_r = _decide(ctx, name, max_states, covered)
+            if isinstance(got_r, str):
+                fallback[name.value] = got_r
+            results[name] = None if isinstance(got_r, str) else got_r
     return Composed(
         results,
         operands=len(comps),
@@ -368,4 +299,104 @@ def compose_root(
         states=sum(loc.lts.n_states for loc in locals_),
         transitions=sum(len(loc.lts.transitions) for loc in locals_),
         sides=1 if dec.dis is None else 2,
+        product=_capped_product(c.local.lts.n_states for c in comps),
+        fallback=fallback,
     )
+
+
+def _compose_sequence(
+    model: Model,
+    dec: Decomposition,
+    only: frozenset[CheckName] | None,
+    max_states: int,
+    min_product: int,
+) -> Composed | NotDecomposable:
+    """A root ``P1 ; … ; Pm`` from its parts (:mod:`dcaverify.compose.seq`): each reachable
+    part decided with the end runs of the parts before it as its witnesses' prefix."""
+    ctxs: list[Ctx] = []
+    locals_: list[Local] = []
+    prefix: list[WitnessStep] | None = None
+    stuck = False  # some part never ends: the later ones never start
+    for i, part in enumerate(dec.phases):
+        got = _components(model, part, max_states)
+        if isinstance(got, NotDecomposable):
+            return NotDecomposable(f"part {i + 1} of `;`: {got.reason}")
+        ctx = Ctx(model, part, got[0], prefix)
+        if ctxs and prefix is not None:
+            ctxs[-1].then = ctx.head[len(prefix) :]
+        ctxs.append(ctx)
+        locals_.extend(got[1])
+        ctx.last = i == len(dec.phases) - 1
+        prefix = end_run(ctx)
+        if prefix is None:
+            stuck = True
+            break
+    size = min(sum(_capped_product(c.local.lts.n_states for c in x.comps) for x in ctxs), 10**18)
+    if size <= min_product:
+        return NotDecomposable(
+            f"small enough for the flat engine (the parts' products have at most {min_product:,} states)"
+        )
+    covered: set[str] = set().union(*(_covered(x) for x in ctxs))
+    results: dict[CheckName, list[CheckResult] | None] = {}
+    fallback: dict[str, str] = {}
+    has_props = any(p.group in covered and not isinstance(p.decl.prop, RunsForever) for p in model.properties)
+    for name in CheckName:
+        if only is not None and name not in only:
+            continue
+        if name is CheckName.PROPERTY:
+            results[name] = None if has_props else []
+            if has_props:
+                fallback[name.value] = "the properties of a root `;` are checked on the flat LTS"
+            continue
+        if name is CheckName.DEAD_CODE:
+            started = set().union(*(_started(x) for x in ctxs))
+            results[name] = dead_code_results(model, dec.root, started, True)
+            continue
+        if name is CheckName.PREEMPTION and len(ctxs) < len(dec.phases):
+            # the split group's own `#` s in the parts that never start
+            also = frozenset(
+                f"{dec.group}: {show_term(n)}"
+                for part in dec.phases[len(ctxs) :]
+                for op in part.operands
+                if op.parent(dec.group) == dec.group
+                for n in nodes(op.term)
+                if isinstance(n, Bin) and n.op is Op.DIS
+            )
+            extra = _unreached_composites(ctxs[0], covered | set(model.descendants(dec.root)), also)
+        else:
+            extra = []
+        if name is CheckName.RESOURCE_CONFLICT:
+            found = [o for x in ctxs for o in overlaps(x)]
+            results[name] = conflict_results(model, dec.root, found, True)
+            continue
+        parts: list[list[CheckResult]] = []
+        everything = set(model.descendants(dec.root))
+        for i, x in enumerate(ctxs):
+            # the groups that no part runs are reported once, with the first part
+            seen = covered if i == 0 else everything
+            got_r = _decide(x, name, max_states, seen, doomed_after=stuck and i < len(ctxs) - 1)
+            if not isinstance(got_r, list):
+                parts = []
+                results[name] = None
+                break
+            parts.append(got_r)
+        else:
+            if extra:
+                parts.append(extra)
+            results[name] = merge(name, dec.root, parts)
+    return Composed(
+        results,
+        operands=sum(len(x.comps) for x in ctxs),
+        distinct=len(locals_),
+        states=sum(loc.lts.n_states for loc in locals_),
+        transitions=sum(len(loc.lts.transitions) for loc in locals_),
+        product=size,
+        fallback=fallback,
+    )
+
+
+def _capped_product(sizes: Iterable[int], cap: int = 10**18) -> int:
+    out = 1
+    for n in sizes:
+        out = min(out * n, cap)
+    return out

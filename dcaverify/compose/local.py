@@ -79,6 +79,7 @@ class Component:
     local: Local
     ren: Renaming
     model: Model  # the whole model (for spans of renamed positions)
+    nest: tuple[str, ...] = ()  # the groups between the split group and the operand (its paths)
 
     def label(self, label: Label) -> str:
         if label.kind is LabelKind.TAU:
@@ -96,15 +97,10 @@ class Component:
             out.append(WitnessStep(self.label(t.label), None, pos, span))
         return out
 
-    def init_steps(self) -> list[WitnessStep]:
-        """This operand's part of the flat first chain (its first chain less ``start(root)``)."""
-        path = self.local.an.path_to(self.first_stable)
-        return self.steps(path[len(self.local.chain) :])
-
-    def prefix_steps(self) -> list[WitnessStep]:
-        """The flat first chain's start: ``start`` of the root and of each group down to the split one."""
-        path = self.local.an.path_to(self.first_stable)
-        return self.steps(path[: len(self.local.chain)])
+    def first_steps(self) -> list[WitnessStep]:
+        """The local first chain (``start`` of the root, of the groups down to the split one,
+        of :attr:`nest`, then the operand's own first reaction)."""
+        return self.steps(self.local.an.path_to(self.first_stable))
 
     @cached_property
     def first_stable(self) -> int:
@@ -135,9 +131,17 @@ class Component:
 
 
 def renamer(c: Component) -> Callable[[str], str]:
-    """Rename instance paths inside a text (only the operand's top paths: the rest follows)."""
-    depth = c.local.chain[-1].count(".") + 1  # the split group's children
-    tops = {p: q for p, q in c.ren.paths.items() if p.count(".") == depth and p != q}
+    """Rename instance paths inside a text: only the paths whose new name does not follow
+    from their parent's (the operand's top paths, and those of its nest groups)."""
+    paths = c.ren.paths
+    tops: dict[str, str] = {}
+    for p, q in paths.items():
+        if p == q:
+            continue
+        up, _, tail = p.rpartition(".")
+        if up in paths and paths[up] + "." + tail == q:
+            continue
+        tops[p] = q
     if not tops:
         return lambda s: s
     rx = re.compile(

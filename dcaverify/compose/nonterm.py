@@ -82,12 +82,14 @@ class _Part:
 class _Tables:
     """The parts of one representative operand (computed once per shape)."""
 
-    def __init__(self, local: Local, root: str) -> None:
+    def __init__(self, local: Local, root: str, doomed_after: bool = False) -> None:
         self.local, self.root = local, root
         model, lts = local.model, local.lts
         self.fair = fair_events(model, root)
         self.declared = frozenset(g for g in model.runs_forever if g not in local.chain)
-        self.doomed = frozenset(range(lts.n_states)) - local.an.may_end
+        # doomed_after: a later part of a root `;` can never end, so nothing here can end it
+        every = frozenset(range(lts.n_states))
+        self.doomed = every if doomed_after else every - local.an.may_end
 
     @cached_property
     def parts(self) -> list[_Part]:
@@ -272,11 +274,12 @@ def _nearest(
     return out
 
 
-def compose_nontermination(ctx: Ctx) -> list[CheckResult]:
-    """Both forms for ``ctx``'s root (see the module docstring)."""
+def compose_nontermination(ctx: Ctx, doomed_after: bool = False) -> list[CheckResult]:
+    """Both forms for ``ctx``'s root (see the module docstring); ``doomed_after``: ``ctx`` is
+    a part of a root `;` after which some part can never end."""
     root, model = ctx.root, ctx.model
     cache: dict[int, _Tables] = {}
-    tables = [cache.setdefault(id(c.local), _Tables(c.local, root)) for c in ctx.comps]
+    tables = [cache.setdefault(id(c.local), _Tables(c.local, root, doomed_after)) for c in ctx.comps]
     root_declared = any(g in model.runs_forever for g in ctx.dec.chain)
     explained: Callable[[_State], bool] = lambda st: root_declared or (st.grouped and not st.loose)  # noqa: E731
     out: list[CheckResult] = []
@@ -318,22 +321,26 @@ def _finding(
     # the step at which the root's fate is sealed: the first at which some operand of each
     # side is doomed
     seal: list[int | None] = [0 if t.local.lts.initial in t.doomed else None for t in tables]
-    at = len(ctx.head)
+    hits: list[int | None] = []
     for k in order:
         comp, part, t = ctx.comps[k], parts[k], tables[k]
         path = comp.local.an.path_to(part.entry)
-        seg = comp.segment(path)
-        hit = next((i for i, ti in enumerate(path) if comp.local.lts.transitions[ti].dst in t.doomed), None)
+        segments.append(comp.segment(path))
+        hits.append(
+            next((i for i, ti in enumerate(path) if comp.local.lts.transitions[ti].dst in t.doomed), None)
+        )
+    segments = ctx.arrange(segments)
+    at = len(ctx.head)
+    for k, seg, hit in zip(order, segments, hits, strict=True):
         if hit is not None and seal[k] is None:
             seal[k] = ctx.flat_index(k, hit, at)
         at += len(seg)
-        segments.append(seg)
     per_side = [
         min((v for v, sd in zip(seal, ctx.sides, strict=True) if sd == side and v is not None), default=None)
         for side in sorted(set(ctx.sides))
     ]
     sealed = max((v for v in per_side if v is not None), default=0)
-    steps = ctx.witness(segments)
+    steps = [*ctx.head, *(st for seg in segments for st in seg)]  # already arranged
     cycle: list[WitnessStep] = []
     if cyclic:
         for k in order:

@@ -7,7 +7,7 @@ their ``start`` and ``done``/``fail``): when it is a ``,`` chain
 ``o1 , o2 , … , ok`` (k >= 2), or a ``#`` whose sides are such chains (``X # (o1 , …)``,
 a side may be a single operand), whose operands are **independent** — no instance occurs in
 two operands, no connection set owned by an instance of one operand has an endpoint in
-another (and no connection crosses operands at all), no property of the root — it returns
+another (and no connection crosses operands at all) — it returns
 a :class:`Decomposition`; otherwise ``None`` with the reason (:class:`NotDecomposable`).
 Resources (``uses``) may be shared: they change no behaviour, only the resource-conflict
 check, which composes them (:mod:`dcaverify.compose.engine`).
@@ -17,17 +17,33 @@ paths but runs only one operand: its LTS's labels are the flat LTS's labels. Ope
 the same *shape* (the same term tree, corresponding instances of the same types, no
 connection set of the root owned by them) have LTSs equal up to renaming, so each shape
 is explored once (:attr:`Operand.shape`); :class:`Renaming` maps the representative's
-instance paths and term positions to another operand's.
+instance paths and term positions to another operand's. Resources change no behaviour:
+controller types that differ only in their name and the resources they use (``Place1``
+using ``arm1``, ``Place2`` using ``arm2``) are one type for the shape, which keeps only
+which controllers of the operand share a resource (its resources numbered in order of
+first use), and :class:`Renaming` maps the resources too.
+
+**Nesting.** An operand that is a group instance (no connection set activated) whose own
+term is again a ``,`` of independent parts — recursively, through groups that run one
+group alone — is replaced by those parts (:func:`dcaverify.compose.nest.expand`): the
+operands are then the *leaves* of that tree, each with the groups between the split group
+and it (:attr:`Operand.nest`). A leaf's sub-model runs the nest groups, each running only
+the next, so its labels are still the flat labels; leaves of the same shape in nest groups
+alike (the same ``runs forever``; a fleet of robots with N branches each) share one
+exploration.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 from dcaverify.checks.term_walk import leaves, nodes
 from semantics.model import Bin, Kind, Leaf, Model, TermNode
 from semantics.operators import Op
+
+from .clusters import term_operands
+from .nest import expand
 
 __all__ = ["Decomposition", "NotDecomposable", "Operand", "Renaming", "decompose", "operand_model"]
 
@@ -47,6 +63,12 @@ class Operand:
     term: TermNode
     children: tuple[str, ...]
     shape: tuple[object, ...]
+    nest: tuple[str, ...] = ()  # the groups between the split group and ``term`` (outermost first)
+    frame: tuple[Leaf, ...] = ()  # the leaf naming each of them in its parent's term
+
+    def parent(self, group: str) -> str:
+        """The group whose term holds :attr:`term` (``group``: the split group)."""
+        return self.nest[-1] if self.nest else group
 
 
 @dataclass(frozen=True)
@@ -60,6 +82,9 @@ class Decomposition:
     split: int | None = None
     dis: Bin | None = None
     prefix: tuple[str, ...] = ()  # the root, then each group down to the one split (see `group`)
+    #: for a split group whose term is ``P1 ; P2 ; … ; Pm``: each phase's decomposition (then
+    #: :attr:`operands` is empty; :mod:`dcaverify.compose.seq`)
+    phases: tuple[Decomposition, ...] = ()
 
     @property
     def group(self) -> str:
@@ -79,34 +104,50 @@ class Decomposition:
 
 @dataclass(frozen=True)
 class Renaming:
-    """Instance paths and term positions of a representative operand -> another operand's."""
+    """Instance paths, term positions and resources of a representative operand -> another
+    operand's."""
 
     paths: Mapping[str, str]
     positions: Mapping[int, int]
+    resources: Mapping[str, str] = field(default_factory=dict)
 
     def path(self, p: str) -> str:
         return self.paths.get(p, p)
+
+    def resource(self, r: str) -> str:
+        return self.resources.get(r, r)
 
     def pos(self, p: int | None) -> int | None:
         return None if p is None else self.positions.get(p, p)
 
 
-def _par_operands(term: TermNode) -> list[TermNode]:
-    out: list[TermNode] = []
-    stack = [term]
-    while stack:
-        n = stack.pop()
-        if isinstance(n, Bin) and n.op is Op.PAR:
-            stack.append(n.right)
-            stack.append(n.left)
-        else:
-            out.append(n)
-    return out
+def _resources(model: Model, root: str, term: TermNode) -> tuple[str, ...]:
+    """The resources the operand's controllers use, in order of first use (leaves in term
+    order, each with its descendants in instance order)."""
+    out: dict[str, None] = {}
+    for lf in leaves(term):
+        for d in model.descendants(f"{root}.{lf.child}"):
+            if model.instances[d].kind is Kind.CONTROLLER:
+                for r in model.controller_type_of(d).uses:
+                    out.setdefault(r)
+    return tuple(out)
+
+
+def _type_key(model: Model, path: str, number: Mapping[str, int]) -> object:
+    """What of an instance's type decides its behaviour: a controller type without its name
+    and with its resources numbered (``number``); a group type by its name."""
+    inst = model.instances[path]
+    if inst.kind is not Kind.CONTROLLER:
+        return inst.type_name
+    ct = model.controller_type_of(path)
+    return (replace(ct, name="", uses=()), tuple(number[r] for r in ct.uses))
 
 
 def _shape(model: Model, root: str, term: TermNode, owned: frozenset[str]) -> tuple[object, ...]:
-    """The operand's tree with instances replaced by their types (and, for an instance that
-    owns a connection set of the root, its path: such operands are never shared)."""
+    """The operand's tree with instances replaced by their types (:func:`_type_key`; and,
+    for an instance that owns a connection set of the root, its path: such operands are
+    never shared), and which resources the controllers inside its group instances use."""
+    number = {r: i for i, r in enumerate(_resources(model, root, term))}
     out: list[object] = []
     if any(isinstance(n, Bin) and n.op is Op.DIS for n in nodes(term)):
         # the text of a `#` in the root's term names its operand's instances: not shared
@@ -114,8 +155,14 @@ def _shape(model: Model, root: str, term: TermNode, owned: frozenset[str]) -> tu
     for n in nodes(term):
         if isinstance(n, Leaf):
             path = f"{root}.{n.child}"
-            inst = model.instances[path]
-            out.append(("leaf", inst.type_name, n.labels, path if path in owned else None))
+            inside = tuple(
+                tuple(number[r] for r in model.controller_type_of(d).uses)
+                for d in model.descendants(path)
+                if d != path and model.instances[d].kind is Kind.CONTROLLER
+            )
+            out.append(
+                ("leaf", _type_key(model, path, number), inside, n.labels, path if path in owned else None)
+            )
         else:
             out.append(("bin", n.op.value))
     return tuple(out)
@@ -123,12 +170,10 @@ def _shape(model: Model, root: str, term: TermNode, owned: frozenset[str]) -> tu
 
 def _wrapped(model: Model, root: str) -> tuple[str, ...] | NotDecomposable:
     """The root, then each group that the one before runs alone (its term is one instance,
-    no connection set activated, no property, no connection set of its own)."""
+    no connection set activated, no connection set of its own)."""
     chain = [root]
     while True:
         g = chain[-1]
-        if any(p.group == g for p in model.properties):
-            return NotDecomposable(f"`{g}` declares properties")
         term = model.term_of(g)
         if term is None:
             return NotDecomposable(f"`{g}` has no term")
@@ -151,17 +196,42 @@ def decompose(model: Model, root: str) -> Decomposition | NotDecomposable:
     group = chain[-1]
     term = model.term_of(group)
     assert term is not None
-    split: int | None = None
-    dis: Bin | None = None
-    if isinstance(term, Bin) and term.op is Op.DIS:
-        # `L # R`: the operands of both sides' `,` chains (a side may be one operand)
-        left = _par_operands(term.left)
-        parts = [*left, *_par_operands(term.right)]
-        split, dis = len(left), term
-    else:
-        parts = _par_operands(term)
-        if len(parts) < 2:
-            return NotDecomposable(f"the term of `{group}` is neither a `,` of several operands nor a `#`")
+    steps = _seq_operands(term)
+    if len(steps) < 2:
+        return split_term(model, root, chain, term)
+    # `P1 ; … ; Pm`: each phase on its own (its instances its own: they never run together)
+    seen: dict[str, int] = {}
+    phases: list[Decomposition] = []
+    for i, step in enumerate(steps):
+        for leaf in leaves(step):
+            if seen.setdefault(leaf.child, i) != i:
+                return NotDecomposable(f"`{group}.{leaf.child}` occurs in two parts of `;`")
+        got = split_term(model, root, chain, step, single=True)
+        if isinstance(got, NotDecomposable):
+            return NotDecomposable(f"part {i + 1} of `;`: {got.reason}")
+        if got.dis is not None:
+            return NotDecomposable(f"part {i + 1} of `;` is a `#` (only `,` chains are composed in a `;`)")
+        phases.append(got)
+    return Decomposition(root, (), None, None, chain, tuple(phases))
+
+
+def _seq_operands(term: TermNode) -> list[TermNode]:
+    if isinstance(term, Bin) and term.op is Op.SEQ:
+        return [*_seq_operands(term.left), *_seq_operands(term.right)]
+    return [term]
+
+
+def split_term(
+    model: Model, root: str, chain: tuple[str, ...], term: TermNode, single: bool = False
+) -> Decomposition | NotDecomposable:
+    """The independent operands of ``term`` (the term of ``chain[-1]``, or a part of it);
+    ``single``: a term that is one operand is one too."""
+    group = chain[-1]
+    # `L # R`: the operands of both sides' `,` chains (a side may be one operand)
+    parts, split = term_operands(term)
+    dis = term if split is not None and isinstance(term, Bin) else None
+    if split is None and len(parts) < 2 and not single:
+        return NotDecomposable(f"the term of `{group}` is neither a `,` of several operands nor a `#`")
     owner_of: dict[str, int] = {}
     for k, part in enumerate(parts):
         for leaf in leaves(part):
@@ -188,51 +258,69 @@ def decompose(model: Model, root: str) -> Decomposition | NotDecomposable:
         sides.discard(None)
         if len(sides) > 1:
             return NotDecomposable(f"the connection set `{cs.owner}[{cs.label}]` links operands of `,`/`#`")
-    ops = tuple(
-        Operand(
-            part,
-            tuple(sorted({f"{group}.{lf.child}" for lf in leaves(part)})),
-            _shape(model, group, part, frozenset(owned)),
-        )
-        for part in parts
-    )
-    return Decomposition(root, ops, split, dis, chain)
+    ops: list[Operand] = []
+    cut = split
+    for k, part in enumerate(parts):
+        if k == cut:
+            split = len(ops)  # the left side's leaves
+        for parent, term_k, nest, frame in expand(model, group, part, (), ()):
+            own = frozenset(owned) if parent == group else _owned(model, parent)
+            shape = _shape(model, parent, term_k, own)
+            if nest:
+                # a nest group runs only the next one in the leaf's sub-model (`operand_model`):
+                # of its type only `runs forever` reaches the leaf's checks
+                shape = (tuple(g in model.runs_forever for g in nest), *shape)
+            children = tuple(sorted({f"{parent}.{lf.child}" for lf in leaves(term_k)}))
+            ops.append(Operand(term_k, children, shape, nest, frame))
+    return Decomposition(root, tuple(ops), split, dis, chain)
+
+
+def _owned(model: Model, group: str) -> frozenset[str]:
+    return frozenset(cs.owner for cs in model.connection_sets if cs.group == group)
 
 
 def renaming(model: Model, root: str, rep: Operand, other: Operand) -> Renaming:
     """How ``rep``'s instance paths and positions read in ``other`` (equal shapes)."""
-    paths: dict[str, str] = {}
-    positions: dict[int, int] = {}
+    paths: dict[str, str] = dict(zip(rep.nest, other.nest, strict=True))
+    positions: dict[int, int] = {a.pos: b.pos for a, b in zip(rep.frame, other.frame, strict=True)}
+    ra, rb = rep.parent(root), other.parent(root)
+    resources = dict(zip(_resources(model, ra, rep.term), _resources(model, rb, other.term), strict=True))
     for a, b in zip(nodes(rep.term), nodes(other.term), strict=True):
         positions[a.pos] = b.pos
         if isinstance(a, Leaf) and isinstance(b, Leaf):
-            pa, pb = f"{root}.{a.child}", f"{root}.{b.child}"
+            pa, pb = f"{ra}.{a.child}", f"{rb}.{b.child}"
             for d in model.descendants(pa):
                 paths[d] = pb + d[len(pa) :]
-    return Renaming(paths, positions)
+    return Renaming(paths, positions, resources)
 
 
 def operand_model(model: Model, dec: Decomposition, operand: Operand) -> Model:
-    """``model`` with ``dec.group`` running only ``operand`` (same root, same paths)."""
+    """``model`` with ``dec.group`` running only ``operand`` (same root, same paths): each
+    group of :attr:`Operand.nest` runs only the next one, the last one ``operand.term``."""
     root, group = dec.root, dec.group
     keep: set[str] = set(model.descendants(root)) - set(model.descendants(group))
-    keep.add(group)
+    levels = (group, *operand.nest)
+    keep.update(levels)
     for child in operand.children:
         keep.update(model.descendants(child))
-    inst = model.instances[group]
-    gt = model.group_type_of(group)
-    local = {c[len(group) + 1 :] for c in operand.children}
-    sub_type = replace(gt, term=operand.term, instances=tuple(i for i in gt.instances if i[0] in local))
     instances = {p: i for p, i in model.instances.items() if p in keep}
-    instances[group] = replace(inst, children=tuple(c for c in inst.children if c in keep))
     group_types = dict(model.group_types)
-    group_types[inst.type_name] = sub_type
+    for g, term in zip(levels, (*operand.frame, operand.term), strict=True):
+        inst = model.instances[g]
+        gt = model.group_type_of(g)
+        local = {lf.child for lf in leaves(term)}
+        group_types[inst.type_name] = replace(
+            gt, term=term, instances=tuple(i for i in gt.instances if i[0] in local)
+        )
+        instances[g] = replace(inst, children=tuple(c for c in inst.children if c in keep))
     return replace(
         model,
         roots=(root,),
         instances=instances,
         group_types=group_types,
         connection_sets=tuple(cs for cs in model.connection_sets if cs.owner in keep),
-        properties=tuple(p for p in model.properties if p.group in keep and p.group not in dec.chain),
+        properties=tuple(
+            p for p in model.properties if p.group in keep and p.group not in (*dec.chain, *operand.nest)
+        ),
         runs_forever=frozenset(g for g in model.runs_forever if g in keep),
     )

@@ -15,13 +15,15 @@ from collections.abc import Iterable
 from functools import cached_property
 
 from dcaverify.graph.search import backward_closure, bfs_tree, tree_path
+from semantics.gcpause import gc_paused
 from semantics.lts import Label, LabelKind, Lts
 
 __all__ = ["Analysis", "analysis"]
 
 
 class Analysis:
-    """Derived tables of one LTS (each a ``cached_property``, computed when first asked)."""
+    """Derived tables of one LTS (each a ``cached_property``, computed when first asked; the
+    large ones with the cyclic collector paused, :mod:`semantics.gcpause`)."""
 
     def __init__(self, lts: Lts) -> None:
         self.lts = lts
@@ -47,24 +49,26 @@ class Analysis:
     def nearest_transition(self, transitions: Iterable[int]) -> int | None:
         """The transition whose source is closest to the initial state (ties: the lowest index)."""
         dist, _ = self.bfs
-        trans = self.lts.transitions
+        srcs = self.lts.table.src
         best: tuple[int, int] | None = None
         for ti in transitions:
-            d = dist[trans[ti].src]
+            d = dist[srcs[ti]]
             if d >= 0 and (best is None or (d, ti) < best):
                 best = (d, ti)
         return None if best is None else best[1]
 
     def path_through(self, ti: int) -> list[int]:
         """A shortest path that ends with transition ``ti``."""
-        return [*self.path_to(self.lts.transitions[ti].src), ti]
+        return [*self.path_to(self.lts.table.src[ti]), ti]
 
     @cached_property
+    @gc_paused()
     def final(self) -> frozenset[int]:
         """States where the root has ended."""
         return frozenset(i for i, s in enumerate(self.lts.states) if s.root.ended)
 
     @cached_property
+    @gc_paused()
     def dead_ends(self) -> frozenset[int]:
         """States without successors: final states, stuck configurations, and (in a partial LTS)
         the unexplored frontier."""
@@ -93,22 +97,38 @@ class Analysis:
         return backward_closure(self.lts, self.final | self.frontier, None)
 
     @cached_property
+    @gc_paused()
     def label_ids(self) -> tuple[dict[Label, int], tuple[int, ...]]:
         """``(index, ids)``: a number per distinct label, and the label number of each transition
         (comparing numbers is much cheaper than comparing :class:`~semantics.lts.Label` s)."""
+        table = self.lts.table
         index: dict[Label, int] = {}
-        ids = tuple(index.setdefault(t.label, len(index)) for t in self.lts.transitions)
-        return index, ids
+        # The table's own label numbers, renumbered in order of first use.
+        renumber = [-1] * len(table.labels)
+        for lid in table.label:
+            if renumber[lid] < 0:
+                renumber[lid] = index.setdefault(table.labels[lid], len(index))
+        return index, tuple(renumber[lid] for lid in table.label)
 
     @cached_property
+    @gc_paused()
     def enabled_done(self) -> tuple[frozenset[Label], ...]:
         """Per state, the ``done(x)`` labels of the controller events that can happen there."""
         lts = self.lts
-        table: list[set[Label]] = [set() for _ in lts.states]
-        for t in lts.transitions:
-            if t.world and t.label.kind is LabelKind.DONE:
-                table[t.src].add(t.label)
-        return tuple(frozenset(row) for row in table)
+        tt = lts.table
+        done = [lab.kind is LabelKind.DONE for lab in tt.labels]
+        table: list[set[Label] | None] = [None] * lts.n_states
+        labels, srcs, lids = tt.labels, tt.src, tt.label
+        for ti in (i for i, w in enumerate(tt.world) if w):
+            lid = lids[ti]
+            if done[lid]:
+                s = srcs[ti]
+                row = table[s]
+                if row is None:
+                    row = table[s] = set()
+                row.add(labels[lid])
+        empty: frozenset[Label] = frozenset()
+        return tuple(empty if row is None else frozenset(row) for row in table)
 
 
 _CACHE: dict[int, Analysis] = {}

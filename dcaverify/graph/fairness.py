@@ -42,8 +42,9 @@ def fair_events(model: Model, root: str) -> frozenset[Label]:
 
 
 def _internal_labels(lts: Lts, comp: frozenset[int], allowed: TransitionFilter) -> set[Label]:
-    trans = lts.transitions
-    return {trans[ti].label for s in comp for ti in lts.out[s] if allowed(ti) and trans[ti].dst in comp}
+    tt = lts.table
+    dsts, labels, lids = tt.dst, tt.labels, tt.label
+    return {labels[lids[ti]] for s in comp for ti in lts.out[s] if allowed(ti) and dsts[ti] in comp}
 
 
 def unfair_obligations(
@@ -72,12 +73,13 @@ def fair_cycle(
     place that discharges a pending obligation (a transition with that label, or a stable state
     where it is not enabled), then back to ``entry``."""
     an = analysis(lts)
-    trans = lts.transitions
+    tt = lts.table
+    dsts, labels, lids = tt.dst, tt.labels, tt.label
     enabled_somewhere: set[Label] = set()
     for s in comp:
         if lts.states[s].stable:
             enabled_somewhere |= an.enabled_done[s] & fair
-    inside: TransitionFilter = lambda ti: allowed(ti) and trans[ti].dst in comp  # noqa: E731
+    inside: TransitionFilter = lambda ti: allowed(ti) and dsts[ti] in comp  # noqa: E731
     pending = set(enabled_somewhere)
     cycle: list[int] = []
     cur = entry
@@ -87,7 +89,7 @@ def fair_cycle(
             if lts.states[s].stable:
                 pending.difference_update(pending - an.enabled_done[s])
         for ti in taken:
-            pending.discard(trans[ti].label)
+            pending.discard(labels[lids[ti]])
 
     discharge([entry], [])
     while pending:
@@ -98,12 +100,12 @@ def fair_cycle(
         srcs: dict[int, int] = {}
         for s in sorted(comp):
             for ti in lts.out[s]:
-                if inside(ti) and trans[ti].label in pending:
+                if inside(ti) and labels[lids[ti]] in pending:
                     srcs.setdefault(s, ti)
         best: list[int] | None = None
         p = bfs_path(lts, cur, srcs.__contains__, inside, within=comp)
         if p is not None:
-            end = trans[p[-1]].dst if p else cur
+            end = dsts[p[-1]] if p else cur
             best = [*p, srcs[end]]
         p2 = bfs_path(lts, cur, good_state, inside, within=comp, nonempty=True)
         if p2 is not None and (best is None or len(p2) < len(best)):
@@ -111,8 +113,8 @@ def fair_cycle(
         if best is None:  # cannot happen in a fair component; stop rather than loop
             break
         cycle.extend(best)
-        discharge([trans[ti].dst for ti in best], best)
-        cur = trans[best[-1]].dst if best else cur
+        discharge([dsts[ti] for ti in best], best)
+        cur = dsts[best[-1]] if best else cur
     back = bfs_path(lts, cur, lambda s: s == entry, inside, within=comp, nonempty=not cycle)
     if back is not None:
         cycle.extend(back)

@@ -39,10 +39,11 @@ def settle(lts: Lts, state: int) -> Settled:
     path: list[int] = []
     seen: dict[int, int] = {state: 0}  # state -> how many steps of ``path`` precede it
     cur = state
-    while not lts.states[cur].stable and lts.out[cur]:
-        ti = lts.out[cur][0]
+    states, out, dsts = lts.states, lts.out, lts.table.dst
+    while not states[cur].stable and out[cur]:
+        ti = out[cur][0]
         path.append(ti)
-        cur = lts.transitions[ti].dst
+        cur = dsts[ti]
         if cur in seen:
             k = seen[cur]
             return Settled(tuple(path[:k]), tuple(path[k:]))
@@ -53,7 +54,7 @@ def settle(lts: Lts, state: int) -> Settled:
 def chain_from(lts: Lts, first: int) -> list[int]:
     """The transitions of the chain that begins with transition ``first``: up to its stable
     end, or once round the cycle of a divergent reaction."""
-    rest = settle(lts, lts.transitions[first].dst)
+    rest = settle(lts, lts.table.dst[first])
     return [first, *rest.path, *rest.cycle]
 
 

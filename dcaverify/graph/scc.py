@@ -21,11 +21,35 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from dcaverify.graph.search import TransitionFilter
+from semantics.gcpause import gc_paused
 from semantics.lts import Lts
 
 __all__ = ["sccs"]
 
 
+def _acyclic(succ: list[list[int]], size: int) -> bool:
+    """Whether the graph ``succ`` (``size`` states in scope; rows outside it are empty) has no
+    cycle: Kahn's topological sort removes every state. A few list operations per edge,
+    against Tarjan's stack work, and most LTSs of terminating tasks are acyclic; on a cyclic
+    one, :func:`sccs` goes on with Tarjan's algorithm, so its result and order are unchanged."""
+    indeg = [0] * len(succ)
+    for row in succ:
+        for d in row:
+            indeg[d] += 1
+    ready = [s for s, row in enumerate(succ) if row and not indeg[s]]
+    # States in scope without edges in or out are trivially acyclic; count them as removed.
+    removed = size - sum(1 for s, row in enumerate(succ) if row or indeg[s])
+    while ready:
+        s = ready.pop()
+        removed += 1
+        for d in succ[s]:
+            indeg[d] -= 1
+            if not indeg[d]:
+                ready.append(d)
+    return removed == size
+
+
+@gc_paused()  # it allocates per state and frees nothing: the collector would only rescan
 def sccs(
     lts: Lts, allowed: TransitionFilter | None, states: Iterable[int] | None = None
 ) -> list[frozenset[int]]:
@@ -34,18 +58,20 @@ def sccs(
     algorithm completes them (roots visited in increasing state number)."""
     n = lts.n_states
     scope = None if states is None else set(states)
-    out, trans = lts.out, lts.transitions
+    out, dsts = lts.out, lts.table.dst
     succ: list[list[int]] = [[] for _ in range(n)]
     self_loop = [False] * n
     for s in range(n) if scope is None else scope:
         row = succ[s]
         for ti in out[s]:
             if allowed is None or allowed(ti):
-                d = trans[ti].dst
+                d = dsts[ti]
                 if scope is None or d in scope:
                     row.append(d)
                     if d == s:
                         self_loop[s] = True
+    if _acyclic(succ, n if scope is None else len(scope)):
+        return []
     index = [-1] * n
     low = [0] * n
     on_stack = [False] * n

@@ -1,7 +1,9 @@
 """Breadth-first search on an LTS: BFS trees, shortest paths, backward closure.
 
 Every function walks :attr:`semantics.lts.Lts.out` / :attr:`~semantics.lts.Lts.into`
-(transition indices per state) and returns transition indices, so that a path is also a
+(transition indices per state) and the ends of transitions in
+:attr:`~semantics.lts.Lts.table` (integer arrays, no ``Transition`` objects), and returns
+transition indices, so that a path is also a
 witness (:class:`dcaverify.witness.Witness`). A :data:`TransitionFilter` restricts the
 transitions a search may take. All run in time linear in the states and transitions
 they visit.
@@ -12,6 +14,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable, Iterable
 
+from semantics.gcpause import gc_paused
 from semantics.lts import Lts
 
 __all__ = ["TransitionFilter", "backward_closure", "bfs_path", "bfs_tree", "tree_path"]
@@ -20,6 +23,7 @@ __all__ = ["TransitionFilter", "backward_closure", "bfs_path", "bfs_tree", "tree
 TransitionFilter = Callable[[int], bool]
 
 
+@gc_paused()  # see :mod:`semantics.gcpause`: per-state tables, nothing to collect
 def bfs_tree(lts: Lts, start: int) -> tuple[list[int], list[int]]:
     """``(dist, parent)``: the BFS distance of every state from ``start`` (-1: unreachable)
     and the transition that first reached it (-1 for ``start`` and unreachable states).
@@ -30,12 +34,12 @@ def bfs_tree(lts: Lts, start: int) -> tuple[list[int], list[int]]:
     parent = [-1] * n
     dist[start] = 0
     frontier = deque([start])
-    out, trans = lts.out, lts.transitions
+    out, dsts = lts.out, lts.table.dst
     while frontier:
         s = frontier.popleft()
         d = dist[s] + 1
         for ti in out[s]:
-            t = trans[ti].dst
+            t = dsts[ti]
             if dist[t] < 0:
                 dist[t] = d
                 parent[t] = ti
@@ -48,26 +52,28 @@ def tree_path(lts: Lts, parent: list[int], start: int, state: int) -> list[int]:
     (a shortest path); raises ``ValueError`` when the tree does not reach ``state``."""
     path: list[int] = []
     cur = state
+    srcs = lts.table.src
     while cur != start:
         ti = parent[cur]
         if ti < 0:
             raise ValueError(f"state {state} is not reachable")
         path.append(ti)
-        cur = lts.transitions[ti].src
+        cur = srcs[ti]
     return path[::-1]
 
 
+@gc_paused()
 def backward_closure(lts: Lts, seeds: Iterable[int], allowed: TransitionFilter | None) -> frozenset[int]:
     """Every state that reaches a seed through ``allowed`` transitions (``None``: all; seeds included)."""
     seen = set(seeds)
     work = list(seen)
-    into, trans = lts.into, lts.transitions
+    into, srcs = lts.into, lts.table.src
     while work:
         s = work.pop()
         for ti in into[s]:
             if allowed is not None and not allowed(ti):
                 continue
-            src = trans[ti].src
+            src = srcs[ti]
             if src not in seen:
                 seen.add(src)
                 work.append(src)
@@ -91,13 +97,13 @@ def bfs_path(
     parent: dict[int, int] = {}
     seen = {start} if not nonempty else set()
     frontier = deque([start])
-    out, trans = lts.out, lts.transitions
+    out, dsts, srcs = lts.out, lts.table.dst, lts.table.src
     while frontier:
         s = frontier.popleft()
         for ti in out[s]:
             if not allowed(ti):
                 continue
-            d = trans[ti].dst
+            d = dsts[ti]
             if d in seen or (within is not None and d not in within):
                 continue
             seen.add(d)
@@ -108,7 +114,7 @@ def bfs_path(
                 while True:
                     t = parent[cur]
                     path.append(t)
-                    cur = trans[t].src
+                    cur = srcs[t]
                     if cur == start:
                         break
                 return path[::-1]

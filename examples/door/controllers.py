@@ -15,8 +15,13 @@ supervisors only start and stop. What travels on the ports:
 
 A controller that has no input port for the state it needs (the linear approach, the
 handle press, visual servoing) reads its sensors through the world's device layer,
-as a driver would; none of them reads ground truth about the door or the handle.
-Numbers that are design choices (thresholds, gains, speeds) are in :class:`Tuning`.
+as a driver would; none of them reads ground truth about the door or the handle, nor
+the door's description (``tests/door/test_door_geometry.py`` scans for it). What they
+estimate about the door (its plane, the lever, its spindle, the hinge side) is kept
+in one :class:`~examples.door.control.door_model.DoorBelief` per robot host, written
+by the approach and read by the press and the door model. Numbers that are design
+choices (thresholds, gains, speeds) and the priors of a typical door are in
+:class:`Tuning`.
 """
 
 from __future__ import annotations
@@ -31,11 +36,18 @@ import pinocchio as pin
 
 from dcagen.runtime import Controller, Input, InstanceDecl, Output
 from examples.door.control.compliant import Admittance
-from examples.door.control.door_model import FACE_OFFSET, GRIP_TO_SPINDLE, DoorModel
+from examples.door.control.door_model import DoorBelief, DoorModel, ray_plane
 from examples.door.control.qp import QPWeights, RedundancyQP
-from examples.door.perception import depth_from_width, detect_handle
+from examples.door.perception import (
+    HandleDetection,
+    depth_from_width,
+    detect_handle,
+    lever_length,
+    spindle_end,
+)
+from examples.door.safety import SAFETY_TYPES
 from examples.door.world import World
-from models.params import DOOR, HOME_ARM_Q, LASER
+from models.params import BASE, GRIPPER, HOME_ARM_Q, LASER
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -53,18 +65,37 @@ class Tuning:
     vs_period: float = 0.1  #: visual servoing rate (one rendered frame each)
     vs_lost_timeout: float = 2.0  #: fail when the handle has not been seen this long (s)
     hit_force: float = 6.0  #: contact threshold of the hit detector (N)
-    force_limit: float = 60.0  #: safety limit of the force-limit detector (N)
+    #: Safety limit of the force-limit detector (N): above the stiffest door's need
+    #: (``models.scene.required_pull_force``: 77 N), below the compliant pull's stall
+    #: against a door that does not move (examples/door/README.md, "Limits").
+    force_limit: float = 90.0
     approach_speed: float = 0.08  #: to the pre-grasp point (m/s)
     approach_final_speed: float = 0.02  #: the last few cm onto the lever (m/s)
     pregrasp: float = 0.06  #: pre-grasp distance in front of the lever (m)
     overshoot: float = 0.03  #: target beyond the lever axis, so the palm touches it (m)
-    press_angle: float = 0.66  #: rad, past the latch release (0.5), short of the stop (0.70)
+    #: rad of tool turn: past the latch release (0.5) by more than the grasp slips on a
+    #: lever whose spindle is estimated (up to ~0.1 rad), short of the stop (0.70)
+    press_angle: float = 0.69
     press_rate: float = 0.45  #: rad/s
-    pull_rate: float = 0.3  #: door rate the model-based controller asks for (rad/s)
+    #: door rate the model-based controller asks for (rad/s); with the admittance damping
+    #: it sets the stall force against a door that does not move (README, "Limits")
+    pull_rate: float = 0.4
     open_angle: float = np.deg2rad(80.0)  #: the door model's "open"
     posture_gain: float = 0.5  #: configuration control (1/s)
     twist_lin_max: float = 0.3
     twist_ang_max: float = 1.0
+    # Priors of a typical door, used only until something is measured (sources:
+    # models.scene.STANDARD_RANGES). Each is refined: the standoff by the contact, the
+    # spindle-to-hinge distance by the arc, the lever length by the camera.
+    standoff_guess: float = 0.06  #: door face to lever axis (m): aims the approach
+    spindle_to_hinge_guess: float = 0.83  #: a 0.9 m door with a 60-65 mm backset (m)
+    lever_length_guess: float = 0.13  #: visual servoing's depth when the laser sees no door (m)
+    lever_radius_guess: float = 0.01  #: lever axis behind the palm face at the grasp (m)
+    #: Lever lengths the approach believes (m): wider than EN 1906's usual 0.11-0.15 m; a
+    #: blob outside it is part of a lever or no lever, and the approach looks again.
+    lever_length_range: tuple[float, float] = (0.08, 0.20)
+    locate_tries: int = 3  #: times the approach backs off to see the whole lever
+    backoff: float = 0.06  #: how far it backs off each time (m)
 
 
 TUNING = Tuning()
@@ -87,12 +118,18 @@ def _sat(v: FloatArray, limit: float) -> FloatArray:
     return v if n <= limit else v * (limit / n)
 
 
-class WorldController(Controller):
-    """A controller bound to the simulated hardware."""
+#: The belief of controllers built without one (one per process: in a distributed run,
+#: one per robot host, where the approach, the press and the door model run together).
+_HOST_BELIEF = DoorBelief()
 
-    def __init__(self, world: World, tuning: Tuning = TUNING) -> None:
+
+class WorldController(Controller):
+    """A controller bound to the simulated hardware and its host's door belief."""
+
+    def __init__(self, world: World, tuning: Tuning = TUNING, belief: DoorBelief | None = None) -> None:
         self.world = world
         self.tuning = tuning
+        self.belief = _HOST_BELIEF if belief is None else belief
 
 
 # ====================================================================== motion control
@@ -285,7 +322,9 @@ class VisualServoing(WorldController):
 
     Drives the camera forward along its optical axis while steering so that the
     handle's centroid lands where a point straight ahead of the TCP would appear (the
-    camera-to-TCP transform is calibration). Depth from the lever's apparent length.
+    camera-to-TCP transform is calibration). The handle's depth: the camera ray through
+    the blob meets the door plane the laser sees (less a typical standoff); without a
+    door in the laser's fan, the lever's apparent length and a typical lever's length.
     Without a detection it commands no motion, and fails after ``vs_lost_timeout``."""
 
     Vel = Output()
@@ -323,7 +362,7 @@ class VisualServoing(WorldController):
         self.last_seen = self.now()
         self.detections += 1
         f = self.k[0, 0]
-        depth = float(np.clip(depth_from_width(det, f, DOOR.handle_length), 0.15, 3.0))
+        depth = float(np.clip(self.depth(det), 0.15, 3.0))
         tu, tv = self.target_pixel(depth)
         eu, ev = det.u - tu, det.v - tv
         g = self.tuning.vs_gain
@@ -331,8 +370,28 @@ class VisualServoing(WorldController):
         r_cam = self.world.tool_pose("wrist_cam").rotation
         self.Vel.write(VelocityCommand(np.r_[r_cam @ v_cam, 0.0, 0.0, 0.0]))
 
+    def depth(self, det: HandleDetection) -> float:
+        """Camera depth (m) of the handle: ray through the blob to the laser's door plane."""
+        w = self.world
+        plane = door_plane_from_laser(w.laser(), w.base_pose())
+        if plane is not None:
+            cam = w.tool_pose("wrist_cam")
+            centre, n2 = plane
+            n = np.array([n2[0], n2[1], 0.0])
+            face = np.array([centre[0], centre[1], cam.translation[2]])
+            ray = cam.rotation @ camera_ray(det.u, det.v, self.k)
+            hit = ray_plane(cam.translation, ray, face - self.tuning.standoff_guess * n, n)
+            if hit is not None:
+                return float(-(cam.rotation.T @ (hit - cam.translation))[2])
+        return depth_from_width(det, self.k[0, 0], self.tuning.lever_length_guess)
+
     def stop(self) -> None:
         self.Vel.write(VelocityCommand())
+
+
+def camera_ray(u: float, v: float, k: FloatArray) -> FloatArray:
+    """Direction (camera frame, MuJoCo convention: looking along -z) through pixel (u, v)."""
+    return np.array([(u - k[0, 2]) / k[0, 0], -(v - k[1, 2]) / k[1, 1], -1.0])
 
 
 def door_plane_from_laser(ranges: FloatArray, base_pose: FloatArray) -> tuple[FloatArray, FloatArray] | None:
@@ -344,7 +403,7 @@ def door_plane_from_laser(ranges: FloatArray, base_pose: FloatArray) -> tuple[Fl
     pts = []
     for r, a in zip(ranges, LASER.angles, strict=True):
         if r > 0:
-            pb = np.array([0.315 + r * np.cos(a), r * np.sin(a)])
+            pb = np.array([BASE.half_size[0] + 0.005 + r * np.cos(a), r * np.sin(a)])
             pts.append(np.array([x + c * pb[0] - s * pb[1], y + s * pb[0] + c * pb[1]]))
     if len(pts) < 3:
         return None
@@ -362,11 +421,21 @@ class LinearTrajectory(WorldController):
     """Straight-line approach onto the lever, gripper aligned with the door.
 
     At its start it holds still for ``scans`` laser periods and locates the lever: the
-    door plane from the mean laser fan, the lever's
-    pixel from the wrist camera, their intersection (the lever axis sits ``FACE_OFFSET``
-    in front of the face, the door model's prior). Then it moves the TCP through a
-    pre-grasp point onto the lever (a little beyond it, so the palm touches and the hit
-    detector ends it); it ends by itself if it gets there without touching."""
+    door plane from the mean laser fan, the lever's pixel from the wrist camera, their
+    intersection (the lever axis assumed ``standoff_guess`` in front of the face: the
+    approach's overshoot covers the range of real standoffs, and the contact ends it).
+    From the same image it estimates what the press and the pull need and writes it to
+    the host's :class:`DoorBelief`: the lever's spindle end (:func:`spindle_end`), so the
+    hinge side (the lever points from the spindle towards the hinge), the camera ray
+    through the spindle, and the lever's length. Visual servoing ends close to the
+    lever, so the lever may run out of the image: then (or when its ends look alike, or
+    no lever-shaped blob is left in view) the tool backs off ``backoff`` along the door
+    normal, facing the door, and looks again, at most ``locate_tries`` times. Then it
+    moves the TCP through a pre-grasp point onto the lever (a little beyond it, so the
+    palm touches and the hit detector ends it); it ends by itself if it gets there
+    without touching. It fails when it cannot locate the
+    door or the handle, cannot see the lever's spindle end, or the lever it sees is not
+    of a lever's length (``lever_length_range``)."""
 
     Vel = Output()
     period = 0.01
@@ -377,7 +446,21 @@ class LinearTrajectory(WorldController):
     def run(self) -> None:
         self.ranges: list[FloatArray] = []
         self.waypoints: list[tuple[FloatArray, float]] = []
+        self.tries = 0
+        self.looking = False  #: the waypoint is a place to look from, not the lever
         self.Vel.write(VelocityCommand())
+
+    def look_again(self, n: FloatArray) -> bool:
+        """Back off along the door normal to see the whole lever; False when out of tries."""
+        self.tries += 1
+        if self.tries > self.tuning.locate_tries:
+            return False
+        up = np.array([0.0, 0.0, 1.0])
+        self.r_goal = np.column_stack([np.cross(up, n), up, n])
+        back = self.world.tool_pose().translation - self.tuning.backoff * n
+        self.waypoints = [(back, self.tuning.approach_speed)]
+        self.looking = True
+        return True
 
     def locate(self) -> None:
         w = self.world
@@ -385,28 +468,56 @@ class LinearTrajectory(WorldController):
         hits = (stack > 0).all(axis=0)
         mean = np.where(hits, stack.mean(axis=0), -1.0)
         plane = door_plane_from_laser(mean, w.base_pose())
-        det = detect_handle(w.render("wrist_cam"))
-        if plane is None or det is None:
-            self.fail("approach: cannot locate the handle (laser or camera sees no door/handle)")
+        image = w.render("wrist_cam")
+        det = detect_handle(image)
+        if plane is None:
+            self.fail("approach: cannot locate the door (the laser sees no door)")
             return
         centre, n2 = plane
         n = np.array([n2[0], n2[1], 0.0])
+        if det is None:  # too close to see it whole (no longer a lever's shape): back off
+            if not self.look_again(n):
+                self.fail("approach: cannot locate the handle (the camera sees no handle)")
+            return
+        end = spindle_end(image, det)
+        cut = det.u_min == 0 or det.u_max == det.width - 1
+        if end == 0 or cut:
+            if not self.look_again(n):
+                self.fail("approach: cannot see the lever's spindle end")
+            return
         cam = w.tool_pose("wrist_cam")
         k = w.camera_matrix("wrist_cam")
-        ray_c = np.array([(det.u - k[0, 2]) / k[0, 0], -(det.v - k[1, 2]) / k[1, 1], -1.0])
-        ray = cam.rotation @ ray_c
-        # The lever axis plane: FACE_OFFSET in front of the door face.
-        plane_pt = np.array([centre[0], centre[1], 0.0]) - FACE_OFFSET * n
-        denom = float(ray @ n)
-        if abs(denom) < 1e-6:
-            self.fail("approach: camera ray parallel to the door")
+        face = np.array([centre[0], centre[1], cam.translation[2]])
+        lever_plane = face - self.tuning.standoff_guess * n
+        lever = ray_plane(cam.translation, cam.rotation @ camera_ray(det.u, det.v, k), lever_plane, n)
+        if lever is None:
+            self.fail("approach: the camera ray through the handle misses the door")
             return
-        s = float((plane_pt - cam.translation) @ n) / denom
-        lever = cam.translation + s * ray
+        # The spindle's pixel: half a blob height in from the spindle end (the lever's
+        # rounded end); the lever points from there towards the hinge.
+        half = 0.5 * (det.v_max - det.v_min + 1)
+        u_spindle = det.u_max + 0.5 - half if end > 0 else det.u_min - 0.5 + half
+        spindle_dir = cam.rotation @ camera_ray(u_spindle, det.v, k)
+        image_x = cam.rotation[:, 0] * (-end)  # image direction spindle -> tip, in the world
+        along = image_x - (image_x @ n) * n
+        along[2] = 0.0
+        depth = float(-(cam.rotation.T @ (lever - cam.translation))[2])
+        length = lever_length(det, k[0, 0], depth)
+        lo, hi = self.tuning.lever_length_range
+        if not lo <= length <= hi:  # a part of the lever, or not a lever: look again
+            if not self.look_again(n):
+                self.fail(f"approach: the lever seen is {length:.3f} m long, not a door lever")
+            return
+        b = self.belief
+        b.face_point, b.normal = face, n
+        b.lever = lever
+        b.spindle_ray = (cam.translation.copy(), spindle_dir / np.linalg.norm(spindle_dir))
+        b.hinge_dir = along / np.linalg.norm(along)
+        b.lever_length = length
+        b.standoff = None  # measured at the grasp
         up = np.array([0.0, 0.0, 1.0])
-        r_goal = np.column_stack([np.cross(up, n), up, n])
+        self.r_goal = np.column_stack([np.cross(up, n), up, n])
         self.lever = lever
-        self.r_goal = r_goal
         self.waypoints = [
             (lever - self.tuning.pregrasp * n, self.tuning.approach_speed),
             (lever + self.tuning.overshoot * n, self.tuning.approach_final_speed),
@@ -427,6 +538,11 @@ class LinearTrajectory(WorldController):
         ang = _sat(3.0 * e_r, 0.4)
         if np.linalg.norm(e_p) < 0.004 and np.linalg.norm(e_r) < 0.02:
             self.waypoints.pop(0)
+            if self.looking:  # there: hold still, scan and locate again
+                self.looking = False
+                self.ranges = []
+                self.Vel.write(VelocityCommand())
+                return
             if not self.waypoints:
                 self.Vel.write(VelocityCommand())
                 self.done()
@@ -440,10 +556,13 @@ class LinearTrajectory(WorldController):
 class PressHandle(WorldController):
     """Turns the grasped lever about its spindle by ``press_angle``, then ends.
 
-    The spindle axis is tool z (the approach aligned the tool with the door normal); the
-    spindle sits ``GRIP_TO_SPINDLE`` along tool +x from the TCP (the door model's prior:
-    the gripper holds the lever at the blob's centroid, about mid-lever). Closed loop on
-    the tool's measured rotation about that axis since the start."""
+    The spindle axis is tool z (the approach aligned the tool with the door normal)
+    through the point where the camera ray through the lever's spindle end (the host's
+    :class:`DoorBelief`) crosses the grasp's plane; the turn's sense is the one that
+    takes the grasp point down (it depends on the hinge side). At its start it also
+    measures the lever's standoff from the door: the palm touches the lever, so its axis
+    is a lever radius beyond the palm face. Closed loop on the tool's measured rotation
+    about the spindle axis since the start. Fails without a located spindle."""
 
     Vel = Output()
     period = 0.01
@@ -452,12 +571,23 @@ class PressHandle(WorldController):
         tool = self.world.tool_pose()
         self.r0 = tool.rotation.copy()
         self.p0 = tool.translation.copy()
-        self.spindle = self.p0 + self.r0 @ np.array([GRIP_TO_SPINDLE, 0.0, 0.0])
         self.t0 = self.now()
+        b = self.belief
+        spindle = b.spindle_near(self.p0) if b.complete else None
+        if spindle is None:
+            self.fail("press handle: the lever's spindle was not located")
+            return
+        self.spindle = spindle
+        # The grasp point goes down when the tool turns by sense * angle about tool z.
+        down = float(np.cross(self.r0[:, 2], self.p0 - spindle)[2])
+        self.sense = -1.0 if down > 0 else 1.0
+        palm_to_tcp = GRIPPER.tcp_z - 2.0 * GRIPPER.palm_half_size[2]
+        lever_axis = self.p0 - (palm_to_tcp - self.tuning.lever_radius_guess) * self.r0[:, 2]
+        b.standoff = b.depth_of(lever_axis)
 
     def turned(self, r: FloatArray) -> float:
         rel = self.r0.T @ r
-        return float(np.arctan2(rel[1, 0], rel[0, 0]))
+        return self.sense * float(np.arctan2(rel[1, 0], rel[0, 0]))
 
     def calc(self) -> None:
         r = self.world.tool_pose().rotation
@@ -471,7 +601,7 @@ class PressHandle(WorldController):
             self.fail(f"press handle: turned only {angle:.2f} of {t.press_angle:.2f} rad")
             return
         rate = min(t.press_rate, 3.0 * (t.press_angle + 0.03 - angle))
-        axis = self.r0[:, 2]
+        axis = self.sense * self.r0[:, 2]
         omega = rate * axis
         # Stay on the circle about the spindle: feed-forward plus a correction toward the
         # point the measured turn puts the TCP at.
@@ -534,7 +664,9 @@ def _tool_pose_from(world: World, joints: FloatArray, pose: FloatArray) -> pin.S
 
 class ModelBasedCtrl(WorldController):
     """Pulls along the door's arc as the door model predicts it (``control.door_model``);
-    ends when the model says the door is open (``open_angle``)."""
+    ends when the model says the door is open (``open_angle``). The first hinge estimate
+    comes from the host's :class:`DoorBelief` (door plane, spindle, hinge side) and a
+    typical spindle-to-hinge distance; the arc refines it. Fails without a belief."""
 
     Joints = Input()
     Pose = Input()
@@ -544,6 +676,8 @@ class ModelBasedCtrl(WorldController):
     def run(self) -> None:
         self.model: DoorModel | None = None
         self.t0 = self.now()
+        if not self.belief.complete:
+            self.fail("door model: the door and its lever were not located")
 
     def calc(self) -> None:
         j, p = self.Joints.read(), self.Pose.read()
@@ -551,9 +685,8 @@ class ModelBasedCtrl(WorldController):
             return
         tool = _tool_pose_from(self.world, j, p)
         if self.model is None:
-            self.model = DoorModel.from_grasp(
-                tool.translation, tool.rotation, np.array([GRIP_TO_SPINDLE, 0.0, 0.0])
-            )
+            guess = self.tuning.spindle_to_hinge_guess
+            self.model = DoorModel.from_grasp(tool.translation, self.belief, guess)
             self.r_start = tool.rotation.copy()
         m = self.model
         m.observe(tool.translation)
@@ -628,6 +761,7 @@ ALL_TYPES: tuple[type[WorldController], ...] = (
     ModelBasedCtrl,
     ConfigCtrl,
     AddVelocity,
+    *SAFETY_TYPES,  # failure detectors and recovery motions (examples/door/safety.py)
 )
 
 
@@ -636,7 +770,11 @@ def controller_table(
 ) -> Mapping[str, Callable[[InstanceDecl], Controller]]:
     """Spec type name -> factory ``f(instance) -> Controller`` bound to ``world``."""
 
+    belief = DoorBelief()  # this robot's estimate of the door, shared by its controllers
+
     def factory(cls: type[WorldController]) -> Callable[[InstanceDecl], Controller]:
+        if issubclass(cls, WorldController):
+            return lambda _inst: cls(world, tuning, belief)
         return lambda _inst: cls(world, tuning)
 
     return {cls.__name__: factory(cls) for cls in ALL_TYPES}

@@ -13,6 +13,10 @@ The spec's task runs for ever by design (motion control runs throughout), so the
 ends the episode when the task says so (success, time limit) or when the root ended
 by itself (a failure the spec handles), and then stops the root: every controller
 still running has its ``stop()`` called, in the order an abort of the root gives.
+After every physics step it steps the task's fault injector (:class:`~examples.door.task.
+FaultInjector`); at the end the task judges the episode (:func:`examples.door.task.judge`:
+opened, ended safely, unsafe). ``compliance=False`` replaces the compliant controller by
+:class:`Unyielding` (an ablation for the benchmark).
 """
 
 from __future__ import annotations
@@ -29,8 +33,15 @@ import numpy.typing as npt
 from dcagen.build import deployment_of
 from dcagen.runtime import Deployment, RunStatus, Runtime, SimClock, TraceEvent
 from dcagen.runtime.controller import LifeCycle
-from examples.door.controllers import FAST, TUNING, RedundancyResolution, Tuning, controller_table
-from examples.door.task import RUNNABLE_SPEC, DoorTask
+from examples.door.controllers import (
+    FAST,
+    TUNING,
+    CompliantCtrl,
+    RedundancyResolution,
+    Tuning,
+    controller_table,
+)
+from examples.door.task import RUNNABLE_SPEC, DoorTask, Verdict, judge
 from examples.door.world import Recorder, World
 from models.sensors import SensorSuite
 from semantics.frontend import load_file
@@ -41,6 +52,19 @@ FloatArray = npt.NDArray[np.float64]
 #: Receives each third-person frame as it is rendered: (simulated time, RGB image, the
 #: trace so far, the world) -- e.g. :class:`examples.door.report.EpisodeVideo`.
 FrameSink = Callable[[float, npt.NDArray[np.uint8], Sequence[TraceEvent], World], None]
+
+
+#: Ground-truth joint speed (m/s, rad/s) under which the robot counts as at rest at the end.
+REST_SPEED = 0.05
+
+
+class Unyielding(CompliantCtrl):
+    """Compliance switched off (an ablation, ``DoorLoop(compliance=False)``): it runs where
+    the spec starts the compliant controller and sends nothing, so the pull is the model's
+    and the posture's alone."""
+
+    def calc(self) -> None:
+        return
 
 
 class RateError(ValueError):
@@ -82,6 +106,12 @@ class EpisodeResult:
     qp_times: list[float] = field(default_factory=list)
     qp_failures: int = 0
     frames: list[npt.NDArray[np.uint8]] = field(default_factory=list)
+    #: Every controller failure, in order: (simulated time, instance, reason).
+    failures: list[tuple[float, str, str]] = field(default_factory=list)
+    #: The robot's base and arm at rest when the episode ended (ground truth).
+    at_rest: bool = False
+    #: The task's judgement (:func:`examples.door.task.judge`).
+    verdict: Verdict | None = None
 
 
 class DoorLoop:
@@ -100,6 +130,7 @@ class DoorLoop:
         sensors: SensorSuite | None = None,
         frame_size: tuple[int, int] = (200, 150),
         frame_sink: FrameSink | None = None,
+        compliance: bool = True,
     ) -> None:
         self.task = task
         model = task.build()
@@ -108,7 +139,10 @@ class DoorLoop:
         self.physics_dt = physics_dt
         self.world = World(model, sensors=sensors)
         self.deployment = load_deployment(spec)
-        table = controller_table(self.world, tuning)
+        table = dict(controller_table(self.world, tuning))
+        if not compliance:
+            world = self.world
+            table[CompliantCtrl.__name__] = lambda _inst: Unyielding(world, tuning)
         self.clock = SimClock()
         self.runtime = Runtime(self.deployment, table, clock=self.clock)
         self._check_rates()
@@ -139,6 +173,7 @@ class DoorLoop:
         frames: list[npt.NDArray[np.uint8]] = []
         tick_times: list[float] = []
         tick_stride = max(1, round(FAST / self.physics_dt))
+        faults = task.injector()
         ready = rt.init()
         if not ready.ok:
             raise RuntimeError(f"init failed: {ready.reason}")
@@ -164,6 +199,7 @@ class DoorLoop:
                 break
             mujoco.mj_step(w.model, w.data)
             w.step_sensors()
+            faults.step(w)
             angle = w.door_angle()
             max_angle = max(max_angle, angle)
             if i % rec_stride == 0:
@@ -192,6 +228,14 @@ class DoorLoop:
                 break
         wall = time.perf_counter() - t_wall
         cpu = time.process_time() - t_cpu
+        qvel = np.concatenate((w.data.qvel[w.ix.base_qvel], w.data.qvel[w.ix.arm_qvel]))
+        at_rest = float(np.max(np.abs(qvel))) < REST_SPEED
+        controllers = set(rt.controllers)
+        failures = [
+            (e.time, e.instance, e.reason)
+            for e in rt.recorder.events
+            if e.kind.value == "fail" and e.instance in controllers
+        ]
         before = {p for p, c in rt.controllers.items() if c.state is LifeCycle.RUNNING}
         rt.shutdown()
         after = [p for p, c in rt.controllers.items() if c.state is LifeCycle.RUNNING]
@@ -219,4 +263,14 @@ class DoorLoop:
             qp_times=list(qp_times),
             qp_failures=qp_fail,
             frames=frames,
+            failures=failures,
+            at_rest=at_rest,
+            verdict=judge(
+                task,
+                opened=time_to_open is not None,
+                peak_force=peak,
+                root_failed=ended_by.startswith("root ended: fail"),
+                at_rest=at_rest,
+                first_failure=(failures[0][1], failures[0][2]) if failures else None,
+            ),
         )

@@ -11,9 +11,13 @@ lever: its bounding box at least ``MIN_ELONGATION`` times as wide as high), blob
 the image border counting only when no other qualifies. The detection is that blob's
 centroid, pixel count and bounding box; :func:`image_error` turns it into the image-
 space error a visual servo drives to zero, and :func:`depth_from_width` estimates its
-distance from its apparent length (a pinhole camera and the lever's known length, a
-prior of the door model). Ground truth (MuJoCo's segmentation, projected sites) appears
-only in the tests. """
+distance from its apparent length when its length is known. The lever's geometry is not
+known: :func:`spindle_end` tells which end of the blob is the spindle (a lever turns on
+a rose, a disc wider than the lever and of a pale, unsaturated finish, on the door;
+the tip end has the door's own colour around it), which gives the lever's direction and
+so the hinge side, and :func:`lever_length` its length from the blob's width and a
+measured depth. Ground truth (MuJoCo's segmentation, projected sites) appears only in
+the tests. """
 
 from __future__ import annotations
 
@@ -70,22 +74,48 @@ def handle_mask(image: ImageArray) -> npt.NDArray[np.bool_]:
 
 
 def blobs(mask: npt.NDArray[np.bool_]) -> list[tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]]:
-    """The 4-connected components of ``mask`` as (rows, columns) index arrays."""
-    vs, us = np.nonzero(mask)
-    todo = set(zip(vs.tolist(), us.tolist(), strict=True))
+    """The 4-connected components of ``mask`` as (rows, columns) index arrays.
+
+    Run-based: the horizontal runs of each row (found with numpy) are joined with the
+    overlapping runs of the row above by union-find, so the Python work grows with the
+    number of runs (a few per row), not of pixels.
+    """
+    h, w = mask.shape
+    padded = np.zeros((h, w + 2), dtype=np.int8)
+    padded[:, 1:-1] = mask
+    edges = np.diff(padded, axis=1)
+    starts_r, starts_c = np.nonzero(edges == 1)
+    _, ends_c = np.nonzero(edges == -1)  # row-major order: pairs with the starts
+    n = len(starts_c)
+    parent = list(range(n))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    rows, c0, c1 = starts_r.tolist(), starts_c.tolist(), ends_c.tolist()  # run: columns [c0, c1)
+    first_of_row = np.searchsorted(starts_r, np.arange(h + 1)).tolist()
+    for r in range(1, h):
+        a, a_end = first_of_row[r - 1], first_of_row[r]
+        for k in range(first_of_row[r], first_of_row[r + 1]):
+            while a < a_end and c1[a] <= c0[k]:  # runs above that end before this one starts
+                a += 1
+            b = a
+            while b < a_end and c0[b] < c1[k]:  # overlapping runs above
+                ra, rk = find(b), find(k)
+                if ra != rk:
+                    parent[rk] = ra
+                b += 1
+    groups: dict[int, list[int]] = {}
+    for k in range(n):
+        groups.setdefault(find(k), []).append(k)
     out = []
-    while todo:
-        seed = todo.pop()
-        stack, comp = [seed], [seed]
-        while stack:
-            v, u = stack.pop()
-            for n in ((v - 1, u), (v + 1, u), (v, u - 1), (v, u + 1)):
-                if n in todo:
-                    todo.remove(n)
-                    stack.append(n)
-                    comp.append(n)
-        arr = np.array(comp)
-        out.append((arr[:, 0], arr[:, 1]))
+    for runs in groups.values():
+        vs = np.concatenate([np.full(c1[k] - c0[k], rows[k], dtype=np.intp) for k in runs])
+        us = np.concatenate([np.arange(c0[k], c1[k], dtype=np.intp) for k in runs])
+        out.append((vs, us))
     return out
 
 
@@ -129,3 +159,47 @@ def depth_from_width(det: HandleDetection, focal_px: float, lever_length: float)
 def image_error(det: HandleDetection, target_u: float, target_v: float) -> tuple[float, float]:
     """(u - u*, v - v*) in pixels: what the visual servo drives to zero."""
     return det.u - target_u, det.v - target_v
+
+
+def _pale(patch: ImageArray) -> float:
+    """Fraction of pale (unsaturated and not dark) pixels in ``patch``."""
+    if patch.size == 0:
+        return 0.0
+    rgb = patch[..., :3].astype(np.float32)
+    hi, lo = rgb.max(axis=-1), rgb.min(axis=-1)
+    return float(((hi > 60.0) & (hi - lo < 0.22 * hi)).mean())
+
+
+def spindle_end(image: ImageArray, det: HandleDetection) -> int:
+    """Which end of the lever blob is its spindle: -1 the left end (``u_min``), +1 the
+    right end (``u_max``), 0 when the image cannot tell (the ends look alike).
+
+    Looks for the rose: at each end, the windows just above and just below the blob
+    (half a blob height tall, two wide, from the end inwards: the rose is on the door,
+    behind the lever, so seen from aside it shifts along the lever) are scored by their
+    fraction of pale pixels
+    (colour ratios, so exposure and light do not matter); the spindle end's windows hold
+    the rose, the tip's the door; the end decided must score clearly more. When the ends
+    score alike, an end cut by the image border is the spindle end if the other end, in
+    view, is a bare tip.
+    """
+    bh = det.v_max - det.v_min + 1
+    h, w = image.shape[:2]
+    half = max(1, bh // 2)
+    rows = (slice(max(det.v_min - half, 0), det.v_min), slice(det.v_max + 1, min(det.v_max + 1 + half, h)))
+    score = []
+    for centre in (det.u_min + bh, det.u_max - bh):
+        cols = slice(max(centre - bh, 0), min(centre + bh + 1, w))
+        score.append(sum(_pale(image[r, cols]) for r in rows))
+    if abs(score[0] - score[1]) >= 0.1:
+        return -1 if score[0] > score[1] else 1
+    cut_left, cut_right = det.u_min == 0, det.u_max == w - 1
+    if cut_left != cut_right and min(score) < 0.05:  # one end in view, and it is the tip
+        return -1 if cut_left else 1
+    return 0
+
+
+def lever_length(det: HandleDetection, focal_px: float, depth: float) -> float:
+    """Spindle-to-tip length (m) of a lever seen face on at ``depth`` (m): the blob's width
+    less one blob height (the lever's rounded ends, a radius each)."""
+    return max(det.blob_width - (det.v_max - det.v_min + 1), 1) * depth / focal_px

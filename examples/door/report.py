@@ -6,7 +6,8 @@
 (what ``make demo`` calls)::
 
     OUT/metrics.json     door angle, time to open, peak wrist force, handle pressed before
-                         the pull, the duration of each phase, how the episode ended
+                         the pull, the duration of each phase, how the episode ended: its
+                         outcome (opened / ended safely / unsafe), cause and failures
     OUT/signals.png      door angle, wrist force, base and arm velocities against time,
                          with the phase boundaries from the events
     OUT/timeline.png     a Gantt chart of every process's life (start to done/fail/stop)
@@ -34,7 +35,7 @@ import numpy.typing as npt
 
 from dcagen.runtime import EventKind, TraceEvent
 from examples.door.loop import DoorLoop, EpisodeResult
-from examples.door.task import RUNNABLE_SPEC, DoorTask
+from examples.door.task import ROBUST_SPEC, RUNNABLE_SPEC, SAFE_SPEC, TASK_GROUP, DoorTask
 from examples.door.world import World
 from models.params import DOOR
 from models.sensors import SensorSuite
@@ -47,7 +48,8 @@ PHASES: tuple[tuple[str, str], ...] = (
     ("press handle", "presshandle"),
     ("door opening", "dooropen"),
 )
-TASK_GROUP = "main.dooropensyst"
+#: The spec the demo runs: ``--spec`` picks one of these.
+SPECS = {"robust": ROBUST_SPEC, "safe": SAFE_SPEC, "runnable": RUNNABLE_SPEC}
 
 
 def lifetimes(
@@ -105,8 +107,16 @@ def episode_metrics(result: EpisodeResult, task: DoorTask) -> dict[str, Any]:
     )
     lives = lifetimes(result.trace, result.sim_time)
     controllers_unended = [p for p, _, _, how in lives if how == "running"]
+    verdict = result.verdict
     return {
         "success": result.success,
+        "outcome": None if verdict is None else verdict.outcome.value,
+        "cause": None if verdict is None else verdict.cause,
+        "cause_detail": None if verdict is None else verdict.detail,
+        "failures": [
+            {"time": round(t, 3), "instance": inst, "reason": why} for t, inst, why in result.failures
+        ],
+        "robot_at_rest_at_end": result.at_rest,
         "ended_by": result.ended_by,
         "door_angle_deg": round(float(np.rad2deg(result.max_door_angle)), 2),
         "final_door_angle_deg": round(float(np.rad2deg(result.door_angle)), 2),
@@ -338,8 +348,9 @@ def run_demo(
     out_dir: Path | str,
     seed: int = 0,
     *,
-    spec: Path | str = RUNNABLE_SPEC,
+    spec: Path | str = ROBUST_SPEC,
     jammed_latch: bool = False,
+    family: str = "legacy",
     video: bool = True,
     gif: bool = False,
     sensors: SensorSuite | None = None,
@@ -349,7 +360,7 @@ def run_demo(
     os.environ.setdefault("MUJOCO_GL", "egl")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    task = DoorTask.from_seed(seed, jammed_latch=jammed_latch)
+    task = DoorTask.from_seed(seed, jammed_latch=jammed_latch, family=family)
     clip = EpisodeVideo(out / "episode.mp4", gif_path=out / "episode.gif" if gif else None) if video else None
     loop = DoorLoop(
         task,
@@ -373,20 +384,22 @@ def main() -> None:
     ap = argparse.ArgumentParser(description="run the door-opening demo and write its report")
     ap.add_argument("out_dir", nargs="?", default="build/door-report")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--safe", action="store_true", help="use door_opening_safe.dca (force limit)")
+    ap.add_argument("--spec", choices=tuple(SPECS), default="robust",
+                    help="door_opening_robust.dca (failure paths; default), _safe or _runnable")  # fmt: skip
+    ap.add_argument("--safe", action="store_true", help="the same as --spec safe")
+    ap.add_argument("--family", default="legacy", help="the scenario family of sample_scene (models.scene)")
     ap.add_argument("--jammed-latch", action="store_true")
     ap.add_argument("--sensors", choices=("realistic", "ideal"), default="realistic",
                     help="sensor models on (seeded with --seed) or ideal sensors")  # fmt: skip
     ap.add_argument("--no-video", action="store_true", help="skip the MP4 (faster)")
     ap.add_argument("--gif", action="store_true", help="also write a small GIF")
     args = ap.parse_args()
-    from examples.door.task import SAFE_SPEC
-
     m = run_demo(
         args.out_dir,
         args.seed,
-        spec=SAFE_SPEC if args.safe else RUNNABLE_SPEC,
+        spec=SAFE_SPEC if args.safe else SPECS[args.spec],
         jammed_latch=args.jammed_latch,
+        family=args.family,
         video=not args.no_video,
         gif=args.gif,
         sensors=SensorSuite.realistic(args.seed) if args.sensors == "realistic" else None,
@@ -397,6 +410,8 @@ def main() -> None:
                 k: m[k]
                 for k in (
                     "success",
+                    "outcome",
+                    "cause",
                     "ended_by",
                     "door_angle_deg",
                     "time_to_open_s",

@@ -27,6 +27,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from models.kinematics import Kinematics
+from models.params import CAMERAS
 from models.robot import (
     CameraRenderer,
     SceneIndex,
@@ -39,6 +40,10 @@ from models.robot import (
 from models.sensors import SensorSuite
 
 FloatArray = npt.NDArray[np.float64]
+
+#: Image size the cameras are rendered at: the wrist camera's (320 x 240; at 160 x 120 a
+#: lever 1.8 m away is under 12 pixels, see examples/door/README.md, "Sensing").
+WRIST_IMAGE_SIZE: tuple[int, int] = next((c.width, c.height) for c in CAMERAS if c.name == "wrist_cam")
 
 
 @dataclass
@@ -72,7 +77,7 @@ class World:
         self,
         model: mujoco.MjModel,
         *,
-        render_size: tuple[int, int] = (160, 120),
+        render_size: tuple[int, int] = WRIST_IMAGE_SIZE,
         sensors: SensorSuite | None = None,
     ) -> None:
         self.model = model

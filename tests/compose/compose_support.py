@@ -1,16 +1,21 @@
-"""Random specs whose root is a ``,`` of operands, or a ``#`` whose sides are ``,`` chains
-of them, for the compositional engine's tests.
+"""Random specs whose root is a ``,`` of operands, a ``#`` whose sides are ``,`` chains
+of them, or a ``;`` of such chains, for the compositional engine's tests.
 
 :func:`specs` draws specs with independent operands (controller terms, instances of group
 types with connections inside) and interacting ones (an instance shared by two operands,
 a connection across operands), so both the composed path and the fall-back are
-exercised; the operands may sit one or two groups below the root. Groups G and H may
+exercised; the operands may sit one or two groups below the root, and an operand may be
+a group P whose own term is a ``,`` of parts, one of them a group Q (nested teams). The
+root (or the group it runs alone) may declare a user property over its instances, and its
+term may be a ``;`` of ``,`` chains. Groups G and H may
 declare ``runs forever`` (intended non-termination). Controllers draw their termination
 clause, ``may fail``, ``needs In`` (fed, when a connection set feeds them, or not) and
-``uses arm``.
+``uses arm`` / ``uses hand`` (types alike but for their resources share an exploration).
 """
 
 from __future__ import annotations
+
+from itertools import pairwise
 
 from hypothesis import strategies as st
 
@@ -25,6 +30,9 @@ TYPES = {
     "RF": "runs forever; may fail;",
     "A": "terminates; uses arm;",
     "AF": "may terminate; may fail; uses arm;",
+    # A's behaviour on another resource, and two resources: one shape with A (renamed)
+    "B": "terminates; uses hand;",
+    "AH": "may terminate; uses hand, arm;",
     "N": "inputs In; terminates; needs In;",
     "NF": "inputs In; terminates; needs In; may fail;",
     "S": "outputs Out; runs forever;",
@@ -76,17 +84,40 @@ def specs(draw: st.DrawFn) -> str:
         + hprops
         + "}\n"
     )
+    # nested teams: P runs a `,` of parts (one of them a group Q running its own term), so
+    # the engine follows the operands down (docs/compositional.md, "Nesting")
+    qt = [draw(st.sampled_from(sorted(TYPES))) for _ in range(2)]
+    pt = [draw(st.sampled_from(["T", "TF", "A", "M", "R", "N"])) for _ in range(2)]
+    qterm = draw(st.sampled_from(["u , v", "u ; v", "u # v", "(u , v) ; u2"]))
+    pterm = draw(st.sampled_from(["x , q", "q , (x ; y)", "x , y , q", "g , x", "(x # y) , q", "q , q2"]))
+    pprops = " properties { runs forever; }\n" if draw(st.booleans()) else ""
+    group += (
+        f"process Q() {{\n instantiated_processes {{ u instof {qt[0]}(); v instof {qt[1]}();"
+        " u2 instof T(); }\n"
+        f" internal_event_actions {{ {qterm} }}\n}}\n"
+        f"process P() {{\n instantiated_processes {{ x instof {pt[0]}(); y instof {pt[1]}(); q instof Q();"
+        f" q2 instof Q(); g instof G(); }}\n internal_event_actions {{ {pterm} }}\n{pprops}}}\n"
+    )
     k = 0
     # "declared": every operand that may run for ever is a group that may declare it, so
     # intended non-termination (and its mixes with defects) shows up often
     declared = draw(st.sampled_from([False, False, True]))
-    kinds = ["ctrl", "group", "forever", "forever"] if declared else ["ctrl", "ctrl", "group", "forever"]
+    kinds = (
+        ["ctrl", "group", "forever", "forever", "nested"]
+        if declared
+        else ["ctrl", "ctrl", "group", "forever", "nested", "nested"]
+    )
     ctypes = ["A", "T", "TF"] if declared else sorted(TYPES)
     for _ in range(draw(st.integers(2, 4))):
         kind = draw(st.sampled_from(kinds))
         if kind == "forever":
             insts.append(f"h{k} instof H();")
             operands.append(f"h{k}")
+            k += 1
+            continue
+        if kind == "nested":
+            insts.append(f"p{k} instof P();")
+            operands.append(f"p{k}")
             k += 1
             continue
         if kind == "group":
@@ -110,10 +141,34 @@ def specs(draw: st.DrawFn) -> str:
         conns.append(f"internal_connections(src{k}, l) {{ src{k}, Out -> dst{k}, In; }}")
         operands.append(f"src{k}[l]")
         operands.append(f"dst{k}")
+    # a user property of the root over one or two of its instances (one operand's: decided
+    # compositionally; two operands' or a response: left to the flat engine)
+    props = ""
+    names = [i.split()[0] for i in insts]
+    if draw(st.booleans()):
+        x, y = draw(st.sampled_from(names)), draw(st.sampled_from(names))
+        if x.startswith("p") and draw(st.booleans()):
+            x, y = f"{x}.x", f"{x}.q"
+        props = draw(
+            st.sampled_from(
+                [
+                    f"never running({x}) && running({y});",
+                    f"always running({x}) || !running({y});",
+                    f"start({y}) only after done({x});",
+                    f"after start({x}) eventually done({y});",
+                ]
+            )
+        )
+        props = f" properties {{ {props} }}\n"
     # the root's term: a `,` of the operands, or a `#` with a `,` chain on one side
     root_term = " , ".join(operands)
-    shape = draw(st.sampled_from(["par", "par", "dis-left", "dis-right"]))
-    if shape != "par" and len(operands) >= 2:
+    shape = draw(st.sampled_from(["par", "par", "dis-left", "dis-right", "seq", "seq"]))
+    if shape == "seq" and len(operands) >= 2:
+        # `P1 ; P2 (; P3)`: each part a `,` chain of the operands (or one of them)
+        cuts = sorted(set(draw(st.lists(st.integers(1, len(operands) - 1), min_size=1, max_size=2))))
+        bounds = [0, *cuts, len(operands)]
+        root_term = " ; ".join(f"({' , '.join(operands[a:b])})" for a, b in pairwise(bounds))
+    elif shape != "par" and len(operands) >= 2:
         cut = draw(st.integers(1, len(operands) - 1))
         left, right = " , ".join(operands[:cut]), " , ".join(operands[cut:])
         root_term = f"({left}) # ({right})"
@@ -127,7 +182,9 @@ def specs(draw: st.DrawFn) -> str:
         + " ".join(conns)
         + "\n internal_event_actions { "
         + root_term
-        + " }\n}\n"
+        + " }\n"
+        + props
+        + "}\n"
     )
     # the operands may sit one or two groups below the root (`main` runs `team` alone)
     wrap = draw(st.sampled_from([0, 0, 1, 2]))

@@ -66,7 +66,10 @@ def test_auto_keeps_small_specs_on_the_flat_engine_and_says_why() -> None:
 
 
 def test_a_root_that_is_not_a_comma_falls_back_and_says_so() -> None:
+    # `;` of single operands is composed part by part; `:` is not, and says so
     rep = run_checks(load(_placing(3, ";")), engine=Engine.COMPOSITIONAL)
+    assert set(rep.engines["main"].decided_by.values()) == {"compositional"}
+    rep = run_checks(load(_placing(3, ":")), engine=Engine.COMPOSITIONAL)
     assert "not decomposed" in rep.engines["main"].note
     assert set(rep.engines["main"].decided_by.values()) == {"flat"}
 

@@ -58,6 +58,8 @@ def _assert_witness(model: Model, lts: Lts, flat: CheckResult | None, r: CheckRe
                 assert not (an.enabled_done[end] & fair_events(model, lts.root))
     if r.check is CheckName.PREEMPTION and flat is not None and flat.status is r.status and flat.trace:
         assert len(r.trace) == len(flat.trace)  # as short as the flat one
+    if r.check is CheckName.PROPERTY:
+        assert flat is not None and len(r.trace) == len(flat.trace)  # as short as the flat one
     if r.check is CheckName.CONCURRENT_USE:
         assert r.trace[-1] == f"start({r.subject})"
         assert flat is not None and len(r.trace) == len(flat.trace)
@@ -80,10 +82,15 @@ def _compare(text: str) -> bool:
             assert {r.subject for r in cr if r.check is check} <= {
                 r.subject for r in fr if r.check is check
             } | {root} or len([r for r in fr if r.check is check]) > 5
-        by_subject = {(r.check, r.subject): r for r in fr}
+        by_subject: dict[tuple[CheckName, str], list[CheckResult]] = {}
+        for r in fr:
+            by_subject.setdefault((r.check, r.subject), []).append(r)
         for r in cr:
             if r.check is check:
-                _assert_witness(model, lts, by_subject.get((r.check, r.subject)), r)
+                # two `#` of one group may read alike (`c1 # c1` twice): the same length as one
+                twins = by_subject.get((r.check, r.subject), [])
+                flat_r = next((f for f in twins if len(f.trace) == len(r.trace)), twins[0] if twins else None)
+                _assert_witness(model, lts, flat_r, r)
     decomposed = isinstance(decompose(model, root), Decomposition)
     if decomposed and not comp.engines[root].note:
         # non-termination is composed, never left to the flat engine

@@ -115,9 +115,11 @@ def test_a_malformed_update_changes_nothing(tmp_path: Path) -> None:
     a, la = replica(tmp_path, "robot1")
     a.set("door.force_limit", 60.0)
     before = view(a)
-    with pytest.raises(Exception):  # noqa: B017 - pycrdt's own decoding error
-        la.apply(b"\x01\x02garbage")
+    assert la.apply(b"\x01\x02garbage") == []  # refused, never raised into a callback
+    assert "a malformed update" in la.refused[-1]
     assert view(a) == before
+    a.set("door.force_limit", 61.0)  # the log, rebuilt from the file, goes on
+    assert [r.value() for r in la.records()] == [60.0, 61.0]
 
 
 def test_another_process_writing_to_a_replicated_database_is_logged_and_sent(tmp_path: Path) -> None:

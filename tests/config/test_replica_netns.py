@@ -56,3 +56,40 @@ def test_a_partition_heals_with_every_write_kept_and_a_late_joiner_catches_up(te
     team.start("robot3", ["robot1"])
     team.converged(["robot1", "robot2", "robot3"], within=15)
     assert team.view("robot3") == (entries, history)
+
+
+def _log_length(team: Team, robot: str) -> int:
+    from dcagen.config.replica import ReplicaLog
+
+    with ConfigStore.open(team.db(robot)) as s:
+        return len(ReplicaLog(s).log)
+
+
+@pytest.mark.timeout(150)
+def test_the_log_is_compacted_and_a_partition_and_a_late_joiner_still_lose_nothing(team: Team) -> None:
+    from dcagen.config.replica import COMPACT_AT
+
+    team.start("robot1", [])
+    team.start("robot2", ["robot1"])
+    for i in range(COMPACT_AT + 10):
+        team.write("robot1" if i % 2 else "robot2", {"door.speed": float(i), f"k.n{i % 7}": i}, "setup")
+    team.converged(["robot1", "robot2"], within=30)
+    deadline = time.monotonic() + 30
+    while _log_length(team, "robot1") >= COMPACT_AT:  # both acknowledged: the leader folded
+        assert time.monotonic() < deadline, "the log was never compacted"
+        time.sleep(0.2)
+
+    team.cut("robot2")
+    for i in range(COMPACT_AT + 10):
+        team.write("robot1", {"door.speed": -float(i), f"robot1.j{i}": i}, "alice")
+    team.write("robot2", {"door.speed": 99.0, "robot2.j": 1}, "bob")
+    time.sleep(1.5)  # robot1 compacts only what robot2 had acknowledged before the cut
+    team.heal("robot2")
+    team.converged(["robot1", "robot2"], within=30)
+    entries, history = team.view("robot1")
+    assert len(history) == 2 * (COMPACT_AT + 10) + 2 * (COMPACT_AT + 10) + 2  # every write, on both
+    team.start("robot3", ["robot1"])
+    deadline = time.monotonic() + 30
+    while team.view("robot3")[0] != entries:  # the snapshot and the tail: every current value
+        assert time.monotonic() < deadline, "the late joiner did not catch up"
+        time.sleep(0.2)

@@ -262,7 +262,7 @@ def test_private_keys_are_0600_and_loose_ones_are_refused(tmp_path: Path) -> Non
         load_private_key(tmp_path / "k.key")
     with pytest.raises(FileExistsError):
         write_keypair(tmp_path / "k.key")  # never overwritten
-    with pytest.raises(KeyFileError, match="cannot read"):
+    with pytest.raises(KeyFileError, match="no such file"):
         load_private_key(tmp_path / "none.key")
 
 

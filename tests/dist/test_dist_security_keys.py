@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from dcacli.main import dca_main
+from dcagen.config import keyfiles
 from dcagen.dist import keys
 from dcagen.dist.acl import router_acl
 from dcagen.dist.deploy import DeployError, load_deploy, parse_deploy
@@ -70,13 +71,13 @@ def test_loose_permissions_are_refused_with_the_fix(tmp_path: Path) -> None:
     keys.init_ca(d)
     keys.issue(d, "h")
     os.chmod(d / "h.key", 0o640)
-    with pytest.raises(keys.KeyFileError) as e:
-        keys.read_private(d / "h.key")
+    with pytest.raises(keyfiles.KeyFileError) as e:
+        keyfiles.read_private(d / "h.key")
     assert str(d / "h.key") in str(e.value) and f"chmod 600 {d / 'h.key'}" in str(e.value)
     os.chmod(d / "h.key", 0o600)
     os.chmod(d / "ca.crt", 0o666)
-    with pytest.raises(keys.KeyFileError, match="chmod 644"):
-        keys.read_public(d / "ca.crt")
+    with pytest.raises(keyfiles.KeyFileError, match="chmod 644"):
+        keyfiles.read_public(d / "ca.crt")
     os.chmod(d / "ca.crt", 0o644)
     # and where it matters: the session of a host whose key others can read is not configured
     (tmp_path / "deploy.toml").write_text('[tls]\ndir = "k"\n[hosts.h]\nlisten = ["tls/127.0.0.1:7447"]\n')
@@ -131,7 +132,7 @@ def test_clock_values_are_validated() -> None:
         with pytest.raises(WireError):
             check_lc(bad)
     with pytest.raises(WireError, match="ahead"):
-        decode(ok.replace(b'"lc":17', b'"lc":9000000000000000000'))
+        decode(encode(Report("a", 1, 1), 9 * 10**18))
 
 
 def test_the_acl_binds_each_certificate_to_its_own_keys() -> None:

@@ -1,4 +1,6 @@
-"""Fast tests without a network: request signing, the deployment file, the wire format, placement."""
+"""Fast tests without a network: the deployment file, key chunks, placement, the executer's start-up.
+
+The wire format has its own tests (test_dist_wire.py), and so has request signing."""
 
 from __future__ import annotations
 
@@ -9,31 +11,8 @@ import pytest
 
 from dcagen.dist.deploy import DeployError, parse_deploy
 from dcagen.dist.run import NodeCommand, plan_nodes
-from dcagen.dist.wire import WireError, decode, encode, key_chunk, path_of_chunk
-from dcagen.runtime.messages import Ended, Init, Ready, Report, Start, Started, Stop, Stopped
+from dcagen.dist.wire import key_chunk, path_of_chunk
 from tests.dist.dist_helpers import CHAIN
-
-# Request signing has its own tests: test_dist_executer_auth.py.
-
-
-@pytest.mark.parametrize(
-    "msg",
-    [Init("a.b"), Ready("a", 0, "why"), Start("a.b", 3, "[1, 2]"), Started("a"), Ended("a", 1, "null"),
-     Stop("a"), Stopped("a", "n"), Report("a.b", 2, 0, "null", "boom")],
-)  # fmt: skip
-def test_wire_round_trip(msg: object) -> None:
-    out, lc, _ = decode(encode(msg, 42))  # type: ignore[arg-type]
-    assert out == msg and lc == 42
-
-
-@pytest.mark.parametrize(
-    "data",
-    [b"{", b'{"t": "Eval", "f": {}}', b'{"t": "Init", "f": {"target": 3}}', b'{"t": "Init", "f": []}',
-     b'{"t": "Start", "f": {"target": "a"}}'],
-)  # fmt: skip
-def test_wire_refuses_what_is_not_a_message(data: bytes) -> None:
-    with pytest.raises(WireError):
-        decode(data)
 
 
 def test_key_chunks() -> None:
@@ -134,7 +113,7 @@ def test_executer_refuses_to_start_without_its_keys_or_with_an_unknown_host(
     assert "no [executers] keys_dir" in capsys.readouterr().err
     d.write_text("[executers]\nkeys_dir = 'keys'\n[hosts.h]\nlisten = ['tcp/127.0.0.1:1']\n")
     assert executer_main(["--host", "h", "--deploy", str(d), *state]) == 2
-    assert "cannot read" in capsys.readouterr().err  # the keys were not made yet
+    assert "no such file" in capsys.readouterr().err  # the keys were not made yet
     write_deploy_keys(tmp_path / "keys", ["h"])
     (tmp_path / "keys" / "executer-h.key").chmod(0o640)
     assert executer_main(["--host", "h", "--deploy", str(d), *state]) == 2

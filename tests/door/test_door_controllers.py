@@ -11,8 +11,9 @@ import pytest
 from dcagen.build import deployment_of
 from dcagen.runtime import Controller, Input, InstanceDecl, Output, Runtime, SimClock
 from examples.door.control.compliant import Admittance, AdmittanceParams
-from examples.door.control.door_model import DoorModel, fit_circle
+from examples.door.control.door_model import DoorBelief, DoorModel
 from examples.door.controllers import (
+    TUNING,
     AddVelocity,
     DistanceThreshold,
     ForceLimit,
@@ -99,10 +100,13 @@ def test_force_threshold_ignores_a_short_spike_and_trips_on_sustained_contact() 
 
 
 def test_force_limit_fails_with_the_force_in_the_reason() -> None:
-    Script.values = [np.r_[0.0, 70.0, 0.0, 0, 0, 0]]
+    Script.values = [np.r_[0.0, TUNING.force_limit - 2.0, 0.0, 0, 0, 0]]
+    rt = _run(_detector_spec("ForceLimit"), {"Script": Script, "ForceLimit": _world_free(ForceLimit)}, 0.1)
+    assert not any(e.label == "fail(main.det)" for e in rt.recorder.events)
+    Script.values = [np.r_[0.0, TUNING.force_limit + 5.0, 0.0, 0, 0, 0]]
     rt = _run(_detector_spec("ForceLimit"), {"Script": Script, "ForceLimit": _world_free(ForceLimit)}, 0.1)
     fails = [e for e in rt.recorder.events if e.label == "fail(main.det)"]
-    assert fails and "over the 60 N limit" in fails[0].reason
+    assert fails and f"over the {TUNING.force_limit:.0f} N limit" in fails[0].reason
 
 
 def test_distance_threshold_uses_the_central_beams_and_skips_misses() -> None:
@@ -163,24 +167,44 @@ def test_admittance_yields_force_over_damping_beyond_the_deadband() -> None:
     assert np.allclose(adm.step(np.array([1.0, -1.5, 0.5, 1.0, 2.0, -2.0]), 0.002), 0.0)
 
 
-def test_fit_circle_recovers_an_exact_arc() -> None:
-    ang = np.linspace(0.1, 0.9, 12)
-    pts = np.column_stack([1.5 + 0.8 * np.cos(ang), -0.75 + 0.8 * np.sin(ang)])
-    c, r = fit_circle(pts)
-    np.testing.assert_allclose(c, [1.5, -0.75], atol=1e-9)
-    assert r == pytest.approx(0.8)
+def _belief(side: float) -> DoorBelief:
+    """A door face at x = 1.5 (normal +x), the lever's spindle ray hitting y = 0.08,
+    the hinge on the robot's right (side +1) or left (-1)."""
+    return DoorBelief(
+        face_point=np.array([1.5, 0.0, 1.0]),
+        normal=np.array([1.0, 0.0, 0.0]),
+        spindle_ray=(np.array([1.2, 0.08, 1.0]), np.array([1.0, 0.0, 0.0])),
+        hinge_dir=np.array([0.0, -side, 0.0]),
+    )
 
 
-def test_door_model_pulls_tangentially_towards_the_robot() -> None:
-    # Tool z into the door (+x), tool y up, tool x = +y (toward the free edge).
-    r_tool = np.column_stack([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
-    p = np.array([1.44, 0.03, 1.0])
-    m = DoorModel.from_grasp(p, r_tool, np.array([0.055, 0.0, 0.0]))
-    assert m.hinge[1] < p[1] - 0.6  # the hinge is on the robot's right
+@pytest.mark.parametrize("side", [1.0, -1.0], ids=["right", "left"])
+def test_door_model_pulls_tangentially_towards_the_robot(side: float) -> None:
+    p = np.array([1.44, 0.08 - side * 0.06, 1.0])
+    m = DoorModel.from_grasp(p, _belief(side), 0.83)
+    np.testing.assert_allclose(m.hinge, [1.5, 0.08 - side * 0.83], atol=1e-12)
     tw = m.pull_twist(p, 0.3)
     assert tw[0] < -0.1  # toward the robot
     assert abs(np.dot(tw[:2], p[:2] - m.hinge)) < 1e-9  # tangential on the estimated circle
     assert m.angle(p) == pytest.approx(0.0)
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0], ids=["right", "left"])
+@pytest.mark.parametrize("true_distance", [0.72, 0.83, 0.94])
+def test_the_arc_corrects_the_hinge_distance_prior(side: float, true_distance: float) -> None:
+    """The model starts from a typical door's spindle-to-hinge distance and measures the
+    real one from the arc the grasp point draws (with 1 mm of noise)."""
+    p0 = np.array([1.44, 0.08 - side * 0.06, 1.0])
+    m = DoorModel.from_grasp(p0, _belief(side), 0.83)
+    hinge = np.array([1.5, 0.08 - side * true_distance])
+    rel0 = p0[:2] - hinge
+    rng = np.random.default_rng(1)
+    for a in np.linspace(0.0, 0.6, 60):
+        c, s = np.cos(side * a), np.sin(side * a)
+        xy = hinge + np.array([c * rel0[0] - s * rel0[1], s * rel0[0] + c * rel0[1]])
+        m.observe(np.r_[xy + 0.001 * rng.standard_normal(2), 1.0])
+    assert np.linalg.norm(m.hinge - hinge) < 0.02
+    assert m.angle(np.r_[xy, 1.0]) == pytest.approx(0.6, abs=0.02)
 
 
 def test_door_plane_from_a_synthetic_laser_fan() -> None:

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from examples.door.perception import depth_from_width, detect_handle, handle_mask, image_error
+from examples.door.perception import blobs, depth_from_width, detect_handle, handle_mask, image_error
 from models.robot import CameraRenderer, SceneIndex, camera_intrinsics, reset_home
 from models.scene import SceneParams, build_scene, sample_scene
 
@@ -106,3 +106,30 @@ def test_image_error_is_centroid_minus_target() -> None:
     assert det is not None
     assert image_error(det, 80.0, 60.0) == pytest.approx((-0.5, -8.5))
     assert det.blob_width == 20 and not det.touches_border
+
+
+def _flood_fill_components(mask: np.ndarray) -> set[frozenset[tuple[int, int]]]:
+    """The reference: 4-connected components by a pixel-by-pixel flood fill."""
+    todo = set(zip(*(a.tolist() for a in np.nonzero(mask)), strict=True))
+    out = set()
+    while todo:
+        stack = [todo.pop()]
+        comp = set(stack)
+        while stack:
+            v, u = stack.pop()
+            for n in ((v - 1, u), (v + 1, u), (v, u - 1), (v, u + 1)):
+                if n in todo:
+                    todo.remove(n)
+                    stack.append(n)
+                    comp.add(n)
+        out.add(frozenset(comp))
+    return out
+
+
+def test_run_based_components_equal_a_flood_fill() -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        shape = (int(rng.integers(1, 25)), int(rng.integers(1, 25)))
+        mask = rng.random(shape) < rng.uniform(0.1, 0.7)
+        got = {frozenset(zip(v.tolist(), u.tolist(), strict=True)) for v, u in blobs(mask)}
+        assert got == _flood_fill_components(mask)

@@ -1,4 +1,5 @@
-"""The report's video: an H.264 MP4, 640x480, 30 fps, the active processes drawn on it."""
+"""The report's video: an H.264 MP4, 640x480, 30 fps, the active processes drawn on it
+(from the robust spec, which the demo and the benchmark run)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ import pytest
 from dcagen.runtime import EventKind, TraceEvent
 from examples.door.loop import DoorLoop
 from examples.door.report import EpisodeVideo, active_processes
-from examples.door.task import DoorTask
+from examples.door.task import ROBUST_SPEC, DoorTask
 
 
 def test_active_processes_are_started_and_not_ended() -> None:
@@ -34,7 +35,7 @@ def test_a_short_clip_is_h264_640x480_at_30_fps_with_the_overlay(tmp_path: Path)
     path = tmp_path / "clip.mp4"
     clip = EpisodeVideo(path, gif_path=tmp_path / "clip.gif")
     task = dataclasses.replace(DoorTask.from_seed(0), time_limit=1.0)
-    loop = DoorLoop(task, frame_every=clip.frame_every, frame_size=clip.size, frame_sink=clip)
+    loop = DoorLoop(task, ROBUST_SPEC, frame_every=clip.frame_every, frame_size=clip.size, frame_sink=clip)
     try:
         res = loop.run()
     finally:

@@ -150,3 +150,36 @@ def test_a_stiffer_closer_pulls_the_released_door_back_faster() -> None:
     soft = simulate(SceneParams(closer_stiffness=4.0), **run)
     stiff = simulate(SceneParams(closer_stiffness=12.0), **run)
     assert stiff.hinge[-1] < soft.hinge[-1]
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        SceneParams(hinge_side="left"),
+        SceneParams(hinge_side="left", door_width=0.80, handle_backset=0.055, handle_length=0.11,
+                    handle_standoff=0.05),
+        SceneParams(door_width=1.0, handle_backset=0.07, handle_length=0.15, handle_standoff=0.07),
+        SceneParams(hinge_side="left", hinge_tilt=np.deg2rad(3.0)),
+    ],
+    ids=["left", "left-narrow", "right-wide", "left-tilted"],
+)
+def test_every_geometry_latches_and_opens_like_the_nominal_door(params: SceneParams) -> None:
+    """Mirrored, resized and tilted doors keep the latch's logic: shut unless pressed."""
+    shut = simulate(params, pull=60.0, handle_torque=0.0, seconds=0.6)
+    assert np.abs(shut.hinge).max() < SHUT
+    opened = simulate(params, pull=40.0, handle_torque=2.5, seconds=1.5)
+    assert opened.handle.max() > DOOR.latch_release_angle
+    assert opened.hinge.max() > OPEN_ENOUGH
+
+
+def test_a_tilted_hinge_lifts_the_handle_as_the_door_opens() -> None:
+    for side in ("right", "left"):
+        heights = []
+        for tilt in (0.0, np.deg2rad(3.0)):
+            model = build_scene(SceneParams(hinge_side=side, hinge_tilt=tilt))
+            data = mujoco.MjData(model)
+            ix = SceneIndex.from_model(model)
+            data.qpos[ix.door_hinge_qpos] = np.deg2rad(70.0)
+            mujoco.mj_forward(model, data)
+            heights.append(float(data.site_xpos[ix.handle_grip_site][2]))
+        assert 0.02 < heights[1] - heights[0] < 0.06, side

@@ -9,9 +9,19 @@ import mujoco
 import numpy as np
 import pytest
 
+from models.mjcf_gen import MJCF_DIR, door_xml
 from models.params import DOOR
 from models.robot import SceneIndex
-from models.scene import NOMINAL_DOOR_POSE, RANDOM_RANGES, SceneParams, build_scene, sample_scene
+from models.scene import (
+    FAMILIES,
+    NOMINAL_DOOR_POSE,
+    RANDOM_RANGES,
+    STANDARD_RANGES,
+    SceneParams,
+    build_scene,
+    required_pull_force,
+    sample_scene,
+)
 
 
 def test_sample_scene_is_deterministic_per_seed() -> None:
@@ -93,3 +103,57 @@ def test_nominal_scene_has_the_published_robot() -> None:
     masses = [float(model.body(f"robot/link{i}").mass[0]) for i in range(2, 7)]
     np.testing.assert_allclose(masses, [17.4, 4.8, 0.82, 0.34, 0.09])
     assert DOOR.latch_release_angle < DOOR.handle_range[1] - 0.1  # reachable, with margin
+
+
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+def test_every_family_samples_inside_its_ranges_and_both_hinge_sides(family: str) -> None:
+    scenes = [sample_scene(seed, family=family) for seed in range(40)]
+    for p in scenes:
+        for name, (lo, hi) in FAMILIES[family].items():
+            assert lo <= getattr(p, name) <= hi, name
+    sides = {p.hinge_side for p in scenes}
+    assert sides == ({"right"} if family == "legacy" else {"right", "left"})
+    assert all((p.hinge_tilt != 0.0) == (family == "compliance") for p in scenes)
+    assert SceneParams.sample(5, family=family) == sample_scene(5, family=family)
+
+
+def test_the_standard_family_spans_the_issue_ranges() -> None:
+    r = STANDARD_RANGES
+    assert tuple(NOMINAL_DOOR_POSE[0] + x for x in r["door_dx"]) == pytest.approx((1.0, 2.5))
+    assert r["handle_height"] == (0.85, 1.15)
+    assert r["closer_stiffness"][1] == 2 * RANDOM_RANGES["closer_stiffness"][1]
+    assert r["hinge_friction"][1] == 5.0
+
+
+def test_unknown_family_and_side_are_rejected() -> None:
+    with pytest.raises(ValueError, match="unknown family 'wide'"):
+        sample_scene(0, family="wide")
+    with pytest.raises(ValueError, match="hinge_side"):
+        SceneParams(hinge_side="up")
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_any_door_is_placed_with_its_spindle_ahead_of_the_robot(side: str) -> None:
+    nominal = build_scene(SceneParams())
+    other = build_scene(SceneParams(hinge_side=side, door_width=0.82, handle_backset=0.07))
+    spindles = []
+    for model in (nominal, other):
+        data = mujoco.MjData(model)
+        mujoco.mj_forward(model, data)
+        spindles.append(data.site_xpos[SceneIndex.from_model(model).handle_spindle_site].copy())
+    np.testing.assert_allclose(spindles[0], spindles[1], atol=1e-9)
+
+
+def test_the_required_pull_grows_with_the_closer_friction_and_angle() -> None:
+    base = SceneParams()
+    f = required_pull_force(base, math.radians(70.0))
+    assert 15.0 < f < 30.0  # the legacy door's 15-30 N (models/README.md)
+    assert required_pull_force(dataclasses.replace(base, closer_stiffness=24.0), math.radians(70.0)) > 2 * f
+    assert required_pull_force(base, math.radians(80.0)) > f
+
+
+def test_the_door_writer_rejects_an_unknown_side_and_keeps_the_nominal_file() -> None:
+    with pytest.raises(ValueError, match="hinge_side"):
+        door_xml(hinge_side="up")
+    assert door_xml() == (MJCF_DIR / "door.xml").read_text(encoding="utf-8")
+    assert SceneParams().nominal_geometry and not SceneParams(hinge_side="left").nominal_geometry

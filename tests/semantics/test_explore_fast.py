@@ -21,6 +21,7 @@ from semantics.explore import explore
 from semantics.explore_ref import explore_reference
 from semantics.frontend import load_file, load_text
 from semantics.lts import Lts
+from semantics.lts_table import TransitionTable
 from semantics.model import Model
 from semantics.reaction_memo import ReactionMemo
 from semantics.rules import Divergence, Reactor
@@ -49,6 +50,9 @@ def assert_same_lts(fast: Lts, ref: Lts) -> None:
     assert len(fast.transitions) == len(ref.transitions)
     for i, (ta, tb) in enumerate(zip(fast.transitions, ref.transitions, strict=True)):
         assert ta == tb, f"transition {i}: {ta} != {tb}"
+    # The compact table itself, array for array, against the reference's objects.
+    assert isinstance(fast.transitions, TransitionTable)
+    assert fast.table == TransitionTable.of(ref.transitions)
     assert fast.preemptions == ref.preemptions
     assert fast.concurrent_starts == ref.concurrent_starts
     assert (fast.root, fast.initial, fast.complete) == (ref.root, ref.initial, ref.complete)

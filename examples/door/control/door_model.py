@@ -1,14 +1,20 @@
-"""The door's kinematic model: a vertical hinge axis, estimated, and the pull it implies.
+"""The door's kinematic model: what perception estimated about the door, a hinge axis, the pull.
 
-The prior (a door model a real system would hold): the lever is grasped ``grip_to_spindle``
-from its spindle, the spindle is ``spindle_to_hinge`` from the hinge along the door and
-``face_offset`` in front of the door face, and the hinge is on the robot's right. From the
-tool pose at the start of the pull (tool z along the door normal) this gives a first
-hinge estimate; as the door swings, :meth:`DoorModel.observe` refits the hinge as the
-centre of the circle the grasp point draws (algebraic least squares, Kåsa's fit), so
-model errors shrink as the door opens. :meth:`pull_twist` is the model-based command:
-the tangential velocity of a door turning at ``rate`` about the estimated axis, a radial
-correction toward the estimated radius, and the door's own rotation for the tool.
+Nothing here is read from the door's description: :class:`DoorBelief` holds what the
+robot's sensors told it (the door plane from the laser, the lever's point and its
+spindle end from the wrist camera, the hinge side from the lever's direction), and the
+one number nobody sensed yet -- the spindle-to-hinge distance -- starts as a typical
+door's (``spindle_to_hinge_guess``) and is measured from the arc once the door moves.
+
+From the grasp at the start of the pull, :meth:`DoorModel.from_grasp` puts the hinge on
+the door plane, ``spindle_to_hinge_guess`` from the spindle towards the hinge side. As the
+door swings, :meth:`DoorModel.observe` refits the hinge's place along the door from the
+arc the grasp point draws: the hinge stays on the line through the first estimate along
+the door (the door plane and the side are measured; only the distance is not), so the fit
+has one unknown and is linear (each sample p satisfies ``c . (p - p0) = (|p|^2 - |p0|^2) / 2``
+for the centre ``c``). :meth:`pull_twist` is the model-based command: the tangential
+velocity of a door turning at ``rate`` about the estimated axis, a radial correction
+toward the estimated radius, and the door's own rotation for the tool.
 """
 
 from __future__ import annotations
@@ -18,25 +24,57 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from models.params import DOOR
-
 FloatArray = npt.NDArray[np.float64]
 
-#: Prior geometry of the handle and door (from the door model, not measured).
-#: The grasp is at the lever blob's centroid, about mid-lever (lever 0.13 m; measured 0.05).
-GRIP_TO_SPINDLE = 0.055
-SPINDLE_TO_HINGE = DOOR.handle_spindle_y
-FACE_OFFSET = DOOR.handle_standoff
+
+def ray_plane(
+    origin: FloatArray, direction: FloatArray, point: FloatArray, normal: FloatArray
+) -> FloatArray | None:
+    """Where the ray ``origin + s direction`` (s > 0) meets the plane through ``point``; None if never."""
+    denom = float(direction @ normal)
+    if abs(denom) < 1e-6:
+        return None
+    s = float((point - origin) @ normal) / denom
+    return None if s <= 0 else origin + s * direction
 
 
-def fit_circle(xy: FloatArray) -> tuple[FloatArray, float]:
-    """Least-squares circle through points ``xy`` (N x 2): (centre, radius). Kåsa's algebraic fit."""
-    a = np.column_stack([2.0 * xy[:, 0], 2.0 * xy[:, 1], np.ones(len(xy))])
-    b = (xy**2).sum(axis=1)
-    sol, *_ = np.linalg.lstsq(a, b, rcond=None)
-    c = sol[:2]
-    r = float(np.sqrt(max(sol[2] + c @ c, 0.0)))
-    return c, r
+@dataclass
+class DoorBelief:
+    """What the robot's perception has estimated about the door (world frame; ``None``: not yet).
+
+    Written by the controllers that perceive (the approach locates the lever), read by
+    those that act on it (the press, the door model); one object per robot host, the
+    way a perception module keeps its last estimate.
+    """
+
+    face_point: FloatArray | None = None  #: a point on the door's face (laser)
+    normal: FloatArray | None = None  #: unit, horizontal, into the door
+    lever: FloatArray | None = None  #: the lever point the approach aims at (blob centroid)
+    spindle_ray: tuple[FloatArray, FloatArray] | None = None  #: camera ray through the spindle end
+    hinge_dir: FloatArray | None = None  #: unit, along the door from the spindle towards the hinge
+    lever_length: float | None = None  #: spindle axis to tip (m)
+    standoff: float | None = None  #: door face to lever axis (m), measured at the grasp
+
+    @property
+    def complete(self) -> bool:
+        """Everything the press and the pull need is known."""
+        return (
+            self.face_point is not None
+            and self.normal is not None
+            and self.spindle_ray is not None
+            and self.hinge_dir is not None
+        )
+
+    def spindle_near(self, p: FloatArray) -> FloatArray | None:
+        """The spindle axis where it crosses the plane through ``p`` parallel to the door."""
+        if self.spindle_ray is None or self.normal is None:
+            return None
+        return ray_plane(self.spindle_ray[0], self.spindle_ray[1], p, self.normal)
+
+    def depth_of(self, p: FloatArray) -> float:
+        """How far ``p`` is in front of the door's face (m)."""
+        assert self.face_point is not None and self.normal is not None
+        return float((self.face_point - p) @ self.normal)
 
 
 @dataclass
@@ -47,21 +85,28 @@ class DoorModel:
     radius: float
     start_xy: FloatArray
     sign: float  #: +1: the door opens turning counter-clockwise seen from above
+    along: FloatArray = field(default_factory=lambda: np.zeros(2))  #: unit (x, y) along the door to the hinge
+    first: FloatArray = field(default_factory=lambda: np.zeros(2))  #: the first hinge estimate
     samples: list[FloatArray] = field(default_factory=list)
 
     @staticmethod
-    def from_grasp(p_tcp: FloatArray, r_tool: FloatArray, spindle_in_tool: FloatArray) -> DoorModel:
-        """First estimate from the tool pose at the start of the pull."""
-        n = r_tool[:, 2].copy()
-        n[2] = 0.0
-        n /= np.linalg.norm(n)  # into the door
-        hinge_dir = np.cross(n, np.array([0.0, 0.0, 1.0]))  # along the door, toward the hinge (robot's right)
-        spindle = p_tcp + r_tool @ spindle_in_tool
-        hinge = spindle + FACE_OFFSET * n + SPINDLE_TO_HINGE * hinge_dir
+    def from_grasp(p_tcp: FloatArray, belief: DoorBelief, spindle_to_hinge: float) -> DoorModel:
+        """First estimate from the grasp point at the start of the pull and the belief
+        (which must be :attr:`~DoorBelief.complete`)."""
+        assert belief.complete and belief.hinge_dir is not None and belief.normal is not None
+        spindle = belief.spindle_near(p_tcp)
+        if spindle is None:
+            spindle = p_tcp
+        n = belief.normal
+        on_face = spindle + belief.depth_of(spindle) * n
+        hinge = on_face + spindle_to_hinge * belief.hinge_dir
         rel = p_tcp[:2] - hinge[:2]
         tangent = np.array([-rel[1], rel[0]])
         sign = 1.0 if float(tangent @ (-n[:2])) > 0 else -1.0
-        return DoorModel(hinge[:2].copy(), float(np.linalg.norm(rel)), p_tcp[:2].copy(), sign)
+        along = belief.hinge_dir[:2] / np.linalg.norm(belief.hinge_dir[:2])
+        return DoorModel(
+            hinge[:2].copy(), float(np.linalg.norm(rel)), p_tcp[:2].copy(), sign, along, hinge[:2].copy()
+        )
 
     def angle(self, p_tcp: FloatArray) -> float:
         """Door angle (rad) the model infers from the grasp point's position."""
@@ -70,15 +115,20 @@ class DoorModel:
         ang = np.arctan2(a[0] * b[1] - a[1] * b[0], float(a @ b))
         return float(self.sign * ang)
 
-    def observe(self, p_tcp: FloatArray, min_angle: float = 0.5) -> None:
-        """Add a grasp-point sample; refit the hinge once the arc is long enough."""
-        if not self.samples or np.linalg.norm(p_tcp[:2] - self.samples[-1]) > 0.01:
+    def observe(self, p_tcp: FloatArray, min_angle: float = 0.25, max_shift: float = 0.25) -> None:
+        """Add a grasp-point sample; refit the hinge's place along the door once the arc
+        is long enough (``min_angle``), within ``max_shift`` of the first estimate."""
+        if not self.samples or np.linalg.norm(p_tcp[:2] - self.samples[-1]) > 0.005:
             self.samples.append(p_tcp[:2].copy())
-        if len(self.samples) >= 8 and self.angle(p_tcp) > min_angle:
-            c, r = fit_circle(np.array(self.samples))
-            # Trust the fit only where it is plausible (a door is 0.6-1.2 m wide).
-            if 0.5 < r < 1.3 and np.linalg.norm(c - self.hinge) < 0.1:
-                self.hinge, self.radius = c, r
+        if len(self.samples) < 8 or self.angle(p_tcp) < min_angle:
+            return
+        d = np.array(self.samples) - self.start_xy
+        a = d @ self.along
+        e = 0.5 * ((np.array(self.samples) ** 2).sum(axis=1) - self.start_xy @ self.start_xy) - d @ self.first
+        t = float(a @ e) / max(float(a @ a), 1e-12)
+        if abs(t) < max_shift:
+            self.hinge = self.first + t * self.along
+            self.radius = float(np.linalg.norm(self.start_xy - self.hinge))
 
     def pull_twist(self, p_tcp: FloatArray, rate: float, k_radial: float = 2.0) -> FloatArray:
         """World twist (linear; angular) of a door turning at ``rate`` rad/s about the hinge."""

@@ -1,0 +1,110 @@
+"""Deadlock by stubborn sets (``dcaverify.compose.por``) against the flat explorer, on spec
+families whose operands interact (a script, not a test; prints a markdown table).
+
+    .venv/bin/python -m benchmarks.bench_por [--max-ring 7] [--max-shared 10] [--max-states 1000000]
+
+Families, generated here (``tests/compose/test_por.py`` uses them too):
+
+* **ring** N: ``((w1 ; n1) , s1[l]) , … , ((wN ; nN) , sN[l])``, each ``n_i`` needing an input
+  that the next operand's ``s_{i+1}`` feeds (a connection across operands, in a ring); each
+  ``s_i`` may end first, so every set of starved ``n_i`` is its own deadlock;
+* **shared** N: ``((a1 ; b1) , m) , … , ((aN ; bN) , m)``, one instance ``m`` in every
+  operand (concurrent use), blocked on an input nothing feeds.
+
+Per row, in one process: the flat explorer and the flat deadlock check (*flat states*,
+*flat s*) and the reduced exploration and the same check on it (*POR states*, *POR s*);
+*events* is the share of enabled controller events the reduced exploration followed in
+the states it expanded; *same* compares the verdicts ``(status, subject, witness length)``
+of the two. The flat side stops at ``--max-states`` (then the row says so).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from dcaverify.checks.deadlock import check_deadlock
+from dcaverify.compose.por import por_deadlock
+from semantics.explore import explore
+from semantics.frontend import load_text
+from semantics.model import Model
+
+__all__ = ["ring", "shared"]
+
+
+def ring(n: int) -> str:
+    """The ring family's spec with ``n`` operands (see the module docstring)."""
+    decl = (
+        "controller W() { terminates; }\ncontroller Src() { outputs Out; terminates; }\n"
+        "controller Need() { inputs In; terminates; needs In; }\n"
+    )
+    insts = " ".join(f"w{i} instof W(); s{i} instof Src(); n{i} instof Need();" for i in range(n))
+    conns = " ".join(
+        f"internal_connections(s{(i + 1) % n}, l) {{ s{(i + 1) % n}, Out -> n{i}, In; }}" for i in range(n)
+    )
+    term = " , ".join(f"((w{i} ; n{i}) , s{i}[l])" for i in range(n))
+    return (
+        decl
+        + f"process main() {{\n instantiated_processes {{ {insts} }}\n {conns}\n"
+        + f" internal_event_actions {{ {term} }}\n}}\n"
+    )
+
+
+def shared(n: int) -> str:
+    """The shared-instance family's spec with ``n`` operands (see the module docstring)."""
+    decl = "controller W() { terminates; }\ncontroller M() { inputs In; terminates; needs In; }\n"
+    insts = "m instof M(); " + " ".join(f"a{i} instof W(); b{i} instof W();" for i in range(n))
+    term = " , ".join(f"((a{i} ; b{i}) , m)" for i in range(n))
+    return (
+        decl
+        + f"process main() {{\n instantiated_processes {{ {insts} }}\n"
+        + f" internal_event_actions {{ {term} }}\n}}\n"
+    )
+
+
+def _model(text: str) -> Model:
+    res = load_text(text, "bench.dca")
+    assert res.ok and res.model is not None
+    return res.model
+
+
+def row(family: str, n: int, max_states: int) -> str:
+    """One table row: the flat and the reduced deadlock check of ``family`` at size ``n``."""
+    model = _model(ring(n) if family == "ring" else shared(n))
+    t0 = time.perf_counter()
+    flat = explore(model, max_states=max_states)
+    flat_results = check_deadlock(model, flat)
+    t1 = time.perf_counter()
+    red = por_deadlock(model, max_states=max_states)
+    t2 = time.perf_counter()
+    if flat.complete:
+        same = [(r.status, r.subject, len(r.trace)) for r in flat_results] == [
+            (r.status, r.subject, len(r.trace)) for r in red.results
+        ]
+        flat_cell, same_cell = f"{flat.n_states:,}", "yes" if same else "**no**"
+    else:
+        flat_cell, same_cell = f"> {max_states:,} (limit)", "–"
+    share = red.stats.explored / max(red.stats.enabled, 1)
+    return (
+        f"| {family} | {n} | {flat_cell} | {t1 - t0:.2f} | {red.lts.n_states:,} | {t2 - t1:.2f} "
+        f"| {share:.0%} | {same_cell} |"
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--max-ring", type=int, default=7)
+    ap.add_argument("--max-shared", type=int, default=10)
+    ap.add_argument("--max-states", type=int, default=1_000_000)
+    args = ap.parse_args()
+    print("| family | N | flat states | flat s | POR states | POR s | events | same |")
+    print("|---|---:|---:|---:|---:|---:|---:|---|")
+    for n in range(2, args.max_ring + 1):
+        print(row("ring", n, args.max_states), flush=True)
+    for n in (2, 4, 6, 8, 10, 12, 16, 20):
+        if n <= args.max_shared:
+            print(row("shared", n, args.max_states), flush=True)
+
+
+if __name__ == "__main__":
+    main()

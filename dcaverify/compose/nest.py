@@ -1,0 +1,66 @@
+"""Nested independent operands: an operand of the split group's ``,`` that is itself a
+group running a ``,`` of independent parts is replaced by those parts, recursively.
+
+:func:`expand` follows an operand that is a leaf naming a group instance ``g`` — no
+connection set activated by the leaf, no user property on ``g``, no connection set outside
+``g``'s subtree touching it — whose term is a ``,`` of parts that do not interact
+(:func:`dcaverify.compose.clusters.interacting_clusters` gives one cluster per part), or a
+single group leaf that does (a chain of groups that each run one group alone). It returns
+the leaves of that tree, left to right, each with its parent group, the groups between the
+split group and it (``nest``, outermost first) and the leaf nodes naming them (``frame``).
+An operand that does not expand into at least two leaves is returned as it is.
+
+Why this is exact (docs/compositional.md, "Nesting"): ``g``'s ``,`` reacts its parts left
+to right and a stable part emits nothing, exactly as the split group's ``,`` does, so the
+flat runs are still interleavings of the leaves' local runs; ``g`` only adds its
+``start(g)`` (in the first chain, before its first leaf's) and its ``done(g)``/``fail(g)``
+(when its last leaf ends: ✓ iff every leaf of ``g`` ended ✓, §4.2 ``P , Q``).
+"""
+
+from __future__ import annotations
+
+from semantics.model import Kind, Leaf, Model, TermNode
+
+from .clusters import interacting_clusters, par_operands
+
+__all__ = ["Nested", "expand"]
+
+#: (parent group, term, nest groups, their leaves)
+Nested = tuple[str, TermNode, tuple[str, ...], tuple[Leaf, ...]]
+
+
+def _splittable(model: Model, g: str) -> bool:
+    if any(p.group == g for p in model.properties):
+        return False
+    term = model.term_of(g)
+    if term is None:
+        return False
+    inside = set(model.descendants(g))
+    for cs in model.connection_sets:
+        if cs.group in inside and cs.group != g:
+            continue  # declared below one part of `g`: inside that part
+        ends = {
+            cs.owner,
+            *(c.src.instance for c in cs.connections),
+            *(c.dst.instance for c in cs.connections),
+        }
+        if cs.group != g and ends & inside:
+            return False
+    return all(len(c.operands) == 1 for c in interacting_clusters(model, g))
+
+
+def expand(
+    model: Model, parent: str, part: TermNode, nest: tuple[str, ...], frame: tuple[Leaf, ...]
+) -> list[Nested]:
+    """The leaves of ``part`` (an operand of ``parent``'s term), see the module docstring."""
+    if isinstance(part, Leaf) and not part.labels:
+        g = f"{parent}.{part.child}"
+        if model.instances[g].kind is Kind.GROUP and _splittable(model, g):
+            term = model.term_of(g)
+            assert term is not None
+            out: list[Nested] = []
+            for sub in par_operands(term):
+                out.extend(expand(model, g, sub, (*nest, g), (*frame, part)))
+            if len(out) >= 2:
+                return out
+    return [(parent, part, nest, frame)]

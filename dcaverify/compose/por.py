@@ -1,0 +1,202 @@
+"""Deadlock by a reduced exploration: stubborn sets of controller events (Valmari).
+
+:func:`por_explore` builds the part of the flat LTS (:func:`semantics.explore.explore`)
+that the enabled events of a stubborn set (:mod:`dcaverify.compose.por_stubborn`) reach
+from each stable configuration: the same configurations, chains and state annotations as
+the flat explorer's, only fewer of them (states are numbered in its own breadth-first
+order). :func:`por_deadlock` runs the flat deadlock check
+(:func:`dcaverify.checks.deadlock.check_deadlock`) on it.
+
+Why the verdict is the flat engine's (``docs/compositional.md``, "Interacting operands:
+stubborn sets"): every deadlock reachable in the flat LTS is reachable in the reduced one
+(Valmari's theorem for D1 and D2), and at the same distance — a flat run ``u t v`` to a
+deadlock, ``t`` the first stubborn event on it, becomes ``t u v`` of the same length
+(D1: the same reactions, so the same chains), and so on from the state after ``t``. So
+for each set of blocked controllers the nearest deadlock is as near, and its witness is as
+short as the flat engine's; it is a run of the flat LTS (the chains are the flat ones).
+Where several deadlocks with one blocked set are equally near, the one shown may differ
+from the flat engine's (the states are numbered differently), as may the order of equally
+near findings.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+from dcaverify.checks.deadlock import check_deadlock
+from dcaverify.verdict import CheckResult
+from semantics.explore_ref import exploring, prepare
+from semantics.lts import Label, LabelKind, Lts, RootStatus, StateInfo, Transition, new_transition
+from semantics.model import Model
+from semantics.reaction_memo import Outcome, ReactionMemo
+from semantics.terms import FAILED, IDLE, OK, RUNNING, Layout
+
+from .por_stubborn import Event, Stubborn, Tables
+
+__all__ = ["PorDeadlock", "PorStats", "por_deadlock", "por_explore"]
+
+_ROOT = {IDLE: RootStatus.IDLE, RUNNING: RootStatus.RUNNING, OK: RootStatus.DONE, FAILED: RootStatus.FAILED}
+_EMPTY: frozenset[str] = frozenset()
+
+
+@dataclass(frozen=True)
+class PorStats:
+    """How much the reduced exploration did: ``states`` (all, chain states included),
+    ``stable`` states expanded or not, and over the expanded ones the controller events
+    enabled (``enabled``) against those explored (``explored``)."""
+
+    states: int
+    stable: int
+    enabled: int
+    explored: int
+
+
+@dataclass(frozen=True)
+class PorDeadlock:
+    """The deadlock verdicts of one root from its reduced LTS (``lts``), and the counts."""
+
+    results: tuple[CheckResult, ...]
+    lts: Lts
+    stats: PorStats
+
+
+class _Builder:
+    """Mutable accumulator of one reduced exploration."""
+
+    def __init__(self, lay: Layout) -> None:
+        self.lay = lay
+        self.tab = Tables.of(lay)
+        self.memo = ReactionMemo(lay)
+        self.states: list[StateInfo] = [StateInfo(stable=False, root=RootStatus.IDLE)]
+        self.transitions: list[Transition] = []
+        self.index: dict[int, int] = {}
+        # per queued stable state: (state, configuration, its fed ports, its enabled events)
+        self.queue: deque[tuple[int, int, frozenset[str], tuple[Event, ...]]] = deque()
+        self.inst_index = {p: i for i, p in enumerate(lay.instances)}
+        self.stable_count = 0
+        self.enabled = 0
+        self.explored = 0
+
+    def label(self, kind: LabelKind, inst: int) -> Label:
+        return Label(kind, self.lay.instances[inst])
+
+    def stable(self, config: int, running: frozenset[str]) -> int:
+        """The state of stable ``config`` (annotated as the flat explorer does), queued on
+        first sight when its root runs."""
+        sid = self.index.get(config)
+        if sid is not None:
+            return sid
+        lay = self.lay
+        sid = len(self.states)
+        self.index[config] = sid
+        self.stable_count += 1
+        vec = config.to_bytes(lay.size, "little")
+        fed = lay.fed(vec) if lay.feeds else _EMPTY
+        index = self.inst_index
+        events: list[Event] = []
+        enabled: list[str] = []
+        blocked: list[str] = []
+        for x in sorted(index[p] for p in running):
+            if lay.inst_is_group[x]:
+                continue
+            if lay.can_done[x]:
+                if all(p in fed for p in lay.needs[x]):
+                    enabled.append(lay.instances[x])
+                    events.append((x, True))
+                else:
+                    blocked.append(lay.instances[x])
+            if lay.may_fail[x]:
+                events.append((x, False))
+        self.states.append(
+            StateInfo(
+                stable=True,
+                root=_ROOT[vec[0]],
+                running=running,
+                enabled=frozenset(enabled),
+                blocked=frozenset(blocked),
+                fed=fed,
+            )
+        )
+        if vec[0] == RUNNING:
+            self.queue.append((sid, config, fed, tuple(events)))
+        return sid
+
+    def chain(self, src: int, config: int, first: tuple[Label, int | None] | None, out: Outcome) -> None:
+        """The chain ``first?, out.labels…`` from ``src`` (configuration ``config``) to the next
+        stable configuration or, for a divergent reaction, back into the chain."""
+        lay, states = self.lay, self.states
+        names = lay.instances
+        steps: list[tuple[Label, int | None, bool]] = []
+        if first is not None:
+            steps.append((first[0], first[1], True))
+        steps.extend((self.label(k, i), pos, False) for k, i, pos in out.labels)
+        run, root = states[src].running, states[src].root
+        after: list[int] = []
+        cur = src
+        for j, (lab, pos, world) in enumerate(steps):
+            if lab.kind is LabelKind.START:
+                run = run | {lab.instance}
+                if lab.instance == names[0]:
+                    root = RootStatus.RUNNING
+            else:
+                run = run - {lab.instance}
+                if lab.instance == names[0]:
+                    root = RootStatus.DONE if lab.kind is LabelKind.DONE else RootStatus.FAILED
+            if j < len(steps) - 1:
+                nxt = len(states)
+                states.append(StateInfo(False, root, run))
+            elif out.cycle_start is None:
+                nxt = self.stable((config & out.keep) | out.bits, run)
+            else:
+                back = out.cycle_start + (1 if first is not None else 0) - 1
+                nxt = after[back] if back >= 0 else src
+            self.transitions.append(new_transition(cur, lab, nxt, pos, world))
+            after.append(nxt)
+            cur = nxt
+
+    def expand(self, sid: int, config: int, fed: frozenset[str], events: tuple[Event, ...]) -> None:
+        """The chains of the stubborn enabled events of stable state ``sid``."""
+        lay = self.lay
+        vec = config.to_bytes(lay.size, "little")
+        stub = Stubborn(lay, self.tab, self.memo, config, vec, fed, events)
+        chosen = stub.reduced()
+        self.enabled += len(events)
+        self.explored += len(chosen)
+        for x, ok in chosen:
+            lab = self.label(LabelKind.DONE if ok else LabelKind.FAIL, x)
+            pos = next((lay.pos[m] for m in lay.inst_leaves[x] if vec[m] == RUNNING), None)
+            self.chain(sid, config, (lab, pos), stub.outcome((x, ok)))
+
+
+def por_explore(
+    model: Model, root: str | None = None, *, max_states: int = 1_000_000
+) -> tuple[Lts, PorStats]:
+    """The reduced LTS of ``model`` from ``root`` (default: ``model.roots[0]``) and its counts.
+
+    Every state and transition of it is one of the flat LTS's (up to numbering); it keeps
+    every reachable deadlock at its flat distance. Expansion stops once ``max_states``
+    states exist (``complete=False``), as :func:`semantics.explore.explore` does. Raises
+    ``ValueError`` when the root is not a group instance of the model."""
+    lay, root = prepare(model, root, max_states)
+    with exploring(lay):
+        b = _Builder(lay)
+        b.chain(0, 0, None, b.memo.initial())
+        complete = True
+        while b.queue:
+            if len(b.states) >= max_states:
+                complete = False
+                break
+            b.expand(*b.queue.popleft())
+    lts = Lts(
+        root=root, initial=0, states=tuple(b.states), transitions=tuple(b.transitions), complete=complete
+    )
+    return lts, PorStats(len(b.states), b.stable_count, b.enabled, b.explored)
+
+
+def por_deadlock(model: Model, root: str | None = None, max_states: int = 1_000_000) -> PorDeadlock:
+    """The deadlock verdicts of ``root`` (:func:`dcaverify.checks.deadlock.check_deadlock` on
+    the reduced LTS of :func:`por_explore`): the flat engine's verdicts, with witnesses that
+    are flat runs as short as the flat engine's (see the module docstring)."""
+    lts, stats = por_explore(model, root, max_states=max_states)
+    return PorDeadlock(tuple(check_deadlock(model, lts)), lts, stats)

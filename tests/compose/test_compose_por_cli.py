@@ -1,0 +1,50 @@
+"""``dca-check`` decides deadlock by stubborn sets where the flat exploration of a root stops
+at a limit (the root's operands interact, so the compositional engine cannot split it)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from benchmarks.bench_por import shared
+from dcacli.main import check_main
+from dcaverify.verdict import CheckName, Status
+from dcaverify.verify import Engine, run_checks
+from tests.verifier.verifier_support import load
+
+
+def test_shared_family_past_the_state_limit_decides_deadlock_by_stubborn_sets(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # N = 12 passes the default 1,000,000 states flat (bench_por); a lower limit keeps it quick
+    spec = tmp_path / "shared.dca"
+    spec.write_text(shared(12))
+    assert check_main([str(spec), "--json", "--max-states", "20000"]) == 1
+    obj = json.loads(capsys.readouterr().out)
+    info = obj["engines"]["main"]
+    assert info["decided_by"]["deadlock"] == "stubborn sets"
+    assert {e for c, e in info["decided_by"].items() if c != "deadlock"} == {"flat"}
+    assert info["stubborn_sets"]["states"] < 100 and info["flat"]["states"] >= 20_000
+    assert "deadlock was decided by stubborn sets" in obj["stopped"]["main"]
+    assert obj["complete"] is False
+    checks = {c["check"]: c for c in obj["checks"] if c["status"] != "pass" or c["check"] == "deadlock"}
+    dead = checks["deadlock"]
+    assert dead["status"] == "fail" and not dead["partial"] and dead["subject"] == "main.m"
+    # the first chain (start(main), then each a_i and m started: 1 + 2N), then every operand's
+    # `a_i ; b_i` ends (3 steps each): the flat engine's nearest deadlock (test_por, N <= 10)
+    assert len(dead["trace"]) == 1 + 2 * 12 + 3 * 12
+    # what stubborn sets do not decide stays honestly partial
+    for name in ("non-termination", "resource-conflict", "dead-code"):
+        assert checks[name]["partial"] and checks[name]["status"] == "warn"
+
+
+def test_the_flat_engine_and_a_complete_exploration_keep_the_flat_verdict() -> None:
+    model = load(shared(12))
+    flat = run_checks(model, engine=Engine.FLAT, max_states=20_000)
+    assert flat.engines["main"].decided_by["deadlock"] == "flat" and not flat.engines["main"].stubborn
+    (dead,) = [r for r in flat.all_results if r.check is CheckName.DEADLOCK]
+    assert dead.partial and dead.status is Status.WARN
+    small = run_checks(load(shared(4)), engine=Engine.AUTO)
+    assert small.engines["main"].decided_by["deadlock"] == "flat" and small.complete

@@ -1,0 +1,69 @@
+"""A `;` at the root: ``init ; (o1 , … , oN) ; cleanup`` decided part by part, each part's
+witnesses after the shortest run that ends the parts before it — the flat engine's
+verdicts, witnesses that replay on the flat LTS; a part that never ends leaves the later
+ones never started; `:` and a part that is a `#` go to the flat engine and say why."""
+
+from __future__ import annotations
+
+import pytest
+
+from dcaverify.compose.structure import Decomposition, decompose
+from dcaverify.verdict import CheckName
+from dcaverify.verify import Engine, run_checks
+from tests.verifier.verifier_support import load, replay
+
+_DECLS = (
+    "controller Find() { terminates; may fail; }\ncontroller Place() { terminates; uses arm; }\n"
+    "controller T() { terminates; }\ncontroller R() { runs forever; }\n"
+    "controller N() { inputs In; terminates; needs In; }\n"
+)
+
+
+def tidy_seq(n: int, init: str = "T", cleanup: str = "T") -> str:
+    """``init ; (find1 : place1 , … , findN : placeN) ; cleanup``."""
+    insts = " ".join(f"find{i} instof Find(); place{i} instof Place();" for i in range(1, n + 1))
+    branches = " , ".join(f"find{i} : place{i}" for i in range(1, n + 1))
+    return _DECLS + (
+        f"process main() {{ instantiated_processes {{ init instof {init}(); cleanup instof {cleanup}();"
+        f" {insts} }}"
+        f" internal_event_actions {{ init ; ({branches}) ; cleanup }} }}\n"
+    )
+
+
+def _keys(rep: object) -> list[tuple[str, str, str, bool]]:
+    return sorted((r.check.value, r.status.value, r.subject, r.intended) for r in rep.all_results)  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize(("init", "cleanup"), [("T", "T"), ("R", "T"), ("T", "N"), ("T", "R")])
+def test_a_sequence_is_decided_part_by_part_with_the_flat_verdicts(init: str, cleanup: str) -> None:
+    model = load(tidy_seq(3, init, cleanup))
+    dec = decompose(model, "main")
+    assert isinstance(dec, Decomposition) and len(dec.phases) == 3
+    flat = run_checks(model, engine=Engine.FLAT)
+    comp = run_checks(model, engine=Engine.COMPOSITIONAL)
+    assert set(comp.engines["main"].decided_by.values()) == {"compositional"}, comp.engines
+    assert _keys(comp) == _keys(flat)
+    lts = flat.ltss["main"]
+    by = {(r.check, r.subject): r for r in flat.all_results}
+    for r in comp.all_results:
+        if r.trace:
+            states = replay(lts, r.trace)
+            if r.cycle_start is not None:
+                assert states[r.cycle_start] == states[-1]
+            if r.check in (CheckName.DEADLOCK, CheckName.CONCURRENT_USE, CheckName.PREEMPTION):
+                assert len(r.trace) == len(by[(r.check, r.subject)].trace)
+
+
+def test_the_parts_after_one_that_never_ends_never_start() -> None:
+    comp = run_checks(load(tidy_seq(2, init="R")), engine=Engine.COMPOSITIONAL)
+    dead = {
+        r.subject for r in comp.all_results if r.check is CheckName.DEAD_CODE and r.status.value == "warn"
+    }
+    assert {"main.find1", "main.cleanup"} <= dead
+
+
+def test_conditional_and_preempting_parts_go_to_the_flat_engine() -> None:
+    for term, why in (("init : cleanup", "neither a `,`"), ("init ; (cleanup # find1)", "is a `#`")):
+        text = tidy_seq(1).replace("init ; (find1 : place1) ; cleanup", term)
+        rep = run_checks(load(text), engine=Engine.COMPOSITIONAL)
+        assert why in rep.engines["main"].note and set(rep.engines["main"].decided_by.values()) == {"flat"}
