@@ -12,9 +12,10 @@ limit, the time limit without an end, an exception). Printed as markdown:
 1. the scenarios: opened / ended safely / unsafe, the per-cause counts of the failures,
    time to open and peak force (median, max), the real-time factor, the control-loop
    timing (per-tick controller time and the QP solve, median and p99);
-2. with ``--compliance N``: the ``compliance`` family (the hinge axis tilted 1.5-3 deg,
-   so the door's arc is not the model's) on N seeds, with the compliant controller on
-   and off: outcome, peak force and door angle per seed;
+2. with ``--compliance N``: N doors that jam mid-swing
+   (``examples.door.scenarios.jammed_door_scenarios``: the standard door of each seed, stuck
+   at 20-55 deg), with the compliant controller on and off: outcome, peak force and
+   door angle per seed;
 3. with ``--faults``: the injected faults (jammed latch, a door stuck at 0.5 rad — also
    with the compliant controller off, where it is what bounds the force —, a gripper that
    lets go of the lever once / always, the handle out of view): how each episode ended
@@ -38,7 +39,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from examples.door.scenarios import EpisodeSummary, Scenario, run_scenario, scenarios
+from examples.door.scenarios import EpisodeSummary, Scenario, jammed_door_scenarios, run_scenario, scenarios
 from examples.door.task import Faults, Outcome
 from models.scene import sample_scene
 
@@ -109,15 +110,15 @@ def scenario_table(rows: list[EpisodeSummary], title: str) -> None:
 
 
 def compliance_table(on: list[EpisodeSummary], off: list[EpisodeSummary]) -> None:
-    print("## Compliance where it matters: the hinge axis tilted 1.5-3 deg (family `compliance`)\n")
+    print("## Compliance where it matters: a door that jams mid-swing (`jammed_door_scenarios`)\n")
     print(
-        "| seed | tilt (deg) | on: outcome | on: peak force (N) | on: door (deg) "
+        "| seed | jammed at (deg) | on: outcome | on: peak force (N) | on: door (deg) "
         "| off: outcome | off: peak force (N) | off: door (deg) |\n|---:|---:|---|---:|---:|---|---:|---:|"
     )
     for a, b in zip(on, off, strict=True):
-        tilt = float(np.rad2deg(a.scenario.scene.hinge_tilt))
+        stuck = float(np.rad2deg(a.scenario.faults.door_stuck_at or 0.0))
         print(
-            f"| {a.scenario.seed} | {tilt:.2f} | {a.outcome.value} | {a.peak_force:.1f} | {a.door_deg:.1f} "
+            f"| {a.scenario.seed} | {stuck:.1f} | {a.outcome.value} | {a.peak_force:.1f} | {a.door_deg:.1f} "
             f"| {b.outcome.value} | {b.peak_force:.1f} | {b.door_deg:.1f} |"
         )
 
@@ -126,6 +127,7 @@ def compliance_table(on: list[EpisodeSummary], off: list[EpisodeSummary]) -> Non
 
     print("\n| metric | compliance on | compliance off |\n|---|---:|---:|")
     line("opened", lambda rs: f"{sum(r.outcome is Outcome.OPENED for r in rs)} / {len(rs)}")
+    line("ended safely", lambda rs: f"{sum(r.outcome is Outcome.ENDED_SAFELY for r in rs)} / {len(rs)}")
     line("unsafe", lambda rs: f"{sum(r.outcome is Outcome.UNSAFE for r in rs)} / {len(rs)}")
     line("peak wrist force, median / max (N)", lambda rs: _med_max([r.peak_force for r in rs]))
     print()
@@ -149,7 +151,7 @@ def main() -> None:
     ap.add_argument("--family", default="standard", help="sample_scene family (models.scene.FAMILIES)")
     ap.add_argument("--first", type=int, default=0, help="first seed")
     ap.add_argument("--compliance", type=int, default=0, metavar="N",
-                    help="also run N compliance-family seeds, compliant controller on and off")  # fmt: skip
+                    help="also run N doors that jam mid-swing, compliant controller on and off")  # fmt: skip
     ap.add_argument("--faults", action="store_true", help="also run the injected faults")
     ap.add_argument("--sensors", choices=("on", "off"), default="on", help="sensor models (default on)")
     ap.add_argument(
@@ -159,7 +161,7 @@ def main() -> None:
     if args.scenarios < 0 or args.compliance < 0 or args.jobs < 1:
         ap.error("--scenarios and --compliance must be >= 0, --jobs >= 1")
     runs = scenarios(args.scenarios, family=args.family, first=args.first, sensors=args.sensors == "on")
-    comp_on = [Scenario(s, "compliance") for s in range(args.compliance)]
+    comp_on = jammed_door_scenarios(args.compliance, sensors=args.sensors == "on")
     comp_off = [replace(sc, compliance=False) for sc in comp_on]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(args.jobs) as ex:

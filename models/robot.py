@@ -42,6 +42,7 @@ __all__ = [
     "BASE_JOINTS",
     "FINGER_JOINTS",
     "CameraRenderer",
+    "ExternalWrench",
     "ModelMismatchError",
     "SceneIndex",
     "base_velocity_in_world",
@@ -71,10 +72,10 @@ class ModelMismatchError(ValueError):
 
 
 def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
-    """3-vector cross product (numpy.cross costs ~50 us per call; this is on the hot path)."""
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
+    """3-vector cross product (numpy.cross costs ~50 us per call; this is on the hot path,
+    and plain floats are faster than numpy scalars)."""
+    (a0, a1, a2), (b0, b1, b2) = a.tolist(), b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def _id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
@@ -311,22 +312,41 @@ def external_wrench(
     own acceleration appears as a (small) apparent contact wrench, as on real
     hardware. Torque about the sensor origin; axes per ``frame``. Requires
     ``mj_forward`` / ``mj_step`` to have run (sensors and subtree COMs current).
+    A loop that reads it every step should hold an :class:`ExternalWrench`.
     """
-    raw = wrist_wrench(data, ix, "world")
-    body = ix.gripper_body
-    mass = float(model.body_subtreemass[body])
-    gravity = np.asarray(model.opt.gravity, dtype=float)
-    com = data.subtree_com[body]
-    origin = data.site_xpos[ix.wrist_ft_site]
-    weight = mass * gravity
-    ext_f = -raw[:3] - weight
-    ext_t = -raw[3:] - _cross(com - origin, weight)
-    if frame == "world":
-        return np.concatenate([ext_f, ext_t])
-    if frame == "sensor":
-        r = data.site_xmat[ix.wrist_ft_site].reshape(3, 3)
-        return np.concatenate([r.T @ ext_f, r.T @ ext_t])
-    raise ValueError(f"external_wrench: frame must be 'sensor' or 'world', got {frame!r}")
+    if frame not in ("sensor", "world"):
+        raise ValueError(f"external_wrench: frame must be 'sensor' or 'world', got {frame!r}")
+    return ExternalWrench(model, data, ix).read(frame)
+
+
+class ExternalWrench:
+    """:func:`external_wrench` of one ``(model, data)``, with its views into the data
+    resolved once (the device layer reads it every physics step). The gripper's mass
+    and gravity are read at construction: they are model constants."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, ix: SceneIndex) -> None:
+        body = ix.gripper_body
+        self._rot = data.site_xmat[ix.wrist_ft_site].reshape(3, 3)  # views: current after each step
+        self._force = data.sensordata[ix.wrist_force]
+        self._torque = data.sensordata[ix.wrist_torque]
+        self._com = data.subtree_com[body]
+        self._origin = data.site_xpos[ix.wrist_ft_site]
+        self._weight = model.body_subtreemass[body] * model.opt.gravity
+
+    def force(self) -> FloatArray:
+        """The force part of :meth:`read` (world axes), without the torque."""
+        return -(self._rot @ self._force) - self._weight
+
+    def read(self, frame: Literal["sensor", "world"] = "world") -> FloatArray:
+        """The wrench now, in ``frame`` axes (see :func:`external_wrench`)."""
+        r, weight = self._rot, self._weight
+        ext_f = -(r @ self._force) - weight
+        ext_t = -(r @ self._torque) - _cross(self._com - self._origin, weight)
+        if frame == "world":
+            return np.concatenate((ext_f, ext_t))
+        if frame == "sensor":
+            return np.concatenate((r.T @ ext_f, r.T @ ext_t))
+        raise ValueError(f"external_wrench: frame must be 'sensor' or 'world', got {frame!r}")
 
 
 def camera_intrinsics(model: mujoco.MjModel, camera: int, width: int, height: int) -> FloatArray:

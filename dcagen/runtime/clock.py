@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 
-@dataclass(order=True)
+@dataclass(order=True, slots=True)
 class TimerHandle:
     """A scheduled callback; :meth:`cancel` it to stop it from running."""
 
@@ -37,7 +37,9 @@ class Clock(ABC):
     """Time plus a queue of callbacks. Subclasses say how time advances."""
 
     def __init__(self) -> None:
-        self._heap: list[TimerHandle] = []
+        # (when, seq, handle): tuples compare in C, and seq is unique, so handles are
+        # never compared (a periodic controller schedules one entry per calc).
+        self._heap: list[tuple[float, int, TimerHandle]] = []
         self._seq = 0
         self._lock = threading.Lock()
         self._halted = False
@@ -50,7 +52,7 @@ class Clock(ABC):
         with self._lock:
             self._seq += 1
             h = TimerHandle(when, self._seq, fn)
-            heapq.heappush(self._heap, h)
+            heapq.heappush(self._heap, (when, self._seq, h))
         self._wake()
         return h
 
@@ -70,31 +72,33 @@ class Clock(ABC):
 
     @property
     def pending(self) -> int:
-        return sum(1 for h in self._heap if not h.cancelled)
+        return sum(1 for _, _, h in self._heap if not h.cancelled)
 
     def run(self, until: float | None = None, stop: Callable[[], bool] | None = None) -> None:
         """Run callbacks in time order until ``stop()`` holds, the clock is halted, time
         would pass ``until``, or nothing is left to run."""
         self._halted = False
+        heap, lock = self._heap, self._lock
         while not self._halted and not (stop is not None and stop()):
-            with self._lock:
-                while self._heap and self._heap[0].cancelled:
-                    heapq.heappop(self._heap)
-                head = self._heap[0] if self._heap else None
-            if head is None:
+            with lock:
+                while heap and heap[0][2].cancelled:
+                    heapq.heappop(heap)
+                entry = heap[0] if heap else None
+            if entry is None:
                 if not self._idle_wait(until):
                     return
                 continue
-            if until is not None and head.when > until:
+            when, _, head = entry
+            if until is not None and when > until:
                 if self._advance(until):
                     return
                 continue
-            if not self._wait_until(head.when):
+            if not self._wait_until(when):
                 continue  # woken early: something new may be due sooner
-            with self._lock:
-                if not self._heap or self._heap[0] is not head:
+            with lock:
+                if not heap or heap[0] is not entry:
                     continue
-                heapq.heappop(self._heap)
+                heapq.heappop(heap)
             if not head.cancelled:
                 head.fn()
 
@@ -124,6 +128,28 @@ class SimClock(Clock):
 
     def now(self) -> float:
         return self._now
+
+    def run(self, until: float | None = None, stop: Callable[[], bool] | None = None) -> None:
+        """:meth:`Clock.run` for time that jumps: waiting never blocks and is never woken
+        early, so a due callback is taken in the same locked step that finds it (this loop
+        runs every callback of a simulation; the hooks below give the same behaviour)."""
+        self._halted = False
+        heap, lock, pop = self._heap, self._lock, heapq.heappop
+        while not self._halted and not (stop is not None and stop()):
+            with lock:
+                while heap and heap[0][2].cancelled:
+                    pop(heap)
+                if not heap:
+                    return
+                when = heap[0][0]
+                if until is not None and when > until:
+                    self._now = max(self._now, until)
+                    return
+                head = pop(heap)[2]
+            if when > self._now:
+                self._now = when
+            if not head.cancelled:
+                head.fn()
 
     def _wait_until(self, when: float) -> bool:
         self._now = max(self._now, when)

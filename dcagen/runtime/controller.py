@@ -407,21 +407,28 @@ class ControllerProcess:
         if period <= 0:
             raise ValueError(f"{type(self.impl).__name__}.period must be > 0, got {period}")
         activation = self.activation
+        clock = self.transport.clock
+        impl = self.impl
+        n = k  # the next deadline's index on the grid
 
+        # One closure per activation, rescheduled after each calc (this runs at every
+        # control tick of every periodic controller).
         def tick() -> None:
+            nonlocal n
             if self.state is not LifeCycle.RUNNING or self.activation != activation:
                 return
             if self._on_calc is not None:
                 self._on_calc(CalcRecord(self.path, activation, self.transport.now()))
             try:
-                self.impl.calc()
+                impl.calc()
             except Exception as exc:
                 self.end(False, reason=describe_exception(exc))
             if self.state is LifeCycle.RUNNING and self.activation == activation:
-                self._schedule(t0, k + 1)
+                n += 1
+                self._timer = clock.call_at(t0 + n * period, tick)
 
         # Deadlines on a grid from the start: calc does not drift with its own duration.
-        self._timer = self.transport.clock.call_at(t0 + k * period, tick)
+        self._timer = clock.call_at(t0 + n * period, tick)
 
     def _cancel(self) -> None:
         if self._timer is not None:

@@ -5,9 +5,11 @@ operands (following nested ``,`` groups down to their leaves, :mod:`.nest`) and 
 their sub-models, :mod:`.clusters` says which operands interact, :mod:`.local` turns
 local runs into flat runs, :mod:`.context` holds what the checks share, :mod:`.engine`
 decides the checks (and says which it leaves to the flat engine), with :mod:`.deadlock`,
-:mod:`.nonterm`, :mod:`.dis` (the root's ``#``) and :mod:`.props` (user properties);
-:mod:`.interface` minimises an operand at its interface. ``docs/compositional.md``
-explains why each is exact."""
+:mod:`.nonterm`, :mod:`.dis` (the root's ``#``), :mod:`.seq` (a root ``;`` or ``:``),
+:mod:`.conflict` and :mod:`.conflict_count` (resource conflicts, counted at scale) and
+:mod:`.props` (user properties); :mod:`.interface` minimises an operand at its
+interface; :mod:`.por` decides deadlock of interacting operands by stubborn sets.
+``docs/compositional.md`` explains why each is exact."""
 
 from dcaverify.compose.clusters import Cluster, interacting_clusters
 from dcaverify.compose.engine import Composed, compose_root

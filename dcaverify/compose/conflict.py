@@ -76,7 +76,8 @@ def overlaps(ctx: Ctx) -> list[Overlap | Counted]:
             if kind == "start":
                 for y in now - {inst}:
                     a, b = sorted((inst, y))
-                    head_first.setdefault((r, a, b), i + 1)
+                    if i >= ctx.own:  # the prefix's pairs are the parts' before (root `;`)
+                        head_first.setdefault((r, a, b), i + 1)
                 now.add(inst)
             elif kind in ("stop", "done", "fail"):
                 now.discard(inst)

@@ -51,8 +51,10 @@ class Ctx:
         # ``prefix``: for a part of a root `;`, the flat run that ends the parts before it
         # (it starts with the chain's starts)
         self.head: list[WitnessStep] = list(prefix) if prefix else comps[0].first_steps()[: self.w]
+        self.own = len(prefix) if prefix else 0  # where this part's own steps begin in the head
         self.then: list[WitnessStep] = []  # the next part's first chain (set by the caller)
         self.last = False  # the last part of a root `;` (set by the caller)
+        self.cond = False  # a part of a root `:` but the last: its ✗ end ends the root (caller)
         self.head_pos: list[list[int]] = []
         started: dict[str, int] = {}
         self.leaves_under: dict[str, int] = {}  # nest group -> its operands
@@ -85,8 +87,14 @@ class Ctx:
             return self.head[: self.head_pos[k][len(path) - 1] + 1] if path else []
         steps = self.witness([c.segment(path)])
         end = c.local.lts.states[c.local.lts.transitions[path[-1]].dst].root
-        if settle and end.ended and len(self.comps) == 1 and self.last:
-            # the last part of a root `;` ends: so does the root, with its result
+        if (
+            settle
+            and end.ended
+            and len(self.comps) == 1
+            and (self.last or (self.cond and end is RootStatus.FAILED))
+        ):
+            # the last part of a root `;` ends (or a part of a root `:` ends ✗): so does the
+            # root, with its result
             kind = "done" if end is RootStatus.DONE else "fail"
             steps.extend(
                 WitnessStep(f"{kind}({g})", None, None, self.model.instances[g].span)

@@ -1,5 +1,6 @@
 """The compositional engine: the checks of a root whose term is a ``,`` of independent
-operands, or a ``#`` whose sides are ``,`` chains of them, decided from each operand's LTS
+operands, or a ``#`` whose sides are ``,`` chains of them (or a ``;`` or ``:`` of such
+chains, part by part: :mod:`dcaverify.compose.seq`), decided from each operand's LTS
 without their product.
 
 :func:`compose_root` explores each operand shape once (:mod:`dcaverify.compose.structure`),
@@ -52,7 +53,7 @@ from .dis import root_preemption
 from .local import Component, Local, first_chain, renamer
 from .nonterm import compose_nontermination
 from .props import compose_properties
-from .seq import end_run, merge
+from .seq import end_run, ends, merge
 from .structure import Decomposition, NotDecomposable, Renaming, operand_model, renaming
 
 __all__ = ["Composed", "compose_root"]
@@ -311,8 +312,9 @@ def _compose_sequence(
     max_states: int,
     min_product: int,
 ) -> Composed | NotDecomposable:
-    """A root ``P1 ; … ; Pm`` from its parts (:mod:`dcaverify.compose.seq`): each reachable
-    part decided with the end runs of the parts before it as its witnesses' prefix."""
+    """A root ``P1 ; … ; Pm`` (or ``P1 : … : Pm``) from its parts (:mod:`dcaverify.compose.seq`):
+    each reachable part decided with the end runs (✓-end runs) of the parts before it as its
+    witnesses' prefix."""
     ctxs: list[Ctx] = []
     locals_: list[Local] = []
     prefix: list[WitnessStep] | None = None
@@ -327,7 +329,8 @@ def _compose_sequence(
         ctxs.append(ctx)
         locals_.extend(got[1])
         ctx.last = i == len(dec.phases) - 1
-        prefix = end_run(ctx)
+        ctx.cond = dec.cond and not ctx.last
+        prefix = end_run(ctx, ok_only=dec.cond)
         if prefix is None:
             stuck = True
             break
@@ -340,13 +343,19 @@ def _compose_sequence(
     results: dict[CheckName, list[CheckResult] | None] = {}
     fallback: dict[str, str] = {}
     has_props = any(p.group in covered and not isinstance(p.decl.prop, RunsForever) for p in model.properties)
+    doomed = _doomed_after(dec, ctxs) if dec.cond else [stuck and i < len(ctxs) - 1 for i in range(len(ctxs))]
+    joint = ":" if dec.cond else ";"
     for name in CheckName:
         if only is not None and name not in only:
             continue
         if name is CheckName.PROPERTY:
             results[name] = None if has_props else []
             if has_props:
-                fallback[name.value] = "the properties of a root `;` are checked on the flat LTS"
+                fallback[name.value] = f"the properties of a root `{joint}` are checked on the flat LTS"
+            continue
+        if name is CheckName.NON_TERMINATION and isinstance(doomed, str):
+            results[name] = None
+            fallback[name.value] = doomed
             continue
         if name is CheckName.DEAD_CODE:
             started = set().union(*(_started(x) for x in ctxs))
@@ -374,7 +383,7 @@ def _compose_sequence(
         for i, x in enumerate(ctxs):
             # the groups that no part runs are reported once, with the first part
             seen = covered if i == 0 else everything
-            got_r = _decide(x, name, max_states, seen, doomed_after=stuck and i < len(ctxs) - 1)
+            got_r = _decide(x, name, max_states, seen, doomed_after=not isinstance(doomed, str) and doomed[i])
             if not isinstance(got_r, list):
                 parts = []
                 results[name] = None
@@ -393,6 +402,34 @@ def _compose_sequence(
         product=size,
         fallback=fallback,
     )
+
+
+def _doomed_after(dec: Decomposition, ctxs: list[Ctx]) -> list[bool] | str:
+    """For a root ``P1 : … : Pm`` (the reached parts ``ctxs``): per part, whether every state
+    of it is doomed because the parts after a ✓ end can never end the root; or why
+    non-termination is left to the flat engine (a state of a part would then be doomed iff
+    it cannot end the part ✗, which the per-part check does not ask)."""
+    kinds = [ends(x) for x in ctxs]
+    n = len(ctxs)
+    can_end = [False] * n  # from the part's start, some run ends the root
+    for i in reversed(range(n)):
+        ok, fail = kinds[i]
+        if i == n - 1:
+            can_end[i] = (ok or fail) if n == len(dec.phases) else fail
+        else:
+            can_end[i] = fail or (ok and can_end[i + 1])
+    out: list[bool] = []
+    for i in range(n):
+        if i == n - 1 or can_end[i + 1]:
+            out.append(False)
+        elif kinds[i][1]:
+            return (
+                f"part {i + 1} of `:` can end ✗ but no run after its ✓ end ends the root: a state of it"
+                " is doomed iff it cannot end ✗"
+            )
+        else:
+            out.append(True)
+    return out
 
 
 def _capped_product(sizes: Iterable[int], cap: int = 10**18) -> int:

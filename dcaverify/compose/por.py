@@ -26,17 +26,17 @@ from dataclasses import dataclass
 
 from dcaverify.checks.deadlock import check_deadlock
 from dcaverify.verdict import CheckResult
+from semantics.enabled import annotate, event_pos
 from semantics.explore_ref import exploring, prepare
 from semantics.lts import Label, LabelKind, Lts, RootStatus, StateInfo, Transition, new_transition
 from semantics.model import Model
 from semantics.reaction_memo import Outcome, ReactionMemo
-from semantics.terms import FAILED, IDLE, OK, RUNNING, Layout
+from semantics.terms import RUNNING, Layout
 
 from .por_stubborn import Event, Stubborn, Tables
 
 __all__ = ["PorDeadlock", "PorStats", "por_deadlock", "por_explore"]
 
-_ROOT = {IDLE: RootStatus.IDLE, RUNNING: RootStatus.RUNNING, OK: RootStatus.DONE, FAILED: RootStatus.FAILED}
 _EMPTY: frozenset[str] = frozenset()
 
 
@@ -82,8 +82,8 @@ class _Builder:
         return Label(kind, self.lay.instances[inst])
 
     def stable(self, config: int, running: frozenset[str]) -> int:
-        """The state of stable ``config`` (annotated as the flat explorer does), queued on
-        first sight when its root runs."""
+        """The state of stable ``config`` (annotated as the flat explorer does:
+        :func:`semantics.enabled.annotate`), queued on first sight when its root runs."""
         sid = self.index.get(config)
         if sid is not None:
             return sid
@@ -93,33 +93,10 @@ class _Builder:
         self.stable_count += 1
         vec = config.to_bytes(lay.size, "little")
         fed = lay.fed(vec) if lay.feeds else _EMPTY
-        index = self.inst_index
-        events: list[Event] = []
-        enabled: list[str] = []
-        blocked: list[str] = []
-        for x in sorted(index[p] for p in running):
-            if lay.inst_is_group[x]:
-                continue
-            if lay.can_done[x]:
-                if all(p in fed for p in lay.needs[x]):
-                    enabled.append(lay.instances[x])
-                    events.append((x, True))
-                else:
-                    blocked.append(lay.instances[x])
-            if lay.may_fail[x]:
-                events.append((x, False))
-        self.states.append(
-            StateInfo(
-                stable=True,
-                root=_ROOT[vec[0]],
-                running=running,
-                enabled=frozenset(enabled),
-                blocked=frozenset(blocked),
-                fed=fed,
-            )
-        )
+        info, events = annotate(lay, vec[0], running, fed, self.inst_index)
+        self.states.append(info)
         if vec[0] == RUNNING:
-            self.queue.append((sid, config, fed, tuple(events)))
+            self.queue.append((sid, config, fed, events))
         return sid
 
     def chain(self, src: int, config: int, first: tuple[Label, int | None] | None, out: Outcome) -> None:
@@ -165,7 +142,7 @@ class _Builder:
         self.explored += len(chosen)
         for x, ok in chosen:
             lab = self.label(LabelKind.DONE if ok else LabelKind.FAIL, x)
-            pos = next((lay.pos[m] for m in lay.inst_leaves[x] if vec[m] == RUNNING), None)
+            pos = event_pos(lay, vec, x)
             self.chain(sid, config, (lab, pos), stub.outcome((x, ok)))
 
 

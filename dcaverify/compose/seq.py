@@ -1,6 +1,6 @@
-"""A root (or split group) whose term is ``P1 ; P2 ; … ; Pm``, each part a ``,`` chain of
-independent operands (or one operand), no instance in two parts (docs/compositional.md,
-"`;` at the root").
+"""A root (or split group) whose term is ``P1 ; P2 ; … ; Pm`` or ``P1 : P2 : … : Pm``, each
+part a ``,`` chain of independent operands (or one operand), no instance in two parts
+(docs/compositional.md, "`;` at the root", "`:` at the root").
 
 The flat states of ``P ; Q`` are P's states (Q not started) and Q's states (P ended),
 joined where P ends: §4.2 reacts ``P ; Q`` as P until P has ended, however it ended, and
@@ -14,6 +14,12 @@ they are flat runs, and the shortest where the part's own witness is. A part who
 operands cannot all end makes the later parts unreachable (never started), and dooms
 every state before it (nothing there can end the root).
 
+``P : Q`` is the same with one difference (§4.2): only a ✓ end of P goes on into Q; a ✗
+end of P ends the root ✗. So the prefix of part ``i``'s witnesses is the **✓-end run** of
+the parts before it (each operand driven to its nearest ✓ end: a `,` chain is ✓ iff every
+operand is), a part that cannot end ✓ leaves the later ones never started, and
+:func:`ends` says which ends a part can reach from its start.
+
 :func:`merge` puts the parts' verdicts together, per check.
 """
 
@@ -21,21 +27,40 @@ from __future__ import annotations
 
 from dcaverify.checks.deadlock import MAX_FINDINGS
 from dcaverify.verdict import CheckName, CheckResult, Status, WitnessStep
+from semantics.lts import RootStatus
 
 from .context import Ctx, make_result
 
-__all__ = ["end_run", "merge"]
+__all__ = ["end_run", "ends", "merge"]
 
 
-def end_run(ctx: Ctx) -> list[WitnessStep] | None:
-    """The shortest flat run that ends ``ctx``'s part (``None``: some operand never ends)."""
+def end_run(ctx: Ctx, ok_only: bool = False) -> list[WitnessStep] | None:
+    """The shortest flat run that ends ``ctx``'s part (``ok_only``: ends it ✓; ``None``: some
+    operand never ends so)."""
     segments = []
     for c in ctx.comps:
-        ends = [s for s in c.local.an.final if c.local.dist(s) >= 0]
-        if not ends:
+        lts = c.local.lts
+        finals = [
+            s
+            for s in c.local.an.final
+            if c.local.dist(s) >= 0 and (not ok_only or lts.states[s].root is RootStatus.DONE)
+        ]
+        if not finals:
             return None
-        segments.append(c.to_state(min(ends, key=lambda s: (c.local.dist(s), s))))
+        segments.append(c.to_state(min(finals, key=lambda s: (c.local.dist(s), s))))
     return ctx.witness(segments)
+
+
+def ends(ctx: Ctx) -> tuple[bool, bool]:
+    """Whether ``ctx``'s part can end ✓, and whether it can end ✗, from its start: every
+    operand ends ✓; every operand ends and one of them ✗ (``P , Q`` is ✓ iff both are)."""
+    kinds = []
+    for c in ctx.comps:
+        lts = c.local.lts
+        kinds.append({lts.states[s].root for s in c.local.an.final if c.local.dist(s) >= 0})
+    ok = all(RootStatus.DONE in k for k in kinds)
+    fail = all(k for k in kinds) and any(RootStatus.FAILED in k for k in kinds)
+    return ok, fail
 
 
 def _stem(r: CheckResult) -> int:

@@ -82,9 +82,11 @@ class Decomposition:
     split: int | None = None
     dis: Bin | None = None
     prefix: tuple[str, ...] = ()  # the root, then each group down to the one split (see `group`)
-    #: for a split group whose term is ``P1 ; P2 ; … ; Pm``: each phase's decomposition (then
-    #: :attr:`operands` is empty; :mod:`dcaverify.compose.seq`)
+    #: for a split group whose term is ``P1 ; P2 ; … ; Pm`` (or ``P1 : P2 : … : Pm``): each
+    #: phase's decomposition (then :attr:`operands` is empty; :mod:`dcaverify.compose.seq`)
     phases: tuple[Decomposition, ...] = ()
+    #: the phases are joined by ``:``: a part that ends ✗ ends the root ✗, only ✓ goes on
+    cond: bool = False
 
     @property
     def group(self) -> str:
@@ -196,28 +198,38 @@ def decompose(model: Model, root: str) -> Decomposition | NotDecomposable:
     group = chain[-1]
     term = model.term_of(group)
     assert term is not None
-    steps = _seq_operands(term)
+    steps, joint = _seq_operands(term, Op.SEQ), ";"
     if len(steps) < 2:
+        steps, joint = _seq_operands(term, Op.COND), ":"
+    if len(steps) < 2:
+        if isinstance(term, Bin) and term.op is Op.REC:
+            return NotDecomposable(
+                f"the term of `{group}` is a `:;` (it loops back into its first part: its cycles span parts)"
+            )
         return split_term(model, root, chain, term)
-    # `P1 ; … ; Pm`: each phase on its own (its instances its own: they never run together)
+    # `P1 ; … ; Pm` (or `P1 : … : Pm`): each phase on its own (its instances its own: they
+    # never run together)
     seen: dict[str, int] = {}
     phases: list[Decomposition] = []
     for i, step in enumerate(steps):
         for leaf in leaves(step):
             if seen.setdefault(leaf.child, i) != i:
-                return NotDecomposable(f"`{group}.{leaf.child}` occurs in two parts of `;`")
+                return NotDecomposable(f"`{group}.{leaf.child}` occurs in two parts of `{joint}`")
         got = split_term(model, root, chain, step, single=True)
         if isinstance(got, NotDecomposable):
-            return NotDecomposable(f"part {i + 1} of `;`: {got.reason}")
+            return NotDecomposable(f"part {i + 1} of `{joint}`: {got.reason}")
         if got.dis is not None:
-            return NotDecomposable(f"part {i + 1} of `;` is a `#` (only `,` chains are composed in a `;`)")
+            return NotDecomposable(
+                f"part {i + 1} of `{joint}` is a `#` (only `,` chains are composed in a `{joint}`)"
+            )
         phases.append(got)
-    return Decomposition(root, (), None, None, chain, tuple(phases))
+    return Decomposition(root, (), None, None, chain, tuple(phases), joint == ":")
 
 
-def _seq_operands(term: TermNode) -> list[TermNode]:
-    if isinstance(term, Bin) and term.op is Op.SEQ:
-        return [*_seq_operands(term.left), *_seq_operands(term.right)]
+def _seq_operands(term: TermNode, op: Op) -> list[TermNode]:
+    """The parts of a chain of ``op`` (``;`` is associative, ``:`` associates to the right)."""
+    if isinstance(term, Bin) and term.op is op:
+        return [*_seq_operands(term.left, op), *_seq_operands(term.right, op)]
     return [term]
 
 

@@ -35,7 +35,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from dcagen.runtime import Controller, Input, InstanceDecl, Output
-from examples.door.control.compliant import Admittance
+from examples.door.control.compliant import Admittance, AdmittanceParams
 from examples.door.control.door_model import DoorBelief, DoorModel, ray_plane
 from examples.door.control.qp import QPWeights, RedundancyQP
 from examples.door.perception import (
@@ -77,9 +77,11 @@ class Tuning:
     #: lever whose spindle is estimated (up to ~0.1 rad), short of the stop (0.70)
     press_angle: float = 0.69
     press_rate: float = 0.45  #: rad/s
-    #: door rate the model-based controller asks for (rad/s); with the admittance damping
-    #: it sets the stall force against a door that does not move (README, "Limits")
-    pull_rate: float = 0.4
+    #: door rate the model-based controller asks for (rad/s): the speed at which a door
+    #: that jams mid-swing meets its stop (the impact's share of the peak force), and, with
+    #: the force-saturated admittance, the stall force against a door that does not move
+    #: (README, "Limits")
+    pull_rate: float = 0.35
     open_angle: float = np.deg2rad(80.0)  #: the door model's "open"
     posture_gain: float = 0.5  #: configuration control (1/s)
     twist_lin_max: float = 0.3
@@ -649,7 +651,8 @@ class CompliantCtrl(WorldController):
     period = FAST
 
     def run(self) -> None:
-        self.adm = Admittance()
+        # The force saturation is set for the pull's top speed (``twist_lin_max``).
+        self.adm = Admittance(AdmittanceParams(stall_speed=self.tuning.twist_lin_max))
 
     def calc(self) -> None:
         w = self.Wrench.read()

@@ -184,10 +184,14 @@ class DoorLoop:
         time_to_open: float | None = None
         max_angle = 0.0
         peak, peak_time = 0.0, 0.0
+
+        def ended() -> bool:
+            return rt.ended
+
         for i in range(steps):
             t = i * self.physics_dt
             t0 = time.perf_counter()
-            self.clock.run(until=t + 0.5 * self.physics_dt, stop=lambda: rt.ended)
+            self.clock.run(until=t + 0.5 * self.physics_dt, stop=ended)
             if i % tick_stride == 0:  # a control tick: every 500 Hz calc ran just now
                 tick_times.append(time.perf_counter() - t0)
             if rt.ended:
@@ -203,7 +207,7 @@ class DoorLoop:
             angle = w.door_angle()
             max_angle = max(max_angle, angle)
             if i % rec_stride == 0:
-                f = float(np.linalg.norm(w.true_wrench()[:3]))
+                f = w.true_force()
                 rec.t.append(w.data.time)
                 rec.door_angle.append(angle)
                 rec.handle_angle.append(w.handle_angle())
@@ -213,7 +217,7 @@ class DoorLoop:
                 if self.observer is not None:
                     self.observer(w)
             if w.data.time > 0.5 and i % 2 == 0:  # sampled at the control rate, like the F/T
-                f_now = float(np.linalg.norm(w.true_wrench()[:3]))
+                f_now = w.true_force()
                 if f_now > peak:
                     peak, peak_time = f_now, float(w.data.time)
             if frame_stride is not None and i % frame_stride == 0:

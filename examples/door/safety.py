@@ -68,16 +68,19 @@ class SafetyTuning:
     latch_window: float = 0.05  #: s, the force's mean
     #: Wrist force (N, mean over ``jam_window``) above which a tool that stands still is
     #: pushing against a stuck door. A door that moves, even one that creeps open against
-    #: a stiff (or tilted) closer, keeps the tool moving (``jam_motion``); a stuck one builds
-    #: the force towards the admittance's stall (~94 N), chattering by +-20 N, within a few
-    #: tenths of a second, so the detector must trip well below the 90 N force limit.
-    jam_force: float = 60.0
-    jam_window: float = 0.2  #: s, the force's mean
+    #: a stiff (or tilted) closer, keeps the tool moving (``jam_motion``); against a stuck
+    #: one the force-saturated admittance (``control.compliant``) stalls the pull at
+    #: 58-72 N (pulls of 0.19-0.3 m/s) within ~0.1 s of the impact, so the detector trips on
+    #: that stall, under the stall force of the slowest pull and well below the 90 N limit.
+    jam_force: float = 50.0
+    jam_window: float = 0.1  #: s, the force's mean
     #: Net tool travel over ``jam_still`` below which the tool counts as standing still (m):
-    #: under 2 cm/s, while a door that creeps open against a stiff closer still makes 2.5 cm/s.
-    #: The window is short because a stuck door reaches the force limit within ~0.3 s.
-    jam_motion: float = 0.004
-    jam_still: float = 0.2  #: s
+    #: under 2 cm/s, while a door that creeps open against a stiff closer still makes more.
+    #: The window is short because at a stall the lever slides in the fingers until their
+    #: lips catch it (a 270 N spike ~0.12 s after the impact, seed 8 of
+    #: ``examples.door.scenarios.jammed_door_scenarios`` with 0.2 s windows).
+    jam_motion: float = 0.002
+    jam_still: float = 0.1  #: s
     #: How far ``Retract`` backs the tool off (m): far enough that the wrist camera sees the
     #: whole lever again for the next approach.
     retract_distance: float = 0.3
@@ -88,8 +91,12 @@ class SafetyTuning:
     #: ``Settled``: the tool is at rest when it moved less than this over the window (m).
     settle_motion: float = 0.003
     settle_window: float = 0.3  #: s
-    #: s; a door still swinging shut by then is slow enough to let go of.
-    settle_timeout: float = 8.0
+    #: s; a door still swinging shut by then is let go of. Long enough for a door jammed
+    #: at 55 deg to swing back under a soft closer with the tool yielding (~4 cm/s,
+    #: ~20 s): one let go of while it swings shut springs its lever into the opening
+    #: fingers' lips (110-230 N; seeds 3 and 8 of
+    #: ``examples.door.scenarios.jammed_door_scenarios`` with 8 s).
+    settle_timeout: float = 25.0
     #: ``Halt``: the robot is at rest when every joint rate is below these for ``rest_time``.
     rest_joint_rate: float = 0.02  #: rad/s (arm), m/s and rad/s (base)
     rest_time: float = 0.2

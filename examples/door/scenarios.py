@@ -3,9 +3,16 @@
 A :class:`Scenario` is a seed and a family of :func:`models.scene.sample_scene`
 (``"standard"``: issue 15's distribution — door at 1.0-2.5 m, either hinge side, the
 handle's length, standoff and height, the closer and the friction randomised;
-``"compliance"``: the same with the hinge axis tilted from vertical, where the compliant
-controller is what bounds the force; ``"legacy"``: the older, narrower ranges). The same
-seed gives the same door, and the sensor models are seeded with it too.
+``"compliance"``: the same with the hinge axis tilted from vertical; ``"legacy"``: the
+older, narrower ranges). The same seed gives the same door, and the sensor models are
+seeded with it too.
+
+:func:`jammed_door_scenarios` is where the compliant controller is what keeps the force
+bounded: the standard door of each seed, jammed mid-swing at an angle drawn from
+:data:`JAM_RANGE` (a leaf that binds on the floor or the frame). The pull meets the stop
+at speed; with the force-saturated admittance it stalls under the force limit and the
+jam detector ends the task through the spec's safe stop, while the rigid pull (the
+compliant controller off) drives the force to several times the limit.
 
 :func:`run_scenario` runs one from the spec (``door_opening_robust.dca`` by default) and
 returns an :class:`EpisodeSummary`: small, picklable, what the benchmark tabulates (the
@@ -59,6 +66,30 @@ def scenarios(n: int, *, family: str = "standard", first: int = 0, sensors: bool
     if n < 0 or first < 0:
         raise ValueError(f"scenarios: n and first must be >= 0, got n={n}, first={first}")
     return [Scenario(s, family, sensors) for s in range(first, first + n)]
+
+
+#: Hinge angles (rad) a jammed door stops at: from 20 deg (well into the pull, the press
+#: long over) to 55 deg (short of the 70 deg success angle).
+JAM_RANGE = (float(np.deg2rad(20.0)), float(np.deg2rad(55.0)))
+
+
+def jam_angle(seed: int) -> float:
+    """The angle (rad) the door of ``seed`` jams at in :func:`jammed_door_scenarios`
+    (its own random stream, so the door itself is the standard family's of ``seed``)."""
+    lo, hi = JAM_RANGE
+    return float(np.random.default_rng([seed, 0x4A414D]).uniform(lo, hi))
+
+
+def jammed_door_scenarios(
+    n: int, *, first: int = 0, sensors: bool = True, compliance: bool = True
+) -> list[Scenario]:
+    """``n`` standard doors (seeds ``first ..``), each jammed at :func:`jam_angle` of its seed."""
+    if n < 0 or first < 0:
+        raise ValueError(f"jammed_door_scenarios: n and first must be >= 0, got n={n}, first={first}")
+    return [
+        Scenario(s, "standard", sensors, compliance, Faults(door_stuck_at=jam_angle(s)))
+        for s in range(first, first + n)
+    ]
 
 
 @dataclass(frozen=True)

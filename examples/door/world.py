@@ -30,10 +30,10 @@ from models.kinematics import Kinematics
 from models.params import CAMERAS
 from models.robot import (
     CameraRenderer,
+    ExternalWrench,
     SceneIndex,
     camera_intrinsics,
     command_gripper,
-    external_wrench,
     laser_ranges,
     reset_home,
 )
@@ -91,6 +91,7 @@ class World:
         self.data = mujoco.MjData(model)
         self.ix = SceneIndex.from_model(model)
         reset_home(model, self.data, self.ix)
+        self._external = ExternalWrench(model, self.data, self.ix)
         self.kin = Kinematics()
         self.render_size = render_size
         self._renderer: CameraRenderer | None = None
@@ -109,7 +110,10 @@ class World:
         self._dt = float(model.opt.timestep)
         # The next sample is due at the next tick (less a quarter step of rounding slack).
         self._next_tick = self.sensors.tick - 0.25 * self._dt
-        self._base_v, self._base_q = int(self.ix.base_qvel.start), int(self.ix.base_qpos.start)
+        # Views into the data, resolved once (every physics step reads them).
+        self._base_vel = self.data.qvel[self.ix.base_qvel]
+        self._base_yaw = self.data.qpos[self.ix.base_qpos][2:3]
+        self._arm_q = self.data.qpos[self.ix.arm_qpos]
         self._next_scan = 0.0
         self._scratch: mujoco.MjData | None = None
         if self._models.odometry is not None:
@@ -121,35 +125,33 @@ class World:
     # ------------------------------------------------------------ sensor models
     def _sample(self) -> SensorSample:
         m = self._models
-        tick = self.sensors.tick
-        wrench = self.true_wrench()
-        t = float(self.data.time)
+        d = self.data
+        t = float(d.time)
         if self._samples and t < self._next_scan:  # the scanner has no new scan yet
             laser = self._samples[-1].laser
         else:
             self._next_scan = t + self.sensors.laser_period - 0.25 * self._dt
-            laser = laser_ranges(self.data, self.ix)
+            laser = laser_ranges(d, self.ix)
             laser = laser if m.laser is None else m.laser.apply(laser)
         odo = m.odometry
+        self.true_wrench()  # brings the cached true wrench up to date (the models copy it)
         return SensorSample(
             t,
-            np.array(self.data.qpos[self.ix.arm_qpos], dtype=float),
+            self._arm_q.copy(),
             self.true_base_pose() if odo is None else np.array(odo.pose),
-            wrench if m.ft is None else m.ft.apply(wrench, tick),
+            self._wrench.copy() if m.ft is None else m.ft.apply(self._wrench, self.sensors.tick),
             laser,
-            np.array(self.data.qpos),
+            d.qpos.copy(),
         )
 
     def step_sensors(self) -> None:
         """After each physics step: integrate the odometry; sample every sensor on a tick."""
         if self._ideal:
             return
-        d = self.data
         odo = self._models.odometry
         if odo is not None:
-            i, j = self._base_v, self._base_q
-            odo.step(d.qvel[i : i + 3].tolist(), float(d.qpos[j + 2]), self._dt)
-        if d.time >= self._next_tick:
+            odo.step(self._base_vel.tolist(), self._base_yaw.item(), self._dt)
+        if self.data.time >= self._next_tick:
             self._next_tick += self.sensors.tick
             self._samples.append(self._sample())
 
@@ -247,9 +249,15 @@ class World:
     def true_wrench(self) -> FloatArray:
         """The true external wrench (world axes), computed once per physics step."""
         if self._wrench_time != self.data.time:
-            self._wrench = external_wrench(self.model, self.data, self.ix, "world")
+            self._wrench = self._external.read("world")
             self._wrench_time = self.data.time
         return self._wrench.copy()
+
+    def true_force(self) -> float:
+        """|F| of :meth:`true_wrench` (N), without computing the torque when it is not cached."""
+        if self._wrench_time == self.data.time:
+            return float(np.linalg.norm(self._wrench[:3]))
+        return float(np.linalg.norm(self._external.force()))
 
     def true_base_pose(self) -> FloatArray:
         return np.array(self.data.qpos[self.ix.base_qpos], dtype=float)

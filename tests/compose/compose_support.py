@@ -7,7 +7,7 @@ a connection across operands), so both the composed path and the fall-back are
 exercised; the operands may sit one or two groups below the root, and an operand may be
 a group P whose own term is a ``,`` of parts, one of them a group Q (nested teams). The
 root (or the group it runs alone) may declare a user property over its instances, and its
-term may be a ``;`` of ``,`` chains. Groups G and H may
+term may be a ``;`` or a ``:`` of ``,`` chains, or a ``:;``. Groups G and H may
 declare ``runs forever`` (intended non-termination). Controllers draw their termination
 clause, ``may fail``, ``needs In`` (fed, when a connection set feeds them, or not) and
 ``uses arm`` / ``uses hand`` (types alike but for their resources share an exploration).
@@ -162,12 +162,15 @@ def specs(draw: st.DrawFn) -> str:
         props = f" properties {{ {props} }}\n"
     # the root's term: a `,` of the operands, or a `#` with a `,` chain on one side
     root_term = " , ".join(operands)
-    shape = draw(st.sampled_from(["par", "par", "dis-left", "dis-right", "seq", "seq"]))
-    if shape == "seq" and len(operands) >= 2:
-        # `P1 ; P2 (; P3)`: each part a `,` chain of the operands (or one of them)
+    shape = draw(st.sampled_from(["par", "par", "dis-left", "dis-right", "seq", "seq", "cond", "rec"]))
+    if shape in ("seq", "cond") and len(operands) >= 2:
+        # `P1 ; P2 (; P3)` or `P1 : P2 (: P3)`: each part a `,` chain of the operands (or one)
         cuts = sorted(set(draw(st.lists(st.integers(1, len(operands) - 1), min_size=1, max_size=2))))
         bounds = [0, *cuts, len(operands)]
-        root_term = " ; ".join(f"({' , '.join(operands[a:b])})" for a, b in pairwise(bounds))
+        joint = " ; " if shape == "seq" else " : "
+        root_term = joint.join(f"({' , '.join(operands[a:b])})" for a, b in pairwise(bounds))
+    elif shape == "rec" and len(operands) >= 2:
+        root_term = f"({operands[0]}) :; ({' , '.join(operands[1:])})"
     elif shape != "par" and len(operands) >= 2:
         cut = draw(st.integers(1, len(operands) - 1))
         left, right = " , ".join(operands[:cut]), " , ".join(operands[cut:])

@@ -66,11 +66,17 @@ def test_auto_keeps_small_specs_on_the_flat_engine_and_says_why() -> None:
 
 
 def test_a_root_that_is_not_a_comma_falls_back_and_says_so() -> None:
-    # `;` of single operands is composed part by part; `:` is not, and says so
-    rep = run_checks(load(_placing(3, ";")), engine=Engine.COMPOSITIONAL)
-    assert set(rep.engines["main"].decided_by.values()) == {"compositional"}
-    rep = run_checks(load(_placing(3, ":")), engine=Engine.COMPOSITIONAL)
-    assert "not decomposed" in rep.engines["main"].note
+    # `;` and `:` of single operands are composed part by part; `:;` is not, and says so
+    for joint in (";", ":"):
+        rep = run_checks(load(_placing(3, joint)), engine=Engine.COMPOSITIONAL)
+        assert set(rep.engines["main"].decided_by.values()) == {"compositional"}
+        flat = run_checks(load(_placing(3, joint)), engine=Engine.FLAT)
+        verdicts = [
+            {(r.check, r.status, r.subject, len(r.trace)) for r in x.all_results} for x in (rep, flat)
+        ]
+        assert verdicts[0] == verdicts[1]
+    rep = run_checks(load(_placing(1).replace("f0 : p0", "f0 :; p0")), engine=Engine.COMPOSITIONAL)
+    assert "not decomposed" in rep.engines["main"].note and "`:;`" in rep.engines["main"].note
     assert set(rep.engines["main"].decided_by.values()) == {"flat"}
 
 

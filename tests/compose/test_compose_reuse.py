@@ -18,7 +18,8 @@ def _both(text: str) -> tuple[VerifyReport, VerifyReport]:
 def _same(flat: VerifyReport, comp: VerifyReport) -> None:
     def key(rep: VerifyReport) -> list[tuple[str, str, str, int, int | None]]:
         return sorted(
-            (r.check.value, r.status.value, r.subject, len(r.trace), r.overlaps_total) for r in rep.all_results
+            (r.check.value, r.status.value, r.subject, len(r.trace), r.overlaps_total)
+            for r in rep.all_results
         )
 
     assert key(flat) == key(comp)

@@ -1,7 +1,8 @@
 """A `;` at the root: ``init ; (o1 , … , oN) ; cleanup`` decided part by part, each part's
 witnesses after the shortest run that ends the parts before it — the flat engine's
 verdicts, witnesses that replay on the flat LTS; a part that never ends leaves the later
-ones never started; `:` and a part that is a `#` go to the flat engine and say why."""
+ones never started; `:;` and a part that is a `#` go to the flat engine and say why. A `:`
+at the root (``probe : (o1 , … , oN)``) likewise, after the shortest ✓-end run."""
 
 from __future__ import annotations
 
@@ -62,8 +63,67 @@ def test_the_parts_after_one_that_never_ends_never_start() -> None:
     assert {"main.find1", "main.cleanup"} <= dead
 
 
-def test_conditional_and_preempting_parts_go_to_the_flat_engine() -> None:
-    for term, why in (("init : cleanup", "neither a `,`"), ("init ; (cleanup # find1)", "is a `#`")):
+def test_recurrent_and_preempting_parts_go_to_the_flat_engine() -> None:
+    cases = (
+        ("init :; cleanup", "is a `:;`"),
+        ("init ; (cleanup # find1)", "is a `#`"),
+        ("init : (cleanup # find1)", "part 2 of `:` is a `#`"),
+    )
+    for term, why in cases:
         text = tidy_seq(1).replace("init ; (find1 : place1) ; cleanup", term)
         rep = run_checks(load(text), engine=Engine.COMPOSITIONAL)
         assert why in rep.engines["main"].note and set(rep.engines["main"].decided_by.values()) == {"flat"}
+
+
+def probe_spec(n: int, probe: str = "Find", then: str = "") -> str:
+    """``probe : (find1 : place1 , … , findN : placeN)`` (``then``: `` : cleanup`` after it,
+    a ``T``)."""
+    insts = " ".join(f"find{i} instof Find(); place{i} instof Place();" for i in range(1, n + 1))
+    branches = " , ".join(f"find{i} : place{i}" for i in range(1, n + 1))
+    return _DECLS + (
+        f"process main() {{ instantiated_processes {{ probe instof {probe}(); cleanup instof T(); {insts} }}"
+        f" internal_event_actions {{ probe : ({branches}){then} }} }}\n"
+    )
+
+
+@pytest.mark.parametrize(
+    ("probe", "then"), [("Find", ""), ("T", ""), ("R", ""), ("N", ""), ("T", " : cleanup")]
+)
+def test_a_condition_at_the_root_is_decided_part_by_part_with_the_flat_verdicts(
+    probe: str, then: str
+) -> None:
+    model = load(probe_spec(3, probe, then))
+    dec = decompose(model, "main")
+    assert isinstance(dec, Decomposition) and dec.cond and len(dec.phases) == (3 if then else 2)
+    flat = run_checks(model, engine=Engine.FLAT)
+    comp = run_checks(model, engine=Engine.COMPOSITIONAL)
+    assert _keys(comp) == _keys(flat)
+    assert set(comp.engines["main"].decided_by.values()) == {"compositional"}
+    lts = flat.ltss["main"]
+    lengths = {(r.check, r.subject): len(r.trace) for r in flat.all_results}
+    for r in comp.all_results:
+        if r.trace:
+            replay(lts, r.trace)
+            if r.check is not CheckName.NON_TERMINATION:
+                assert len(r.trace) == lengths[(r.check, r.subject)], r
+
+
+def test_a_condition_that_may_fail_before_a_part_that_never_ends_leaves_non_termination_flat() -> None:
+    # probe ✗ ends the root; probe ✓ starts `cleanup`, which runs for ever
+    text = _DECLS + (
+        "process main() { instantiated_processes { probe instof Find(); cleanup instof R(); }"
+        " internal_event_actions { probe : cleanup } }\n"
+    )
+    rep = run_checks(load(text), engine=Engine.COMPOSITIONAL)
+    info = rep.engines["main"]
+    assert info.decided_by["non-termination"] == "flat" and info.decided_by["deadlock"] == "compositional"
+    assert "part 1 of `:` can end ✗" in info.note
+
+
+def test_a_hundred_branches_after_a_probe_are_one_exploration() -> None:
+    rep = run_checks(load(probe_spec(100)), engine=Engine.COMPOSITIONAL)
+    info = rep.engines["main"]
+    assert set(info.decided_by.values()) == {"compositional"}
+    assert info.compositional["distinct"] == 2  # the probe, and one branch
+    (conflict,) = [r for r in rep.all_results if r.check is CheckName.RESOURCE_CONFLICT]
+    assert conflict.overlaps_total == 100 * 99 // 2

@@ -70,14 +70,17 @@ def test_randomised_scenarios_open_the_door(seed: int, sensors: bool, tmp_path: 
 
 
 @SENSORS
-def test_jammed_latch_ends_through_the_force_limit_with_every_controller_stopped(sensors: bool) -> None:
+def test_jammed_latch_ends_through_the_force_watchdog_with_every_controller_stopped(sensors: bool) -> None:
+    # The force-saturated pull stalls under the force limit, so the watchdog's stall
+    # detector (force high, tool still) is what ends it, below the limit.
     task = DoorTask(SceneParams(jammed_latch=True))
     res = DoorLoop(task, SAFE_SPEC, sensors=_suite(sensors, 1)).run()
     assert not res.success
-    assert res.ended_by.startswith("root ended: fail") and "limit" in res.ended_by
+    assert res.ended_by.startswith("root ended: fail") and "jammed" in res.ended_by
     assert res.sim_time < 20.0
+    assert res.peak_force < task.force_limit
     fails = [e for e in res.trace if e.kind.value == "fail"]
-    assert fails[0].instance == "main.dooropensyst.forcelimit.limit"
+    assert fails[0].instance == "main.dooropensyst.forcelimit.jam"
     assert res.trace[-1].label == "fail(main)"
     assert abs(res.door_angle) < 0.01
     _all_ended(res)

@@ -110,9 +110,9 @@ def test_the_fleet_report_stays_readable(tmp_path: Path, capsys: pytest.CaptureF
     spec.write_text(fleet_spec(20), encoding="utf-8")
     assert check_main([str(spec), "--color", "never"]) == 1
     out = capsys.readouterr().out
-    assert len(_lines(out, CheckName.PREEMPTION)) == 7  # the seven `#` of the door system
+    assert len(_lines(out, CheckName.PREEMPTION)) == 8  # the eight `#` of the door system
     assert "and 50 more" in out.splitlines()[6]  # runs forever (intended): the first ten and a count
     assert len(out.splitlines()) < 600
     assert check_main([str(spec), "--json"]) == 1
     obj = json.loads(capsys.readouterr().out)
-    assert sum(c["check"] == "preemption" for c in obj["checks"]) == 7
+    assert sum(c["check"] == "preemption" for c in obj["checks"]) == 8

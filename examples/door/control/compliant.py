@@ -1,12 +1,19 @@
 """The compliant controller: admittance on the measured wrist wrench, built in CasADi.
 
-``v_next = v + (dt / tau) * (sat(deadband(w - w_ref) / D) - v)``: the tool yields to the
-contact wrench ``w`` (world axes, the environment on the gripper) with damping ``D``
-(N per m/s, N m per rad/s), through a deadband that ignores sensor noise and the
-quasi-static errors of the tool-weight compensation, and a first-order filter of time
-constant ``tau`` (the admittance's virtual inertia). Added to the model-based pull, it
-bounds the contact force: the pull stalls where ``|F| = D |v_pull|``, so the steady force
-against an immovable door is ``D`` times the pull speed (``tests/door`` checks this).
+``v_next = v + (dt / tau) * (target(w - w_ref) - v)``: the tool yields to the contact
+wrench ``w`` (world axes, the environment on the gripper) through a first-order filter
+of time constant ``tau`` (the admittance's virtual inertia).
+
+* Torques: per axis, ``deadband(m) / D`` clipped to ``v_max`` (``D`` in N m per rad/s).
+* Forces, along the force: ``(|f| - deadband) / D`` (N per m/s) -- the deadband ignores
+  sensor noise and the quasi-static errors of the tool-weight compensation -- and, past
+  ``knee``, a yield that grows faster so that it reaches ``stall_speed`` at
+  ``stall_force``; clipped to ``v_max_lin``. Added to the model-based pull (at most
+  ``stall_speed``), it *saturates the contact force*: the pull stalls where the yield
+  cancels it, at or under ``stall_force`` against an immovable door whatever the pull's
+  speed, while a door that needs less than the knee is pulled with the plain damping.
+
+``tests/door`` checks the plain law and the stall.
 """
 
 from __future__ import annotations
@@ -17,17 +24,54 @@ import casadi as ca
 import numpy as np
 import numpy.typing as npt
 
+from examples.door.control.numeric import NumpyFunction
+
 FloatArray = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True)
 class AdmittanceParams:
+    #: Damping (N per m/s x3 -- the first is used along the force --, N m per rad/s x3).
     damping: tuple[float, ...] = (400.0, 400.0, 400.0, 10.0, 10.0, 10.0)
     #: The torque deadband exceeds the handle's spring (1.4 N m pressed): the admittance must
     #: not let the lever spring back and re-latch the door.
     deadband: tuple[float, ...] = (2.0, 2.0, 2.0, 2.5, 2.5, 2.5)
+    #: Torque rates are clipped per axis (rad/s); the first three are unused (``v_max_lin``).
     v_max: tuple[float, ...] = (0.25, 0.25, 0.25, 0.6, 0.6, 0.6)
     tau: float = 0.03
+    #: Force (N) from which the yield grows faster than ``1/D``: above what nine doors in ten
+    #: need (``models.scene.required_pull_force``, standard family: 90 % under 58 N at 70 deg
+    #: at the full pull rate, less at the slower pull the knee gives).
+    knee: float = 55.0
+    #: The contact force (N) at which the yield reaches ``stall_speed``: where a pull of that
+    #: speed stalls against a door that does not move, below the 90 N force limit by the
+    #: contact's chatter (+-15 N) and the impact of a door that stops mid-swing.
+    stall_force: float = 72.0
+    #: The pull's top speed (m/s; ``Tuning.twist_lin_max``, passed by the controller).
+    stall_speed: float = 0.3
+    v_max_lin: float = 0.45  #: the yield's cap (m/s), above ``stall_speed``
+
+    def __post_init__(self) -> None:
+        plain = (self.stall_force - self.deadband[0]) / self.damping[0]
+        if not 0.0 < self.knee < self.stall_force or plain >= self.stall_speed:
+            raise ValueError(
+                "AdmittanceParams: need 0 < knee < stall_force and the plain damping's yield at "
+                f"stall_force ({plain:.3f} m/s) below stall_speed ({self.stall_speed} m/s)"
+            )
+
+    @property
+    def knee_gain(self) -> float:
+        """Extra yield per newton past the knee (m/s per N): reaches ``stall_speed`` at ``stall_force``."""
+        plain = (self.stall_force - self.deadband[0]) / self.damping[0]
+        return (self.stall_speed - plain) / (self.stall_force - self.knee)
+
+    def yield_speed(self, force: float) -> float:
+        """The steady yield (m/s) along a contact force of ``force`` N (the law above, in numpy)."""
+        s = (
+            max(force - self.deadband[0], 0.0) / self.damping[0]
+            + max(force - self.knee, 0.0) * self.knee_gain
+        )
+        return min(s, self.v_max_lin)
 
 
 def admittance_function(p: AdmittanceParams) -> ca.Function:
@@ -37,11 +81,17 @@ def admittance_function(p: AdmittanceParams) -> ca.Function:
     v = ca.SX.sym("v", 6)
     dt = ca.SX.sym("dt")
     e = w - w_ref
-    db = ca.DM(p.deadband)
-    shrunk = ca.sign(e) * ca.fmax(ca.fabs(e) - db, 0)
-    target = shrunk / ca.DM(p.damping)
-    vmax = ca.DM(p.v_max)
-    target = ca.fmin(ca.fmax(target, -vmax), vmax)
+    f = e[:3]
+    n = ca.norm_2(f)
+    speed = ca.fmax(n - p.deadband[0], 0) / p.damping[0] + ca.fmax(n - p.knee, 0) * p.knee_gain
+    speed = ca.fmin(speed, p.v_max_lin)
+    lin = f * (speed / ca.fmax(n, 1e-9))
+    m = e[3:]
+    db = ca.DM(p.deadband[3:])
+    shrunk = ca.sign(m) * ca.fmax(ca.fabs(m) - db, 0)
+    vmax = ca.DM(p.v_max[3:])
+    ang = ca.fmin(ca.fmax(shrunk / ca.DM(p.damping[3:]), -vmax), vmax)
+    target = ca.vertcat(lin, ang)
     alpha = ca.fmin(dt / p.tau, 1)
     v_next = v + alpha * (target - v)
     return ca.Function("admittance", [w, w_ref, v, dt], [v_next], ["w", "w_ref", "v", "dt"], ["v_next"])
@@ -52,7 +102,7 @@ class Admittance:
 
     def __init__(self, params: AdmittanceParams | None = None) -> None:
         self.params = params or AdmittanceParams()
-        self.fn = admittance_function(self.params)
+        self.fn = NumpyFunction(admittance_function(self.params))  # no DM conversion at 500 Hz
         self.v = np.zeros(6)
         self.w_ref = np.zeros(6)
 
@@ -60,5 +110,5 @@ class Admittance:
         self.v = np.zeros(6)
 
     def step(self, wrench: FloatArray, dt: float) -> FloatArray:
-        self.v = np.asarray(self.fn(wrench, self.w_ref, self.v, dt), dtype=float).reshape(6)
+        (self.v,) = self.fn(wrench, self.w_ref, self.v, dt)
         return self.v

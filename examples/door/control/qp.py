@@ -30,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from examples.door.control.kinematics import symbolic_chain
+from examples.door.control.numeric import NumpyFunction
 from models.kinematics import build_model
 
 FloatArray = npt.NDArray[np.float64]
@@ -148,25 +149,29 @@ class RedundancyQP:
         self.fused = ca.Function(
             "rr_solve", [qm, vm, pm], [ca.vertcat(sol["x"], lbm, ubm)], ["q", "v", "qd_pref"], ["qd_lbx_ubx"]
         )
+        # Called from numpy without the DM conversion (~35 us an argument, four times the
+        # solve itself): see control.numeric.
+        self._fused = NumpyFunction(self.fused)
+        self._zeros = np.zeros(self.nq)
 
     def solve(self, q: FloatArray, v: FloatArray, qd_pref: FloatArray | None = None) -> FloatArray:
         """Joint-space velocity ``qd`` (9) realising the tool twist ``v`` as well as the bounds allow.
 
         On a solver failure the result is zero velocity (safe: the servos hold position),
         counted in ``stats.failures``."""
-        pref = np.zeros(self.nq) if qd_pref is None else qd_pref
         t0 = time.perf_counter()
-        out = np.asarray(self.fused(q, v, pref).nonzeros())
+        (out,) = self._fused(q, v, self._zeros if qd_pref is None else qd_pref)
         self.stats.solve_times.append(time.perf_counter() - t0)
         self.stats.solves += 1
         n = self.nq
         x, lb, ub = out[:n], out[n : 2 * n], out[2 * n :]
         # The fused call hides the plugin's success flag; a failed solve shows as a
-        # non-finite or out-of-bounds answer, and is replaced by the safe zero.
-        if not np.all(np.isfinite(x)) or np.any(x < lb - 1e-6) or np.any(x > ub + 1e-6):
+        # non-finite or out-of-bounds answer (NaN fails both comparisons, and the bounds
+        # are finite), and is replaced by the safe zero.
+        if not ((x >= lb - 1e-6).all() and (x <= ub + 1e-6).all()):
             self.stats.failures += 1
             return np.zeros(self.nq)
-        return np.clip(x, lb, ub)
+        return np.minimum(np.maximum(x, lb), ub)  # np.clip, without its Python-side overhead
 
     def solve_checked(
         self, q: FloatArray, v: FloatArray, qd_pref: FloatArray | None = None
