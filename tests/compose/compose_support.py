@@ -15,11 +15,44 @@ clause, ``may fail``, ``needs In`` (fed, when a connection set feeds them, or no
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from itertools import pairwise
 
 from hypothesis import strategies as st
 
-__all__ = ["TYPES", "specs"]
+from dcaverify.verdict import CheckResult
+from dcaverify.verify import Engine, VerifyReport, run_checks
+from semantics.model import Model
+from tests.verifier.verifier_support import replay
+
+__all__ = ["TYPES", "same_as_flat", "specs", "verdict_keys"]
+
+
+def verdict_keys(rep: VerifyReport) -> list[tuple[str, str, str, bool]]:
+    """Every verdict of ``rep`` as (check, status, subject, intended), sorted."""
+    return sorted((r.check.value, r.status.value, r.subject, r.intended) for r in rep.all_results)
+
+
+def same_as_flat(model: Model, shortest: Callable[[CheckResult], bool]) -> VerifyReport:
+    """The compositional report of ``model``'s root ``main``, after asserting that the
+    compositional engine decided every check, that its verdicts are the flat engine's, that
+    every witness replays on the flat LTS (a lasso closes), and that the witnesses of the
+    results ``shortest`` selects are as short as the flat engine's."""
+    flat = run_checks(model, engine=Engine.FLAT)
+    comp = run_checks(model, engine=Engine.COMPOSITIONAL)
+    assert set(comp.engines["main"].decided_by.values()) == {"compositional"}, comp.engines
+    assert verdict_keys(comp) == verdict_keys(flat)
+    lts = flat.ltss["main"]
+    by = {(r.check, r.subject): r for r in flat.all_results}
+    for r in comp.all_results:
+        if r.trace:
+            states = replay(lts, r.trace)
+            if r.cycle_start is not None:
+                assert states[r.cycle_start] == states[-1]
+            if shortest(r):
+                assert len(r.trace) == len(by[(r.check, r.subject)].trace)
+    return comp
+
 
 # name -> declaration body
 TYPES = {

@@ -10,8 +10,9 @@ import pytest
 from dcaverify.compose.clusters import interacting_clusters
 from dcaverify.compose.structure import Decomposition, decompose
 from dcaverify.verdict import CheckName, Status
-from dcaverify.verify import Engine, VerifyReport, run_checks
-from tests.verifier.verifier_support import load, replay
+from dcaverify.verify import VerifyReport
+from tests.compose.compose_support import same_as_flat
+from tests.verifier.verifier_support import load
 
 _DECLS = (
     "controller Find() { terminates; may fail; }\n"
@@ -51,29 +52,14 @@ _TEAMS = (
 )
 
 
-def _keys(rep: VerifyReport) -> list[tuple[str, str, str, bool]]:
-    return sorted((r.check.value, r.status.value, r.subject, r.intended) for r in rep.all_results)
-
-
 def _same_as_flat(text: str) -> VerifyReport:
-    model = load(text)
-    flat = run_checks(model, engine=Engine.FLAT)
-    comp = run_checks(model, engine=Engine.COMPOSITIONAL)
-    assert set(comp.engines["main"].decided_by.values()) == {"compositional"}, comp.engines
-    assert _keys(comp) == _keys(flat)
-    lts = flat.ltss["main"]
-    by = {(r.check, r.subject): r for r in flat.all_results}
-    for r in comp.all_results:
-        if r.trace:
-            states = replay(lts, r.trace)
-            if r.cycle_start is not None:
-                assert states[r.cycle_start] == states[-1]
-            f = by[(r.check, r.subject)]
-            if r.check in (CheckName.DEADLOCK, CheckName.CONCURRENT_USE) or (
-                r.check is CheckName.RESOURCE_CONFLICT and not r.overlaps_total
-            ):
-                assert len(r.trace) == len(f.trace)
-    return comp
+    return same_as_flat(
+        load(text),
+        lambda r: (
+            r.check in (CheckName.DEADLOCK, CheckName.CONCURRENT_USE)
+            or (r.check is CheckName.RESOURCE_CONFLICT and not r.overlaps_total)
+        ),
+    )
 
 
 @pytest.mark.parametrize(("k", "n", "timeout"), [(2, 2, False), (2, 2, True), (3, 1, True)])

@@ -11,6 +11,7 @@ import pytest
 from dcaverify.compose.structure import Decomposition, decompose
 from dcaverify.verdict import CheckName
 from dcaverify.verify import Engine, run_checks
+from tests.compose.compose_support import same_as_flat, verdict_keys
 from tests.verifier.verifier_support import load, replay
 
 _DECLS = (
@@ -31,28 +32,14 @@ def tidy_seq(n: int, init: str = "T", cleanup: str = "T") -> str:
     )
 
 
-def _keys(rep: object) -> list[tuple[str, str, str, bool]]:
-    return sorted((r.check.value, r.status.value, r.subject, r.intended) for r in rep.all_results)  # type: ignore[attr-defined]
-
-
 @pytest.mark.parametrize(("init", "cleanup"), [("T", "T"), ("R", "T"), ("T", "N"), ("T", "R")])
 def test_a_sequence_is_decided_part_by_part_with_the_flat_verdicts(init: str, cleanup: str) -> None:
     model = load(tidy_seq(3, init, cleanup))
     dec = decompose(model, "main")
     assert isinstance(dec, Decomposition) and len(dec.phases) == 3
-    flat = run_checks(model, engine=Engine.FLAT)
-    comp = run_checks(model, engine=Engine.COMPOSITIONAL)
-    assert set(comp.engines["main"].decided_by.values()) == {"compositional"}, comp.engines
-    assert _keys(comp) == _keys(flat)
-    lts = flat.ltss["main"]
-    by = {(r.check, r.subject): r for r in flat.all_results}
-    for r in comp.all_results:
-        if r.trace:
-            states = replay(lts, r.trace)
-            if r.cycle_start is not None:
-                assert states[r.cycle_start] == states[-1]
-            if r.check in (CheckName.DEADLOCK, CheckName.CONCURRENT_USE, CheckName.PREEMPTION):
-                assert len(r.trace) == len(by[(r.check, r.subject)].trace)
+    same_as_flat(
+        model, lambda r: r.check in (CheckName.DEADLOCK, CheckName.CONCURRENT_USE, CheckName.PREEMPTION)
+    )
 
 
 def test_the_parts_after_one_that_never_ends_never_start() -> None:
@@ -97,7 +84,7 @@ def test_a_condition_at_the_root_is_decided_part_by_part_with_the_flat_verdicts(
     assert isinstance(dec, Decomposition) and dec.cond and len(dec.phases) == (3 if then else 2)
     flat = run_checks(model, engine=Engine.FLAT)
     comp = run_checks(model, engine=Engine.COMPOSITIONAL)
-    assert _keys(comp) == _keys(flat)
+    assert verdict_keys(comp) == verdict_keys(flat)
     assert set(comp.engines["main"].decided_by.values()) == {"compositional"}
     lts = flat.ltss["main"]
     lengths = {(r.check, r.subject): len(r.trace) for r in flat.all_results}
