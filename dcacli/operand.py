@@ -13,10 +13,13 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 
 from dcacli.spec import load_spec
+from semantics.diagnostics import render
 from semantics.frontend import FrontendResult
 from semantics.inline import SUFFIXES, Behaviours, is_inline, load_inline, names_of
+from semantics.model import Model
 
 __all__ = [
     "BehaviourError",
@@ -24,6 +27,7 @@ __all__ = [
     "behaviours_of",
     "is_term",
     "load_operand",
+    "model_of",
     "suffix_help",
 ]
 
@@ -91,3 +95,18 @@ def load_operand(operand: str, behaviours: Behaviours | None = None, file: str =
                 )
         return load_inline(operand, file, behaviours)
     return load_spec(operand)
+
+
+def model_of(args: argparse.Namespace) -> Model | None:
+    """The model of ``args.operand`` with ``args``' behaviour options, or ``None`` after
+    printing to stderr why not (a behaviour option naming nothing in the term, or the front
+    end's located diagnostics): the caller then ends with ``ExitCode.SPEC_ERRORS``."""
+    try:
+        result = load_operand(args.operand, behaviours_of(args))
+    except BehaviourError as e:
+        print(str(e), file=sys.stderr)
+        return None
+    if result.model is None:
+        for d in result.errors:
+            print(render(d, result.source), file=sys.stderr)
+    return result.model

@@ -24,7 +24,7 @@ import sys
 
 from dcacli.exitcodes import ExitCode
 from dcacli.guard import Outcome
-from dcacli.operand import BehaviourError, add_behaviour_arguments, behaviours_of, load_operand, suffix_help
+from dcacli.operand import add_behaviour_arguments, model_of, suffix_help
 from dcacli.options import add_max_states
 from dcacli.registry import Subcommand
 from dcaverify.checks.properties import check_properties
@@ -241,16 +241,10 @@ def run(args: argparse.Namespace, outcome: Outcome) -> int:
         return outcome.settle(ExitCode.SPEC_ERRORS)
     if args.operand.endswith(".aut") or (os.path.isfile(args.operand) and not args.operand.endswith(".dca")):
         return _prove_aut(args, claim, outcome)
-    try:
-        result = load_operand(args.operand, behaviours_of(args))
-    except BehaviourError as e:
-        print(str(e), file=sys.stderr)
+    model = model_of(args)
+    if model is None:
         return outcome.settle(ExitCode.SPEC_ERRORS)
-    if result.model is None:
-        for d in result.errors:
-            print(render(d, result.source), file=sys.stderr)
-        return outcome.settle(ExitCode.SPEC_ERRORS)
-    return _prove_model(args, claim, result.model, outcome)
+    return _prove_model(args, claim, model, outcome)
 
 
 COMMAND = Subcommand(

@@ -30,13 +30,12 @@ from typing import TextIO
 
 from dcacli.exitcodes import ExitCode
 from dcacli.guard import Outcome
-from dcacli.operand import BehaviourError, add_behaviour_arguments, behaviours_of, load_operand, suffix_help
+from dcacli.operand import add_behaviour_arguments, model_of, suffix_help
 from dcacli.options import add_max_states
 from dcacli.registry import Subcommand
 from dcaverify.abstraction import View, view
 from dcaverify.animate import Node, Reaction, Session, SessionError
 from dcaverify.draw import Drawing, Options, PictureError, to_dot, trace_path, write_picture
-from semantics.diagnostics import render
 from semantics.explore import explore
 
 __all__ = ["COMMAND", "print_reaction", "print_state", "tree_lines"]
@@ -212,16 +211,9 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace, outcome: Outcome) -> int:
     out = sys.stdout
-    try:
-        result = load_operand(args.operand, behaviours_of(args))
-    except BehaviourError as e:
-        print(str(e), file=sys.stderr)
+    model = model_of(args)
+    if model is None:
         return outcome.settle(ExitCode.SPEC_ERRORS)
-    if result.model is None:
-        for d in result.errors:
-            print(render(d, result.source), file=sys.stderr)
-        return outcome.settle(ExitCode.SPEC_ERRORS)
-    model = result.model
     root = args.root or (model.roots[0] if model.roots else None)
     if root is None or root not in model.roots:
         known = ", ".join(model.roots) or "none"
