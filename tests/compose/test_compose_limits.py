@@ -13,6 +13,7 @@ from typing import Any
 
 import pytest
 
+from benchmarks.bench_explore import tidy_up_spec
 from dcacli.main import check_main
 from dcaverify.verdict import CheckName
 from dcaverify.verify import Conclusion, Engine, run_checks
@@ -28,17 +29,6 @@ def _wide(n: int, prop: bool = False) -> str:
         "controller T() { terminates; }\n"
         f"process main() {{ instantiated_processes {{ {insts} }}\n"
         f" internal_event_actions {{ {term} }}{props} }}\n"
-    )
-
-
-def _tidy(n: int) -> str:
-    insts = " ".join(f"f{i} instof F(); p{i} instof P();" for i in range(1, n + 1))
-    term = " , ".join(f"f{i} : p{i}" for i in range(1, n + 1))
-    return (
-        "controller F() { terminates; may fail; }\ncontroller P() { terminates; uses arm; }\n"
-        "controller Timeout() { terminates; }\n"
-        f"process main() {{ instantiated_processes {{ t instof Timeout(); {insts} }}\n"
-        f" internal_event_actions {{ t # ({term}) }} }}\n"
     )
 
 
@@ -93,7 +83,7 @@ def _check_json(spec: Path, *argv: str) -> tuple[int, dict[str, Any]]:
 def test_both_engines_at_the_memory_limit_say_so_and_decide_nothing(tmp_path: Path) -> None:
     # 5,000 branches: a model whose process passes 45 MiB before either engine starts (1,000
     # branches' 499,500 conflicting pairs, counted rather than listed, now fit)
-    spec = _spec(tmp_path, _tidy(5000))
+    spec = _spec(tmp_path, tidy_up_spec(5000))
     code, obj = _check_json(spec, "--engine", "compositional", "--max-memory", "45")
     assert code == 6 and obj["complete"] is False
     why = obj["limits"]["main"]
@@ -105,7 +95,7 @@ def test_both_engines_at_the_memory_limit_say_so_and_decide_nothing(tmp_path: Pa
 
 @pytest.mark.timeout(150)
 def test_the_memory_limit_message_counts_the_states_explored(tmp_path: Path) -> None:
-    spec = _spec(tmp_path, _tidy(1000))
+    spec = _spec(tmp_path, tidy_up_spec(1000))
     code, obj = _check_json(spec, "--engine", "flat", "--max-memory", "120")
     assert code == 6
     why = obj["limits"]["main"]
@@ -153,7 +143,7 @@ def test_exports_of_a_root_decided_compositionally(
 def test_a_failed_check_keeps_exit_1_when_an_export_is_too_large(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    spec = _spec(tmp_path, _tidy(12))
+    spec = _spec(tmp_path, tidy_up_spec(12))
     aut = tmp_path / "t.aut"
     assert check_main([str(spec), "--aut", str(aut), "--promela", str(tmp_path / "t.pml")]) == 1
     out, err = capsys.readouterr()
