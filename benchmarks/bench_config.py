@@ -33,7 +33,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 from dcagen.config import ConfigStore, Parameter
-from dcagen.config.replica import ReplicaLog, ZenohReplica
+from dcagen.config.replica import ReplicaLog
+from dcagen.config.replica_zenoh import ZenohReplica
 from dcagen.runtime import (
     Controller,
     ControllerTypeDecl,

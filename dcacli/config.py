@@ -151,7 +151,7 @@ def parameter_problems_of(
     cannot provide: what ``dca config check`` and ``dca-check --controllers`` report.
     Raises :class:`ConfigError` when the root or the module or a class cannot be found."""
     from dcagen.build import deployment_of
-    from dcagen.runtime.deployment import parameter_problems
+    from dcagen.runtime.description import parameter_problems
     from dcagen.runtime.launch import LaunchError, controller_classes, load_module
 
     try:
@@ -275,7 +275,7 @@ def _replicate(args: argparse.Namespace) -> ExitCode:
     try:
         import zenoh
 
-        from dcagen.config.replica import ZenohReplica
+        from dcagen.config.replica_zenoh import ZenohReplica
     except ImportError as e:
         raise ConfigError(
             f"replication needs pycrdt and eclipse-zenoh ({e}): pip install 'dca[dist]'"

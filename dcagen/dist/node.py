@@ -56,7 +56,7 @@ from dcagen.dist.deploy import NAME_RE, PATH_RE, DeployConfig, DeployError, load
 from dcagen.dist.lockstep import LockstepClock, TimeError, make_clock
 from dcagen.dist.zenoh_transport import ZenohTransport
 from dcagen.runtime import ConfigurationError, Deployment, Runtime
-from dcagen.runtime.deployment import parameter_problems
+from dcagen.runtime.description import parameter_problems
 from dcagen.runtime.messages import Reply, Report, Request
 from dcagen.runtime.messages import Stop as StopMsg
 from dcagen.runtime.transport import Endpoint

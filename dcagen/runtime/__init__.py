@@ -14,7 +14,8 @@ It imports nothing from ``semantics`` or ``dcaverify`` (a test walks the imports
 from dcagen.config import Parameter, Secret
 from dcagen.runtime.clock import Clock, SimClock, TimerHandle, WallClock
 from dcagen.runtime.controller import CalcRecord, Controller, Input, LifeCycle, Output, describe_exception
-from dcagen.runtime.deployment import (
+from dcagen.runtime.deployment import RunResult, RunStatus, Runtime
+from dcagen.runtime.description import (
     ConfigurationError,
     ConnectionSetDecl,
     ControllerTypeDecl,
@@ -22,9 +23,6 @@ from dcagen.runtime.deployment import (
     DeploymentError,
     GroupTypeDecl,
     InstanceDecl,
-    RunResult,
-    RunStatus,
-    Runtime,
 )
 from dcagen.runtime.interp import Interpreter, Outcome, ReactionLivelock, Status, TermState
 from dcagen.runtime.supervisor import ConcurrentUse, Supervisor

@@ -16,7 +16,8 @@ endpoints resolved to controller ports. Generated packages build one as a litera
 2. *run*: only when the whole tree has confirmed does the runtime record
    ``start(root)`` and send the root's supervisor ``Start``.
 
-The runtime is the root's parent: the root's end is reported to it.
+The runtime is the root's parent: the root's end is reported to it. The description
+itself lives in :mod:`dcagen.runtime.description`.
 """
 
 from __future__ import annotations
@@ -25,7 +26,6 @@ import enum
 import json
 from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from functools import cached_property
 
 from dcagen.config.params import ConfigSource, ControllerConfig, ParameterProblem, declared, resolve
 from dcagen.config.secrets import REDACTED, Secret
@@ -38,19 +38,21 @@ from dcagen.runtime.controller import (
     describe_exception,
     user_location,
 )
+from dcagen.runtime.description import (
+    ConfigurationError,
+    Deployment,
+    DeploymentError,
+    InstanceDecl,
+)
 from dcagen.runtime.interp import ReactionLivelock
 from dcagen.runtime.messages import Ended, Init, Ready, Reply, Report, Request, Start, Started, Stop
 from dcagen.runtime.supervisor import Child, ChildKind, ConcurrentUse, Supervisor
-from dcagen.runtime.term import CompiledTerm, Term, compile_term
+from dcagen.runtime.term import CompiledTerm, compile_term
 from dcagen.runtime.trace import EventKind, TraceEvent, TraceRecorder, TraceSink
 from dcagen.runtime.transport import EmbeddedTransport, Transport
 
 #: The transport address of the runtime itself (the root's parent).
 RUNTIME_ADDRESS = ""
-
-
-class DeploymentError(ValueError):
-    """The deployment cannot be built: a missing controller class, a missing port, a bad name."""
 
 
 class ControllerError(DeploymentError):
@@ -71,119 +73,6 @@ class ControllerError(DeploymentError):
             f"{where + ': ' if where else ''}error: {name}() raised {describe_exception(exc)} "
             f"while making {inst.path} ({inst.type_name}){hint}"
         )
-
-
-class ConfigurationError(DeploymentError):
-    """Some controller's declared parameters are missing from the configuration repository
-    or stored with another type: every problem, found before anything started."""
-
-    def __init__(self, problems: Sequence[ParameterProblem]) -> None:
-        self.problems = tuple(problems)
-        lines = "\n".join(f"  {p}" for p in self.problems)
-        super().__init__(
-            f"{len(self.problems)} controller parameter(s) cannot be provided, "
-            f"nothing was started:\n{lines}\n"
-            "set them with `dca config set KEY VALUE` (or give the Parameter a default)"
-        )
-
-
-def parameter_problems(
-    deployment: Deployment,
-    classes: Mapping[str, type[Controller]],
-    config: ConfigSource | None,
-    only: Collection[str] | None = None,
-) -> list[ParameterProblem]:
-    """Every declared parameter of ``deployment``'s controllers (of the instances ``only``
-    names, when given) that ``config`` cannot provide (what ``dca config check`` reports,
-    without running anything)."""
-    problems: list[ParameterProblem] = []
-    for inst in deployment.controllers():
-        cls = classes.get(inst.type_name)
-        if cls is not None and (only is None or inst.path in only):
-            _, found = resolve(
-                declared(cls), config, instance=inst.path, controller=inst.type_name, host=inst.host
-            )
-            problems.extend(found)
-    return problems
-
-
-# ---------------------------------------------------------------- description
-@dataclass(frozen=True)
-class ControllerTypeDecl:
-    """A controller type of the spec: its parameters and ports."""
-
-    name: str
-    params: tuple[str, ...] = ()
-    inputs: tuple[str, ...] = ()
-    outputs: tuple[str, ...] = ()
-
-
-@dataclass(frozen=True)
-class GroupTypeDecl:
-    """A process type: its children (local name, type name) and its term (``None``: empty)."""
-
-    name: str
-    params: tuple[str, ...]
-    children: tuple[tuple[str, str], ...]
-    term: Term | None
-
-
-@dataclass(frozen=True)
-class InstanceDecl:
-    """One instance: its path, type, kind (``"controller"`` or ``"group"``), logical host, arguments."""
-
-    path: str
-    type_name: str
-    kind: str
-    host: str
-    args: tuple[str, ...] = ()
-    parent: str | None = None
-
-
-@dataclass(frozen=True)
-class ConnectionSetDecl:
-    """Connection set ``label`` of instance ``owner`` (declared in group ``group``), resolved
-    through ``external_io`` to ``(source output, destination input)`` controller ports."""
-
-    group: str
-    owner: str
-    label: str
-    routes: tuple[tuple[str, str], ...]
-
-    @property
-    def set_id(self) -> str:
-        return f"{self.owner}[{self.label}]"
-
-
-@dataclass(frozen=True)
-class Deployment:
-    """Everything a run needs to know about the spec, for one root."""
-
-    root: str
-    instances: tuple[InstanceDecl, ...]
-    group_types: tuple[GroupTypeDecl, ...]
-    controller_types: tuple[ControllerTypeDecl, ...]
-    connection_sets: tuple[ConnectionSetDecl, ...] = ()
-    spec: str = ""  #: the spec file it was generated from (informative)
-    spec_sha256: str = ""
-
-    @cached_property
-    def by_path(self) -> Mapping[str, InstanceDecl]:
-        return {i.path: i for i in self.instances}
-
-    @cached_property
-    def group_type(self) -> Mapping[str, GroupTypeDecl]:
-        return {g.name: g for g in self.group_types}
-
-    @cached_property
-    def controller_type(self) -> Mapping[str, ControllerTypeDecl]:
-        return {c.name: c for c in self.controller_types}
-
-    def controllers(self) -> list[InstanceDecl]:
-        return [i for i in self.instances if i.kind == "controller"]
-
-    def groups(self) -> list[InstanceDecl]:
-        return [i for i in self.instances if i.kind == "group"]
 
 
 # ---------------------------------------------------------------- the run

@@ -24,7 +24,8 @@ from dcagen.config.locate import open_for_run
 from dcagen.config.values import ConfigError
 from dcagen.runtime.clock import Clock, SimClock, WallClock
 from dcagen.runtime.controller import Controller
-from dcagen.runtime.deployment import Deployment, DeploymentError, Runtime
+from dcagen.runtime.deployment import Runtime
+from dcagen.runtime.description import Deployment, DeploymentError
 from dcagen.runtime.trace import JsonlWriter, TraceEvent, TraceSink, format_event
 
 

@@ -21,7 +21,7 @@ from dcagen.runtime import (
     RunStatus,
     Runtime,
 )
-from dcagen.runtime.deployment import parameter_problems
+from dcagen.runtime.description import parameter_problems
 
 HERE = Path(__file__).resolve().parent
 SPEC, CONTROLLERS = str(HERE / "door.dca"), str(HERE / "config_controllers.py")

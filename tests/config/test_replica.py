@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 from dcagen.config import ConfigError, ConfigStore, ValueType
-from dcagen.config.replica import ReplicaLog, ZenohReplica
+from dcagen.config.replica import ReplicaLog
+from dcagen.config.replica_zenoh import ZenohReplica
 from dcagen.config.store import Record
 
 

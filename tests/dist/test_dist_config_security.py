@@ -16,7 +16,8 @@ import pytest
 import zenoh
 
 from dcagen.config import ConfigStore
-from dcagen.config.replica import ReplicaLog, ZenohReplica
+from dcagen.config.replica import ReplicaLog
+from dcagen.config.replica_zenoh import ZenohReplica
 from dcagen.config.signing import Signing
 from dcagen.dist.deploy import DeployConfig, load_deploy, zenoh_config
 from dcagen.dist.node import open_checked
