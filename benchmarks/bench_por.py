@@ -1,7 +1,9 @@
-"""Deadlock by stubborn sets (``dcaverify.compose.por``) against the flat explorer, on spec
-families whose operands interact (a script, not a test; prints a markdown table).
+"""Deadlock by stubborn sets (``dcaverify.compose.por``) and preemption by goal-directed
+stubborn sets (``dcaverify.compose.por_preemption``) against the flat explorer, on spec
+families whose operands interact (a script, not a test; prints two markdown tables).
 
-    .venv/bin/python -m benchmarks.bench_por [--max-ring 7] [--max-shared 10] [--max-states 1000000]
+    .venv/bin/python -m benchmarks.bench_por [--max-ring 7] [--max-shared 10] [--max-guarded 20]
+        [--max-states 1000000]
 
 Families, generated here (``tests/compose/test_por.py`` uses them too):
 
@@ -9,13 +11,18 @@ Families, generated here (``tests/compose/test_por.py`` uses them too):
   that the next operand's ``s_{i+1}`` feeds (a connection across operands, in a ring); each
   ``s_i`` may end first, so every set of starved ``n_i`` is its own deadlock;
 * **shared** N: ``((a1 ; b1) , m) , … , ((aN ; bN) , m)``, one instance ``m`` in every
-  operand (concurrent use), blocked on an input nothing feeds.
+  operand (concurrent use), blocked on an input nothing feeds;
+* **guarded** N (preemption): ``(((a1 ; b1) # t1) , m) , …``, a ``#`` in every operand and
+  one ``m`` in all of them; each side of each ``#`` can win (N ``pass``); **starved** N: the
+  same with guards ``t_i`` that need an input nothing feeds, so they never win (N ``fail``,
+  each with the nearest run on which its left side wins).
 
 Per row, in one process: the flat explorer and the flat deadlock check (*flat states*,
 *flat s*) and the reduced exploration and the same check on it (*POR states*, *POR s*);
 *events* is the share of enabled controller events the reduced exploration followed in
 the states it expanded; *same* compares the verdicts ``(status, subject, witness length)``
-of the two. The flat side stops at ``--max-states`` (then the row says so).
+of the two (for preemption: of every ``#``). The flat side stops at ``--max-states``
+(then the row says so).
 """
 
 from __future__ import annotations
@@ -24,12 +31,14 @@ import argparse
 import time
 
 from dcaverify.checks.deadlock import check_deadlock
+from dcaverify.checks.preemption import check_preemption
 from dcaverify.compose.por import por_deadlock
+from dcaverify.compose.por_preemption import por_preemption
 from semantics.explore import explore
 from semantics.frontend import load_text
 from semantics.model import Model
 
-__all__ = ["ring", "shared"]
+__all__ = ["guarded", "ring", "shared"]
 
 
 def ring(n: int) -> str:
@@ -55,6 +64,25 @@ def shared(n: int) -> str:
     decl = "controller W() { terminates; }\ncontroller M() { inputs In; terminates; needs In; }\n"
     insts = "m instof M(); " + " ".join(f"a{i} instof W(); b{i} instof W();" for i in range(n))
     term = " , ".join(f"((a{i} ; b{i}) , m)" for i in range(n))
+    return (
+        decl
+        + f"process main() {{\n instantiated_processes {{ {insts} }}\n"
+        + f" internal_event_actions {{ {term} }}\n}}\n"
+    )
+
+
+def guarded(n: int, starved: bool = False) -> str:
+    """The guarded family's spec with ``n`` operands: ``(((a1 ; b1) # t1) , m) , …``, each
+    operand a ``#`` of its own, one instance ``m`` in every operand (so the operands
+    interact and the compositional engine cannot split them). ``starved``: the guards
+    ``t_i`` need an input nothing feeds, so they never win (a ``fail`` per ``#``, with the
+    nearest run on which the left side wins as its witness)."""
+    decl = "controller W() { terminates; }\ncontroller M() { inputs In; terminates; needs In; }\n"
+    guard = "M" if starved else "W"
+    insts = "m instof M(); " + " ".join(
+        f"a{i} instof W(); b{i} instof W(); t{i} instof {guard}();" for i in range(n)
+    )
+    term = " , ".join(f"(((a{i} ; b{i}) # t{i}) , m)" for i in range(n))
     return (
         decl
         + f"process main() {{\n instantiated_processes {{ {insts} }}\n"
@@ -91,10 +119,35 @@ def row(family: str, n: int, max_states: int) -> str:
     )
 
 
+def preemption_row(family: str, n: int, max_states: int) -> str:
+    """One row of the preemption table: the flat and the goal-directed reduced check."""
+    model = _model(guarded(n, starved=family == "starved"))
+    t0 = time.perf_counter()
+    flat = explore(model, max_states=max_states)
+    flat_results = check_preemption(model, flat)
+    t1 = time.perf_counter()
+    red = por_preemption(model, max_states=max_states)
+    t2 = time.perf_counter()
+    if flat.complete:
+        same = [(r.status, r.subject, len(r.trace)) for r in flat_results] == [
+            (r.status, r.subject, len(r.trace)) for r in red.results
+        ]
+        flat_cell, same_cell = f"{flat.n_states:,}", "yes" if same else "**no**"
+    else:
+        flat_cell, same_cell = f"> {max_states:,} (limit)", "–"
+    share = red.stats.explored / max(red.stats.enabled, 1)
+    verdicts = sorted({r.status.value for r in red.results})
+    return (
+        f"| {family} | {n} | {flat_cell} | {t1 - t0:.2f} | {red.lts.n_states:,} | {t2 - t1:.2f} "
+        f"| {share:.0%} | {n} × {'/'.join(verdicts)} | {same_cell} |"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--max-ring", type=int, default=7)
     ap.add_argument("--max-shared", type=int, default=10)
+    ap.add_argument("--max-guarded", type=int, default=20)
     ap.add_argument("--max-states", type=int, default=1_000_000)
     args = ap.parse_args()
     print("| family | N | flat states | flat s | POR states | POR s | events | same |")
@@ -104,6 +157,13 @@ def main() -> None:
     for n in (2, 4, 6, 8, 10, 12, 16, 20):
         if n <= args.max_shared:
             print(row("shared", n, args.max_states), flush=True)
+    print()
+    print("| family | N | flat states | flat s | POR states | POR s | events | verdicts | same |")
+    print("|---|---:|---:|---:|---:|---:|---:|---|---|")
+    for family in ("guarded", "starved"):
+        for n in (2, 4, 6, 8, 10, 12, 16, 20):
+            if n <= args.max_guarded:
+                print(preemption_row(family, n, args.max_states), flush=True)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,8 @@ prints exactly one JSON object::
      "engines": {ROOT: {"decided_by": {CHECK: "flat"|"compositional"|"stubborn sets"}, "note"?,
                         "compositional"?: {"operands", "distinct", "states", "transitions"},
                         "flat"?: {"states", "transitions"},
-                        "stubborn_sets"?: {"states", "transitions"}}},
+                        "stubborn_sets"?: {"states"?, "transitions"?,
+                                           "preemption_states"?, "preemption_transitions"?}}},
      "limits": {ROOT: MESSAGE},                          # an engine that gave up (memory)
      "stopped": {ROOT: MESSAGE}}                         # an exploration --max-states stopped
 

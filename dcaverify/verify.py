@@ -26,8 +26,9 @@ after how many states, at how much memory; :attr:`VerifyReport.stopped` says the
 exploration that ``max_states`` stopped. The verdicts an engine decided before another gave
 up stay decided. Where the flat exploration stopped at a limit and the engine is not
 ``flat``, deadlock is decided on the stubborn-set reduced LTS
-(:func:`dcaverify.compose.por.por_deadlock`) when that one is complete: the same verdicts,
-witnesses as short.
+(:func:`dcaverify.compose.por.por_deadlock`) and preemption on the goal-directed one
+(:func:`dcaverify.compose.por_preemption.por_preemption`) when that one is complete: the
+same verdicts, witnesses as short.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ from dcaverify.checks.properties import check_properties
 from dcaverify.checks.resource_conflict import check_resource_conflict
 from dcaverify.compose.engine import Composed, compose_root
 from dcaverify.compose.por import PorDeadlock, por_deadlock
+from dcaverify.compose.por_preemption import PorPreemption, por_preemption
 from dcaverify.compose.structure import Decomposition, decompose
 from dcaverify.limits import MemoryLimit, describe_stop, held_states, memory_guard
 from dcaverify.verdict import CheckName, CheckResult, Status
@@ -84,9 +86,11 @@ class Engine(enum.Enum):
 @dataclass(frozen=True)
 class EngineInfo:
     """For one root: the engine that decided each check (``"flat"``/``"compositional"``, or
-    ``"stubborn sets"`` for a deadlock decided on a reduced LTS where the flat exploration
-    stopped at a limit), why the root was not decomposed (if it was not), and the states each
-    engine explored (``stubborn``: the reduced LTS's); ``product``: for a decomposed root, the
+    ``"stubborn sets"`` for a deadlock or preemption check decided on a reduced LTS where the
+    flat exploration stopped at a limit), why the root was not decomposed (if it was not),
+    and the states each engine explored (``stubborn``: the deadlock reduction's ``states``
+    and ``transitions``, the preemption reduction's ``preemption_states`` and
+    ``preemption_transitions``); ``product``: for a decomposed root, the
     product of its operands' LTS sizes (at most ``10**18``), the size its flat LTS is
     estimated at (0 when not decomposed)."""
 
@@ -260,7 +264,7 @@ def run_checks(
             }
         )
         engines[root] = EngineInfo(
-            {c.value: _decider(c, rest, bool(por_size)) for c in wanted},
+            {c.value: _decider(c, rest, por_size) for c in wanted},
             note,
             comp_size,
             flat_size,
@@ -308,16 +312,24 @@ def _flat(
         flat = tuple(_undecided(c, root, str(e)) for c in wanted if c in rest and c is not CheckName.PROPERTY)
     elapsed = time.perf_counter() - t0
     stubborn: dict[str, int] = {}
-    if (lts is None or not lts.complete) and CheckName.DEADLOCK in rest and engine is not Engine.FLAT:
+    partial_flat = (lts is None or not lts.complete) and engine is not Engine.FLAT
+    if partial_flat and CheckName.DEADLOCK in rest:
         # The flat LTS is partial: stubborn sets may still decide deadlock exactly.
         reduced = _por(model, root, max_states, max_memory)
         if reduced is not None:
             flat = (*(r for r in flat if r.check is not CheckName.DEADLOCK), *reduced.results)
             stubborn = {"states": reduced.lts.n_states, "transitions": len(reduced.lts.transitions)}
-    by_por = (
-        f"; deadlock was decided by stubborn sets on a reduced LTS of {stubborn['states']:,} states"
-        if stubborn
-        else ""
+    if partial_flat and CheckName.PREEMPTION in rest:
+        # ... and preemption, on the goal-directed reduced LTS
+        pre = _por_preemption(model, root, max_states, max_memory)
+        if pre is not None:
+            flat = (*(r for r in flat if r.check is not CheckName.PREEMPTION), *pre.results)
+            stubborn["preemption_states"] = pre.lts.n_states
+            stubborn["preemption_transitions"] = len(pre.lts.transitions)
+    by_por = "".join(
+        f"; {c.value} was decided by stubborn sets on a reduced LTS of {stubborn[key]:,} states"
+        for c, key in ((CheckName.DEADLOCK, "states"), (CheckName.PREEMPTION, "preemption_states"))
+        if key in stubborn
     )
     limit = stop = ""
     if gave_up is not None:
@@ -325,7 +337,7 @@ def _flat(
         after = f"{elapsed:.1f} s"
         if held is not None:
             after += f" and {held:,} state{'s' if held != 1 else ''}"
-        left = [c.value for c in wanted if c in rest and not (stubborn and c is CheckName.DEADLOCK)]
+        left = [c.value for c in wanted if c in rest and _decider(c, rest, stubborn) == "flat"]
         limit = (
             f"the flat engine gave up exploring `{root}` after {after}: {gave_up}"
             f" (checks left undecided: {', '.join(left)})" + _also(note) + by_por
@@ -343,11 +355,16 @@ def _flat(
     return _Flat(flat, lts, limit, stop, size, stubborn)
 
 
-def _decider(check: CheckName, rest: AbstractSet[CheckName], by_por: bool) -> str:
-    """Who decided ``check`` of a root: :attr:`EngineInfo.decided_by`'s words."""
+def _decider(check: CheckName, rest: AbstractSet[CheckName], stubborn: Mapping[str, int]) -> str:
+    """Who decided ``check`` of a root (``stubborn``: the reduced LTSs' sizes, by
+    :class:`EngineInfo`'s keys): :attr:`EngineInfo.decided_by`'s words."""
     if check not in rest:
         return "compositional"
-    return "stubborn sets" if by_por and check is CheckName.DEADLOCK else "flat"
+    if check is CheckName.DEADLOCK and "states" in stubborn:
+        return "stubborn sets"
+    if check is CheckName.PREEMPTION and "preemption_states" in stubborn:
+        return "stubborn sets"
+    return "flat"
 
 
 def _por(model: Model, root: str, max_states: int, max_memory: int | None) -> PorDeadlock | None:
@@ -356,6 +373,17 @@ def _por(model: Model, root: str, max_states: int, max_memory: int | None) -> Po
     try:
         with memory_guard(max_memory):
             reduced = por_deadlock(model, root, max_states)
+    except MemoryLimit:
+        return None
+    return reduced if reduced.lts.complete else None
+
+
+def _por_preemption(model: Model, root: str, max_states: int, max_memory: int | None) -> PorPreemption | None:
+    """The preemption verdicts of ``root`` from its goal-directed reduced LTS, when that LTS
+    is complete within ``max_states`` and ``max_memory`` (else ``None``: they stay partial)."""
+    try:
+        with memory_guard(max_memory):
+            reduced = por_preemption(model, root, max_states)
     except MemoryLimit:
         return None
     return reduced if reduced.lts.complete else None

@@ -231,11 +231,21 @@ class CameraModel:
     def apply(self, image: ImageArray) -> ImageArray:
         p = self.p
         gain = self.exposure * (1.0 + p.flicker_std * float(self.rng.standard_normal()))
-        # Single precision throughout: 8-bit pixels need no more, and it halves the cost.
-        signal = image.astype(np.float32) * np.float32(gain)
-        sigma = np.sqrt(np.float32(p.read_std**2) + np.float32(p.shot_gain) * np.maximum(signal, 0.0))
-        noisy = signal + sigma * self.rng.standard_normal(image.shape, dtype=np.float32)
-        return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+        # Single precision throughout (8-bit pixels need no more) and in place: a frame's
+        # temporaries are the cost here. The same arithmetic, in the same order, as
+        # clip(rint(signal + sqrt(read² + shot·max(signal, 0))·N(0, 1))).
+        signal = image.astype(np.float32)
+        signal *= np.float32(gain)
+        sigma = np.maximum(signal, 0.0)
+        sigma *= np.float32(p.shot_gain)
+        sigma += np.float32(p.read_std**2)
+        np.sqrt(sigma, out=sigma)
+        noisy = self.rng.standard_normal(image.shape, dtype=np.float32)
+        noisy *= sigma
+        noisy += signal
+        np.rint(noisy, out=noisy)
+        np.clip(noisy, 0, 255, out=noisy)
+        return noisy.astype(np.uint8)
 
 
 class LaserModel:

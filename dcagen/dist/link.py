@@ -12,6 +12,10 @@ liveness) talks through one :class:`Link`:
 * :meth:`Link.serve_soon` is how a Zenoh callback hands work to the clock's thread: it runs
   either inside a waiting :meth:`call` or at the top of the clock's loop, whichever comes
   first, and always on the thread that runs the clock.
+* Replies reach a waiting :meth:`call` through an :class:`Inbox`. Their callbacks run on
+  Zenoh's network thread itself (``indirect=False``), not on a Python thread of Zenoh's: one
+  thread handoff per reply instead of two. They only copy the payload and queue it; they
+  never block and never take a lock the clock's thread may hold while it calls Zenoh.
 * :meth:`Link.keep` holds declared Zenoh entities alive until :meth:`Link.close`.
 
 Keys name the host that owns them (the layout is :mod:`dcagen.dist.acl`'s): :meth:`Link.key`
@@ -21,9 +25,9 @@ link's :class:`~dcagen.dist.acl.Placement` says which host each instance lives o
 
 from __future__ import annotations
 
-import queue
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -32,7 +36,42 @@ import zenoh
 
 from dcagen.dist.acl import Placement
 from dcagen.dist.wire import key_chunk, path_of_chunk
-from dcagen.runtime.clock import Clock
+from dcagen.runtime.clock import Clock, Doorbell
+
+
+class Inbox:
+    """What Zenoh's threads hand to the clock's thread: a FIFO of items that any thread puts
+    and the clock's thread takes (a ``deque``, whose ``append``/``popleft`` are atomic),
+    with a :class:`~dcagen.runtime.clock.Doorbell` to sleep on (a ``queue.SimpleQueue``
+    wakes its taker on a semaphore while the putter still holds the GIL: a second wake-up).
+
+    Meant for one taker at a time. A second one (a controller's thread pulling while the
+    clock's thread waits in a call) stays correct, as with a queue: an item either takes is
+    dispatched to the call it belongs to, and a taker that slept through it sees its call
+    done when its wait ends (:meth:`Link.call` waits at most 0.5 s at a time)."""
+
+    def __init__(self) -> None:
+        self._items: deque[tuple[Any, ...]] = deque()
+        self._door = Doorbell()
+
+    def put(self, item: tuple[Any, ...]) -> None:
+        self._items.append(item)
+        self._door.ring()
+
+    def get(self, timeout: float) -> tuple[Any, ...] | None:
+        """The oldest item, waiting up to ``timeout`` s for one; None if none came."""
+        deadline = time.monotonic() + timeout
+        items = self._items
+        while True:
+            if items:
+                return items.popleft()
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None
+            self._door.wait(left)
+
+    def get_nowait(self) -> tuple[Any, ...] | None:
+        return self._items.popleft() if self._items else None
 
 
 @dataclass
@@ -67,7 +106,7 @@ class Link:
         self.request_timeout = request_timeout
         self._lc = 0
         self._lock = threading.Lock()
-        self._inbox: queue.SimpleQueue[tuple[Any, ...]] = queue.SimpleQueue()
+        self._inbox = Inbox()
         self._calls: dict[int, Call] = {}
         self._call_ids = 0
         self._decls: list[Any] = []
@@ -128,6 +167,8 @@ class Link:
         self._calls[cid] = call
         inbox = self._inbox
 
+        # Both run on Zenoh's network thread (see the module docs: ``indirect=False`` saves
+        # a handoff, ~10% of a control hop): they copy the bytes, queue them, never block.
         def on_reply(r: zenoh.Reply) -> None:
             if r.ok is not None:
                 inbox.put(("reply", cid, r.ok.payload.to_bytes()))
@@ -140,7 +181,7 @@ class Link:
 
         self.session.get(
             key,
-            zenoh.handlers.Callback(on_reply, on_done),
+            zenoh.handlers.Callback(on_reply, on_done, indirect=False),
             payload=payload,
             target=zenoh.QueryTarget.ALL if all_targets else zenoh.QueryTarget.BEST_MATCHING,
             consolidation=zenoh.ConsolidationMode.NONE,
@@ -153,11 +194,9 @@ class Link:
                 if left <= 0:
                     call.errors.append(f"no answer within {self.request_timeout:g} s")
                     break
-                try:
-                    item = inbox.get(timeout=min(left, 0.5))
-                except queue.Empty:
-                    continue
-                self._dispatch(item)
+                item = inbox.get(min(left, 0.5))
+                if item is not None:
+                    self._dispatch(item)
         finally:
             del self._calls[cid]
         return call
@@ -185,9 +224,5 @@ class Link:
 
     def _drain(self) -> None:
         """From the clock's loop: run whatever arrived."""
-        while True:
-            try:
-                item = self._inbox.get_nowait()
-            except queue.Empty:
-                return
+        while (item := self._inbox.get_nowait()) is not None:
             self._dispatch(item)

@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import json
 import math
-import queue
 import threading
 import time
 from dataclasses import dataclass
@@ -52,7 +51,7 @@ from typing import Any
 
 import zenoh
 
-from dcagen.runtime.clock import Clock, WallClock
+from dcagen.runtime.clock import Clock, Doorbell, WallClock
 
 #: how often (wall s) the master repeats its current tick while it waits
 REPEAT_S = 0.2
@@ -93,43 +92,17 @@ def time_config(doc: Any, where: str) -> TimeConfig:
     return TimeConfig(str(source), float(tick) / 1000.0, float(timeout))
 
 
-class Bell:
-    """What a clock's thread sleeps on and any thread rings: a C queue of rings, so that a
-    ring and a wake-up run no Python-level lock or condition (``threading.Event`` runs
-    both: a few µs more per handoff). A ring before the wait counts; one waiter at a time."""
-
-    def __init__(self) -> None:
-        self._rings: queue.SimpleQueue[None] = queue.SimpleQueue()
-
-    def ring(self) -> None:
-        self._rings.put(None)
-
-    def wait(self, timeout: float) -> None:
-        """Return once rung (at once if rung since the last wait) or after ``timeout`` s;
-        every ring so far is used up."""
-        rings = self._rings
-        if timeout > 0:
-            try:
-                rings.get(timeout=timeout)
-            except queue.Empty:
-                return
-        while not rings.empty():
-            rings.get_nowait()
+#: what the clocks and the master sleep on and Zenoh's callbacks ring (an eventfd: see
+#: :class:`~dcagen.runtime.clock.Doorbell` for why not a lock or a queue)
+Bell = Doorbell
 
 
 class NodeClock(WallClock):
     """The wall clock of a node or the runner of a distributed run: a
-    ``WallClock(keep_alive=True)`` whose thread sleeps on a :class:`Bell`."""
+    ``WallClock(keep_alive=True)`` (its thread sleeps on a :class:`Doorbell`)."""
 
     def __init__(self) -> None:
         super().__init__(keep_alive=True)
-        self._bell = Bell()
-
-    def _wake(self) -> None:
-        self._bell.ring()
-
-    def _sleep(self, delay: float) -> None:
-        self._bell.wait(delay)
 
 
 def make_clock(

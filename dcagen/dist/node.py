@@ -78,8 +78,14 @@ def _unchanged(text: str) -> str:
 
 
 def _cleaned(msg: Any, redact: Callable[[str], str]) -> Any:
-    """``msg`` with ``redact`` applied to the strings it carries (``value``, ``reason``)."""
-    fields = {f: redact(v) for f in ("value", "reason") if isinstance(v := getattr(msg, f, None), str)}
+    """``msg`` with ``redact`` applied to the strings it carries (``value``, ``reason``):
+    ``msg`` itself when that changes none of them (every event and reply of a node goes
+    through here: a copy of the message each time would be a few µs of each hop)."""
+    fields = {
+        f: r
+        for f in ("value", "reason")
+        if isinstance(v := getattr(msg, f, None), str) and (r := redact(v)) != v
+    }
     return dataclasses.replace(msg, **fields) if fields else msg
 
 

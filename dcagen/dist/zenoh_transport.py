@@ -20,9 +20,12 @@ The transport is the runtime's interface over five parts, each in its own module
 * :mod:`dcagen.dist.liveness` — liveliness tokens, lost children and parents, shutdown
   (``P/alive/...``, ``P/ctl/shutdown``).
 
-Threads. Zenoh calls back on its own threads; those do no more than decode and check
-an event, put a query or a reply on a queue, and post to the clock. Every supervisor and controller method
-runs on the thread that runs the clock, as in the embedded run.
+Threads. Zenoh calls back on its own threads (a reply to a request on its network thread,
+the rest on Python threads of Zenoh's); those do no more than decode and check an event,
+put a query or a reply on the link's inbox, and post to the clock. Every supervisor and
+controller method runs on the thread that runs the clock, as in the embedded run: never on
+Zenoh's (a reaction may make a request and wait for its reply, and a controller may hold
+what only its own thread may use, such as a signal handler or a GL context).
 """
 
 from __future__ import annotations

@@ -3,8 +3,9 @@
 A clock owns time and a queue of callbacks. :class:`SimClock` is deterministic
 simulated time: ``now()`` jumps to the next due callback, ties run in the order they
 were scheduled, nothing depends on the machine. :class:`WallClock` runs the same queue
-against ``time.monotonic()``, sleeping until the next deadline; :meth:`Clock.post` is
-safe to call from other threads (a controller's worker thread calling ``done()``).
+against ``time.monotonic()``, sleeping until the next deadline on a :class:`Doorbell`;
+:meth:`Clock.post` is safe to call from other threads (a controller's worker thread calling
+``done()``) and wakes it.
 
 Callbacks never nest: each runs to completion before the next starts, which is what
 gives the embedded runtime the run-to-completion reactions of §4.
@@ -13,8 +14,11 @@ gives the embedded runtime the run-to-completion reactions of §4.
 from __future__ import annotations
 
 import heapq
+import os
+import select
 import threading
 import time
+import weakref
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -160,30 +164,108 @@ class SimClock(Clock):
         return True
 
 
+class Doorbell:
+    """What a clock's thread sleeps on and any thread rings: a kernel counter (Linux
+    ``eventfd``; a pipe elsewhere) polled with ``select``.
+
+    Why not ``threading.Event`` or a ``queue.SimpleQueue``: the thread that rings holds the
+    GIL, so a sleeper woken on a lock or semaphore wakes up only to wait for the GIL, a
+    second wake-up; the ring's ``write`` lets the GIL go while the kernel wakes the sleeper,
+    which takes it (a handoff between two Python threads on a loaded 2-core machine: about
+    40 µs on a semaphore, 15-20 µs on an eventfd).
+
+    Contract: a ring counts whether it comes before or during :meth:`wait`; :meth:`wait`
+    returns once rung or after ``timeout`` s, and uses up every ring so far; one waiter at a
+    time, any number of ringers. A ring while the bell is already rung and not yet waited on
+    costs no system call (a clock's thread that schedules its own timers rings it often).
+    The descriptors are closed when the bell is collected."""
+
+    #: ``select`` takes descriptors below this; ``poll`` (millisecond timeouts) the others
+    _SELECT_LIMIT = 1024
+
+    def __init__(self) -> None:
+        if hasattr(os, "eventfd"):
+            fd = os.eventfd(0, os.EFD_NONBLOCK | os.EFD_CLOEXEC)
+            self._rfd, self._wfd = fd, fd
+            weakref.finalize(self, os.close, fd)
+        else:  # pragma: no cover - not Linux
+            self._rfd, self._wfd = os.pipe()
+            for fd in (self._rfd, self._wfd):
+                os.set_blocking(fd, False)
+                weakref.finalize(self, os.close, fd)
+        #: rung and not yet drained: a ring may skip its write (the counter is not 0)
+        self._rung = False
+
+    def ring(self) -> None:
+        if self._rung:
+            return
+        self._rung = True
+        try:
+            os.write(self._wfd, b"\x01\x00\x00\x00\x00\x00\x00\x00")  # eventfd: +1; a pipe: a byte
+        except BlockingIOError:  # pragma: no cover - a full pipe is rung already
+            pass
+
+    def wait(self, timeout: float) -> None:
+        """Return once rung (at once if rung since the last wait) or after ``timeout`` s."""
+        if timeout > 0 and not self._rung:
+            fd = self._rfd
+            if fd < self._SELECT_LIMIT:
+                select.select((fd,), (), (), timeout)
+            else:  # pragma: no cover - a process with over a thousand files open
+                p = select.poll()
+                p.register(fd, select.POLLIN)
+                p.poll(timeout * 1000.0)
+        elif not self._rung:
+            return  # nothing to use up: no system call
+        try:
+            os.read(self._rfd, 4096)
+        except BlockingIOError:
+            pass
+        # After the read: a ring between the read and here leaves the counter set and the
+        # flag clear, so the next wait returns at once (spurious, never a lost ring).
+        self._rung = False
+
+
 class WallClock(Clock):
     """Real time (``time.monotonic`` from the moment it was made).
 
     ``keep_alive=True`` makes :meth:`run` wait for callbacks posted from other threads
     when the queue is empty (until ``until``); otherwise an empty queue ends the run.
+    Its thread sleeps on a :class:`Doorbell`, which :meth:`Clock.post` rings.
     """
 
     def __init__(self, keep_alive: bool = False) -> None:
         super().__init__()
         self._t0 = time.monotonic()
-        self._event = threading.Event()
+        self._door = Doorbell()
         self._keep_alive = keep_alive
+        self._runner: int | None = None  #: the thread in :meth:`run`
+        self._sleeping = False  #: it waits on the doorbell
 
     def now(self) -> float:
         return time.monotonic() - self._t0
 
+    def run(self, until: float | None = None, stop: Callable[[], bool] | None = None) -> None:
+        self._runner = threading.get_ident()
+        try:
+            super().run(until, stop)
+        finally:
+            self._runner = None
+
     def _wake(self) -> None:
-        self._event.set()
+        # The clock's own thread, awake, re-reads the queue before it sleeps: no ring (a
+        # system call) for the timers its callbacks schedule. Asleep, it is rung even by
+        # itself: a signal handler that halts the clock runs on it, inside the wait.
+        if self._sleeping or threading.get_ident() != self._runner:
+            self._door.ring()
 
     def _sleep(self, delay: float) -> None:
-        # A wake-up set before the wait makes it return at once; the caller re-reads the queue.
-        if delay > 0:
-            self._event.wait(timeout=delay)
-        self._event.clear()
+        # A wake-up rung before the wait makes it return at once; the caller re-reads the queue.
+        self._sleeping = True
+        try:
+            self._door.wait(delay)
+        finally:
+            self._sleeping = False
 
     def _wait_until(self, when: float) -> bool:
         self._sleep(when - self.now())

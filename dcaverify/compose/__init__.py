@@ -8,7 +8,8 @@ decides the checks (and says which it leaves to the flat engine), with :mod:`.de
 :mod:`.nonterm`, :mod:`.dis` (the root's ``#``), :mod:`.seq` (a root ``;`` or ``:``),
 :mod:`.conflict` and :mod:`.conflict_count` (resource conflicts, counted at scale) and
 :mod:`.props` (user properties); :mod:`.interface` minimises an operand at its
-interface; :mod:`.por` decides deadlock of interacting operands by stubborn sets.
+interface; :mod:`.por` decides deadlock of interacting operands by stubborn sets
+(:mod:`.por_stubborn`) and :mod:`.por_preemption` their preemption by goal-directed ones.
 ``docs/compositional.md`` explains why each is exact."""
 
 from dcaverify.compose.clusters import Cluster, interacting_clusters

@@ -19,8 +19,9 @@ exact) and returns ``None`` for the others, which the caller leaves to the flat 
 * **non-termination**, both forms, intended or not — from the products of the operands'
   components (:mod:`dcaverify.compose.nonterm`);
 * **properties** — ``never``/``always``/``only after`` over one operand's instances from
-  that operand (:mod:`dcaverify.compose.props`); the others to the flat engine, with the
-  reason in :attr:`Composed.note`.
+  that operand, ``never``/``always`` over several operands' from their valuations
+  (:mod:`dcaverify.compose.props`); the others to the flat engine, with the reason in
+  :attr:`Composed.note`.
 
 Witnesses are flat runs: ``start(root)``, every operand's first chain, then the local
 segments of the operands involved (:class:`~dcaverify.compose.local.Component`).

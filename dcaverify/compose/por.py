@@ -21,21 +21,31 @@ near findings.
 
 from __future__ import annotations
 
+import heapq
 from collections import deque
 from dataclasses import dataclass
 
 from dcaverify.checks.deadlock import check_deadlock
 from dcaverify.verdict import CheckResult
 from semantics.enabled import annotate, event_pos
-from semantics.explore_ref import exploring, prepare
-from semantics.lts import Label, LabelKind, Lts, RootStatus, StateInfo, Transition, new_transition
+from semantics.explore_ref import bin_pos, exploring, prepare
+from semantics.lts import (
+    Label,
+    LabelKind,
+    Lts,
+    Preemption,
+    RootStatus,
+    StateInfo,
+    Transition,
+    new_transition,
+)
 from semantics.model import Model
 from semantics.reaction_memo import Outcome, ReactionMemo
 from semantics.terms import RUNNING, Layout
 
 from .por_stubborn import Event, Stubborn, Tables
 
-__all__ = ["PorDeadlock", "PorStats", "por_deadlock", "por_explore"]
+__all__ = ["Builder", "PorDeadlock", "PorStats", "Queued", "por_deadlock", "por_explore"]
 
 _EMPTY: frozenset[str] = frozenset()
 
@@ -61,18 +71,33 @@ class PorDeadlock:
     stats: PorStats
 
 
-class _Builder:
-    """Mutable accumulator of one reduced exploration."""
+#: A stable state waiting to be expanded: (state, configuration, its fed ports, its enabled events).
+Queued = tuple[int, int, frozenset[str], tuple[Event, ...]]
 
-    def __init__(self, lay: Layout) -> None:
+
+class Builder:
+    """Mutable accumulator of one reduced exploration: the states, transitions and
+    preemption records of the part of the flat LTS it builds, and the stable states still
+    to expand. ``ordered=False`` expands them breadth-first by controller events (as the
+    flat explorer does); ``ordered=True`` by their distance in transitions from the initial
+    state (Dijkstra's order, chains weighing their length), which the goal-directed
+    reduction (:mod:`dcaverify.compose.por_preemption`) needs to know when a goal's nearest
+    occurrence has been found. ``dist`` is, per state, the length of the shortest path to
+    it found so far (final for a stable state once it is popped)."""
+
+    def __init__(self, lay: Layout, ordered: bool = False) -> None:
         self.lay = lay
         self.tab = Tables.of(lay)
         self.memo = ReactionMemo(lay)
         self.states: list[StateInfo] = [StateInfo(stable=False, root=RootStatus.IDLE)]
+        self.dist: list[int] = [0]
         self.transitions: list[Transition] = []
+        self.preemptions: list[Preemption] = []
         self.index: dict[int, int] = {}
-        # per queued stable state: (state, configuration, its fed ports, its enabled events)
-        self.queue: deque[tuple[int, int, frozenset[str], tuple[Event, ...]]] = deque()
+        self.ordered = ordered
+        self.queue: deque[Queued] = deque()
+        self._heap: list[tuple[int, int, Queued]] = []
+        self._waiting: dict[int, Queued] = {}  # ordered: stable states not expanded yet
         self.inst_index = {p: i for i, p in enumerate(lay.instances)}
         self.stable_count = 0
         self.enabled = 0
@@ -81,11 +106,26 @@ class _Builder:
     def label(self, kind: LabelKind, inst: int) -> Label:
         return Label(kind, self.lay.instances[inst])
 
-    def stable(self, config: int, running: frozenset[str]) -> int:
+    def pop(self) -> Queued | None:
+        """The next stable state to expand (``None``: none is left)."""
+        if not self.ordered:
+            return self.queue.popleft() if self.queue else None
+        while self._heap:
+            d, sid, item = heapq.heappop(self._heap)
+            if sid in self._waiting and d == self.dist[sid]:
+                del self._waiting[sid]
+                return item
+        return None
+
+    def stable(self, config: int, running: frozenset[str], dist: int) -> int:
         """The state of stable ``config`` (annotated as the flat explorer does:
-        :func:`semantics.enabled.annotate`), queued on first sight when its root runs."""
+        :func:`semantics.enabled.annotate`), queued on first sight when its root runs; a
+        state still waiting is queued again when ``dist`` is shorter than its own."""
         sid = self.index.get(config)
         if sid is not None:
+            if self.ordered and dist < self.dist[sid] and sid in self._waiting:
+                self.dist[sid] = dist
+                heapq.heappush(self._heap, (dist, sid, self._waiting[sid]))
             return sid
         lay = self.lay
         sid = len(self.states)
@@ -95,20 +135,35 @@ class _Builder:
         fed = lay.fed(vec) if lay.feeds else _EMPTY
         info, events = annotate(lay, vec[0], running, fed, self.inst_index)
         self.states.append(info)
+        self.dist.append(dist)
         if vec[0] == RUNNING:
-            self.queue.append((sid, config, fed, events))
+            item = (sid, config, fed, events)
+            if self.ordered:
+                self._waiting[sid] = item
+                heapq.heappush(self._heap, (dist, sid, item))
+            else:
+                self.queue.append(item)
         return sid
 
     def chain(self, src: int, config: int, first: tuple[Label, int | None] | None, out: Outcome) -> None:
         """The chain ``first?, out.labels…`` from ``src`` (configuration ``config``) to the next
-        stable configuration or, for a divergent reaction, back into the chain."""
+        stable configuration or, for a divergent reaction, back into the chain; its
+        preemptions are recorded as the flat explorer records them (at the chain's first
+        transition)."""
         lay, states = self.lay, self.states
         names = lay.instances
+        for pe in out.preemptions:
+            self.preemptions.append(
+                Preemption(
+                    len(self.transitions), bin_pos(lay, pe.node), names[lay.group_of[pe.node]], pe.winner
+                )
+            )
         steps: list[tuple[Label, int | None, bool]] = []
         if first is not None:
             steps.append((first[0], first[1], True))
         steps.extend((self.label(k, i), pos, False) for k, i, pos in out.labels)
         run, root = states[src].running, states[src].root
+        d0 = self.dist[src]
         after: list[int] = []
         cur = src
         for j, (lab, pos, world) in enumerate(steps):
@@ -123,8 +178,9 @@ class _Builder:
             if j < len(steps) - 1:
                 nxt = len(states)
                 states.append(StateInfo(False, root, run))
+                self.dist.append(d0 + j + 1)
             elif out.cycle_start is None:
-                nxt = self.stable((config & out.keep) | out.bits, run)
+                nxt = self.stable((config & out.keep) | out.bits, run, d0 + j + 1)
             else:
                 back = out.cycle_start + (1 if first is not None else 0) - 1
                 nxt = after[back] if back >= 0 else src
@@ -132,18 +188,35 @@ class _Builder:
             after.append(nxt)
             cur = nxt
 
+    def follow(self, sid: int, config: int, vec: bytes, ev: Event, out: Outcome) -> None:
+        """The chain of controller event ``ev`` (reaction ``out``) from stable state ``sid``."""
+        x, ok = ev
+        lab = self.label(LabelKind.DONE if ok else LabelKind.FAIL, x)
+        self.chain(sid, config, (lab, event_pos(self.lay, vec, x)), out)
+
     def expand(self, sid: int, config: int, fed: frozenset[str], events: tuple[Event, ...]) -> None:
-        """The chains of the stubborn enabled events of stable state ``sid``."""
+        """The chains of the stubborn enabled events of stable state ``sid`` (deadlock)."""
         lay = self.lay
         vec = config.to_bytes(lay.size, "little")
         stub = Stubborn(lay, self.tab, self.memo, config, vec, fed, events)
         chosen = stub.reduced()
         self.enabled += len(events)
         self.explored += len(chosen)
-        for x, ok in chosen:
-            lab = self.label(LabelKind.DONE if ok else LabelKind.FAIL, x)
-            pos = event_pos(lay, vec, x)
-            self.chain(sid, config, (lab, pos), stub.outcome((x, ok)))
+        for ev in chosen:
+            self.follow(sid, config, vec, ev, stub.outcome(ev))
+
+    def lts(self, root: str, complete: bool) -> Lts:
+        return Lts(
+            root=root,
+            initial=0,
+            states=tuple(self.states),
+            transitions=tuple(self.transitions),
+            preemptions=tuple(self.preemptions),
+            complete=complete,
+        )
+
+    def stats(self) -> PorStats:
+        return PorStats(len(self.states), self.stable_count, self.enabled, self.explored)
 
 
 def por_explore(
@@ -157,7 +230,7 @@ def por_explore(
     ``ValueError`` when the root is not a group instance of the model."""
     lay, root = prepare(model, root, max_states)
     with exploring(lay):
-        b = _Builder(lay)
+        b = Builder(lay)
         b.chain(0, 0, None, b.memo.initial())
         complete = True
         while b.queue:
@@ -165,10 +238,7 @@ def por_explore(
                 complete = False
                 break
             b.expand(*b.queue.popleft())
-    lts = Lts(
-        root=root, initial=0, states=tuple(b.states), transitions=tuple(b.transitions), complete=complete
-    )
-    return lts, PorStats(len(b.states), b.stable_count, b.enabled, b.explored)
+    return b.lts(root, complete), b.stats()
 
 
 def por_deadlock(model: Model, root: str | None = None, max_states: int = 1_000_000) -> PorDeadlock:

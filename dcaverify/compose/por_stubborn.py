@@ -175,6 +175,54 @@ class Stubborn:
             return self.enabled
         return tuple(ev for ev in self.enabled if ev[0] in best)
 
+    def closed(self, seeds: set[int]) -> tuple[Event, ...] | None:
+        """The enabled events of the smallest set of controllers holding ``seeds`` that is
+        closed under the rules (**D1**; no key is sought: the goal-directed reduction of
+        :mod:`dcaverify.compose.por_preemption` replaces D2 by its up-sets), in the order of
+        ``enabled``; ``None`` where the rules give up (then every enabled event is taken)."""
+        if self.tab.shared_group:
+            return None
+        T: set[int] = set()
+        work = list(seeds)
+        try:
+            while work:
+                x = work.pop()
+                if x in T:
+                    continue
+                T.add(x)
+                work.extend(self._rules_of(x) - T)
+        except _All:
+            return None
+        return tuple(ev for ev in self.enabled if ev[0] in T)
+
+    def below(self, node: int, out: set[int]) -> None:
+        """Add every controller running in the subtree of ``node`` (across regions) to ``out``."""
+        self._below(node, out)
+
+    def guards(self, node: int, out: set[int]) -> None:
+        """Add the controllers running on the other side of each ``#`` above ``node``."""
+        self._dis_guards(node, out)
+
+    def could_start(self, nodes: list[int], out: set[int]) -> bool:
+        """Add every controller whose event could be the first step of a run that starts a
+        leaf below one of ``nodes`` (each idle, or ended below a ``:;``): those running
+        below its lowest running ancestor, and the other sides of the ``#`` s above that
+        one where a ``:;`` could restart it. ``False`` where that ancestor would lie above
+        the root (nothing bounds the set)."""
+        tops: dict[int, bool] = {}  # lowest running ancestor -> whether a `:;` may restart below it
+        try:
+            for n in nodes:
+                p = self._lowest_running(n)
+                if p is not None:
+                    tops[p] = tops.get(p, False) or self.tab.rec_above[n]
+        except _All:
+            return False
+        for p, rec in tops.items():
+            self._below(p, out)
+            if rec:
+                self._dis_guards(p, out)
+        return True
+
     # ------------------------------------------------------------ the closure
     def _closure(self, seed: int) -> set[int]:
         T: set[int] = set()
@@ -314,15 +362,27 @@ class Stubborn:
 
     def _starters(self, leaf: int, out: set[int]) -> None:
         """Every controller that could start ``leaf`` (not running now)."""
+        p = self._lowest_running(leaf)
+        if p is None:
+            return
+        self._below(p, out)
+        if self.tab.rec_above[leaf]:
+            # an abort of `p` from the other side of a `#` above it, then a `:;` above
+            # restarting what holds `leaf`: that abort is the first step towards the start
+            self._dis_guards(p, out)
+
+    def _lowest_running(self, leaf: int) -> int | None:
+        """The lowest running proper ancestor of ``leaf``, whose subtree must change before
+        ``leaf`` starts; ``None`` when ``leaf`` has ended and nothing above it restarts."""
         tab, vec = self.tab, self.vec
         if vec[leaf] != 0 and not tab.rec_above[leaf]:
-            return  # ended, and nothing above it restarts
+            return None  # ended, and nothing above it restarts
         p = tab.parent[leaf]
         while p >= 0 and vec[p] != RUNNING:
             p = tab.parent[p]
         if p < 0:
             raise _All
-        self._below(p, out)
+        return p
 
     def _shared(self, x: int, out: set[int]) -> None:
         """Controller ``x`` is bound to several leaves: what could start the ones not running

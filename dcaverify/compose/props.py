@@ -16,24 +16,39 @@ split group's or a nest group's children that the operand runs):
 
 The witness is the local one lifted (:meth:`dcaverify.compose.context.Ctx.run`: the head,
 then ``k``'s segment): shortest, because the other operands need not move.
+
+``never F`` / ``always F`` over **several operands** decompose too (:func:`_across`): the
+flat stable configurations in which every operand still runs are *all* the tuples of
+the operands' local running stable configurations (the operands move independently), so
+``F`` is violated in one of them iff it is for some tuple of the operands' **valuations**
+(which of the atoms ``running(x)`` over each operand's instances hold: a few per operand),
+each valuation taken at its nearest local state; the witness drives each operand there, one
+after the other (the sum of the local distances: shortest). Where an operand that has
+ended (all its atoms false) would complete a violation, the property is left to the flat
+engine, as for one operand.
+
 ``after E1 eventually E2`` (whether a run may stop or cycle without ``E2`` depends on what
-every operand can still do) and ``formula "…"`` (any modal formula) are left to the flat
-engine, and so is a property that speaks of two operands, or of a group above them; the
-reason is returned and shown in the JSON's ``note``.
+every operand can still do), ``formula "…"`` (any modal formula), ``E2 only after E1``
+over two operands (the order of two operands' events is every interleaving: it holds iff
+``E2`` cannot happen at all before ``E1`` can, which needs the first-chain order too) and
+a formula over a group above the operands are left to the flat engine; the reason is
+returned and shown in the JSON's ``note``.
 """
 
 from __future__ import annotations
 
 from dataclasses import replace
+from itertools import product
 
 from dcaverify.checks.properties import check_properties
 from dcaverify.logic import patterns as pat
-from dcaverify.verdict import CheckResult
+from dcaverify.verdict import CheckName, CheckResult, Status
 from semantics import syntax as ast
 from semantics.explore import explore
+from semantics.lts import RootStatus, StateInfo
 from semantics.model import Model, PropertyDecl
 
-from .context import Ctx
+from .context import Ctx, make_result
 from .local import Component, Local, first_chain
 from .structure import Renaming, operand_model
 
@@ -48,22 +63,106 @@ def _paths(f: ast.StateFormula, group: str) -> set[str]:
     return _paths(f.left, group) | _paths(f.right, group)
 
 
+def _operand_of(ctx: Ctx, path: str) -> int | None:
+    """The operand whose instances include ``path`` (``None``: none, a group above them)."""
+    return next(
+        (
+            k
+            for k, op in enumerate(ctx.dec.operands)
+            if any(path == c or path.startswith(c + ".") for c in op.children)
+        ),
+        None,
+    )
+
+
 def _owner(ctx: Ctx, paths: set[str]) -> int | None:
     """The operand whose instances include every one of ``paths`` (``None``: no one operand)."""
     found: set[int] = set()
     for path in paths:
-        k = next(
-            (
-                k
-                for k, op in enumerate(ctx.dec.operands)
-                if any(path == c or path.startswith(c + ".") for c in op.children)
-            ),
-            None,
-        )
+        k = _operand_of(ctx, path)
         if k is None:
             return None
         found.add(k)
     return found.pop() if len(found) == 1 else None
+
+
+#: At most this many tuples of valuations are tried (a few atoms per operand give a handful).
+MAX_TUPLES = 4096
+
+
+def _across(ctx: Ctx, p: PropertyDecl, paths: set[str], max_states: int) -> CheckResult | str:
+    """``never F`` / ``always F`` over the instances of several operands (module docstring)."""
+    prop = p.decl.prop
+    assert isinstance(prop, (ast.Never, ast.Always))
+    by_op: dict[int, list[str]] = {}
+    for path in sorted(paths):
+        k = _operand_of(ctx, path)
+        if k is None:
+            return "it speaks of a group above the operands"
+        by_op.setdefault(k, []).append(path)
+    holds = pat.state_predicate(prop.formula, p.group)
+
+    def bad(running: frozenset[str]) -> bool:
+        v = holds(StateInfo(True, RootStatus.RUNNING, running))
+        return v if isinstance(prop, ast.Never) else not v
+
+    involved = sorted(by_op)
+    comps: list[Component] = []
+    # per operand: valuation (the atoms that hold) -> its nearest running stable state
+    nearest: list[dict[frozenset[str], int]] = []
+    ended: list[bool] = []
+    for k in involved:
+        sub = operand_model(ctx.model, ctx.dec, ctx.dec.operands[k])
+        lts = explore(sub, ctx.root, max_states=max_states)
+        init = first_chain(lts)
+        if not lts.complete or init is None:
+            return f"operand {k + 1} alone does not explore completely"
+        local = Local(sub, lts, init, ctx.dec.chain)
+        comps.append(Component(local, Renaming({}, {}), ctx.model, ctx.comps[k].nest))
+        atoms = by_op[k]
+        best: dict[frozenset[str], int] = {}
+        done = False
+        for s, info in enumerate(lts.states):
+            if not info.stable or local.dist(s) < 0:
+                continue
+            if info.root.ended:
+                done = True
+                continue
+            val = frozenset(a for a in atoms if a in info.running)
+            if val not in best or (local.dist(s), s) < (local.dist(best[val]), best[val]):
+                best[val] = s
+        nearest.append(best)
+        ended.append(done)
+    sizes = [len(b) + 1 for b in nearest]
+    total = 1
+    for n in sizes:
+        total *= n
+    if total > MAX_TUPLES:
+        return f"its operands have more than {MAX_TUPLES:,} combinations of what it reads"
+    found: tuple[int, list[int]] | None = None
+    for combo in product(*[[*b.items(), None] for b in nearest]):
+        if not bad(frozenset().union(*(c[0] for c in combo if c is not None))):
+            continue
+        if any(c is None for c in combo):
+            if all(e for c, e in zip(combo, ended, strict=True) if c is None):
+                # the violating tuple has operands that ended (nothing of them runs): whether
+                # the root still runs there depends on the others
+                return "it would be decided where an operand has ended while the others run"
+            continue  # an operand that never ends is always in one of its running states
+        states = [c[1] for c in combo if c is not None]
+        d = sum(comp.local.dist(s) for comp, s in zip(comps, states, strict=True))
+        if found is None or (d, states) < found:
+            found = (d, states)
+    text = pat.show_property(prop)
+    name = p.decl.name.name if p.decl.name is not None else text
+    subject = f"{p.group}: {name}"
+    spans = (p.decl.span,)
+    if found is None:
+        return make_result(CheckName.PROPERTY, Status.PASS, subject, f"`{text}` holds", spans=spans)
+    what = "holds" if isinstance(prop, ast.Never) else "fails"
+    steps = ctx.through_states(list(zip(comps, found[1], strict=True)))
+    msg = f"`{text}` is violated: the witness reaches a configuration where it {what}"
+    return make_result(CheckName.PROPERTY, Status.FAIL, subject, msg, steps, spans=spans)
 
 
 def _one(ctx: Ctx, p: PropertyDecl, max_states: int) -> CheckResult | str:
@@ -77,6 +176,8 @@ def _one(ctx: Ctx, p: PropertyDecl, max_states: int) -> CheckResult | str:
     else:
         return "a modal formula is checked on the flat LTS"
     k = _owner(ctx, paths)
+    if k is None and isinstance(prop, (ast.Never, ast.Always)):
+        return _across(ctx, p, paths, max_states)
     if k is None:
         return "it speaks of instances of several operands, or of a group above them"
     model: Model = ctx.model

@@ -4,6 +4,9 @@ the flat engine, and the JSON's note says why."""
 
 from __future__ import annotations
 
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
 from dcaverify.verdict import CheckName, Status
 from dcaverify.verify import Engine, run_checks
 from tests.verifier.verifier_support import load, replay
@@ -45,8 +48,8 @@ def test_properties_over_one_operand_are_decided_from_it() -> None:
 
 def test_the_others_go_to_the_flat_engine_and_say_why() -> None:
     for props, why in (
-        ("never running(a.f) && running(b.f);", "several operands"),
         ("start(b.f) only after done(a.p);", "several operands"),
+        ("always running(a.f) || running(b.f);", "an operand has ended"),
         ("after start(a.f) eventually done(a.p);", "depends on every operand"),
         ("never !running(a.p);", "its operand has ended"),
     ):
@@ -56,3 +59,38 @@ def test_the_others_go_to_the_flat_engine_and_say_why() -> None:
     # an unfailing witness: `always` of the forever-running watch holds
     _fr, cr, _note, _d = _both("always running(w);")
     assert cr == [("main: always running(w)", Status.PASS.value)]
+
+
+def test_never_and_always_over_several_operands_are_decided_from_their_valuations() -> None:
+    for props in (
+        "never running(a.f) && running(b.f);",  # fails: both arms find at once
+        "never running(a.p) && running(b.f) && running(w);",  # a.p, then b.f still running
+        "never running(a.f) && !running(b.f) && running(b.p);",  # holds only by b's order
+        "always running(a.f) || running(a.p) || running(w);",  # holds: `w` runs for ever
+        "always !running(a.f) || !running(b.p);",  # fails: a.f while b is at p
+    ):
+        fr, cr, note, decided = _both(props)
+        assert decided["property"] == "compositional" and note == "", (props, note)
+        assert cr == fr, props
+
+
+_ATOMS = ["running(a.f)", "running(a.p)", "running(b.f)", "running(b.p)", "running(w)"]
+
+
+@st.composite
+def _formula(draw: st.DrawFn, depth: int = 0) -> str:
+    if depth >= 2 or draw(st.booleans()):
+        atom = draw(st.sampled_from(_ATOMS))
+        return f"!{atom}" if draw(st.booleans()) else atom
+    op = draw(st.sampled_from(["&&", "||"]))
+    return f"({draw(_formula(depth + 1))} {op} {draw(_formula(depth + 1))})"
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+@given(st.sampled_from(["never", "always"]), _formula())
+def test_random_state_properties_over_operands_are_the_flat_verdicts(kind: str, formula: str) -> None:
+    # decided from the operands' valuations, or left to the flat engine (an ended operand
+    # would decide it): either way the flat verdict, and a witness as short
+    fr, cr, note, decided = _both(f"{kind} {formula};")
+    assert cr == fr
+    assert decided["property"] == "compositional" or "has ended" in note
