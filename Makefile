@@ -9,7 +9,8 @@ export MUJOCO_GL ?= egl
 
 .PHONY: demo test lint bench deps clean
 
-$(STAMP): pyproject.toml
+# setup.py and the C sources: the native explorer (semantics/native/) is built by the install.
+$(STAMP): pyproject.toml setup.py $(wildcard semantics/native/*.[ch])
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Python >= 3.11 is needed"'
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip

@@ -2,12 +2,15 @@
 
     .venv/bin/python -m benchmarks.bench_verify [--min-n 2] [--max-n 12] [--max-states 1000000]
                                                 [--spin-timeout 300] [--spin-memory 8192] [--no-spin]
+                                                [--engine auto|native|python]
 
 Specs: the door-opening system (``examples/door_opening.dca``) and the tidy-up task of
 the paper with N objects, ``timeout # (find1 : place1, ..., findN : placeN)`` (``find_i``
 may fail, ``place_i`` and ``timeout`` terminate), generated here.
 
-**Ours**: :func:`semantics.explore.explore` (breadth-first, all reachable configurations)
+**Ours**: :func:`semantics.explore.explore` (breadth-first, all reachable configurations;
+*engine* says which of its engines ran: ``native``, the C engine of ``semantics/native/``,
+or ``python``, its pure-Python fallback; ``--engine`` chooses, as ``DCA_EXPLORER`` does)
 then the deadlock and non-termination checks, each spec in a fresh interpreter; *time to
 verdict* is their sum, *states/s* is LTS states (chain states included) per second of
 exploration, *stable/s* stable configurations per second of exploration (the figure that
@@ -45,8 +48,9 @@ from dcaverify.checks.nontermination import check_nontermination
 from dcaverify.promela import export
 from dcaverify.spin import SpinError, SpinResult, run_spin, spin_version
 from dcaverify.verdict import Status
-from semantics.explore import explore
+from semantics.explore import ENGINE_VARIABLE, engine_for, explore
 from semantics.model import Model
+from semantics.terms import build_layout
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -62,9 +66,11 @@ class Ours:
     complete: bool
     verdict: str
     rss: int = 0
+    engine: str = "python"
 
 
 def run_ours(model: Model, max_states: int) -> Ours:
+    engine = engine_for(build_layout(model, model.roots[0]))
     before = rss_bytes()
     t0 = time.perf_counter()
     lts = explore(model, max_states=max_states)
@@ -87,18 +93,20 @@ def run_ours(model: Model, max_states: int) -> Ours:
         complete=lts.complete,
         verdict=verdict,
         rss=rss,
+        engine=engine,
     )
 
 
-def ours_in_child(spec: str, max_states: int) -> Ours:
+def ours_in_child(spec: str, max_states: int, engine: str = "auto") -> Ours:
     """:func:`run_ours` on ``spec`` (see :func:`benchmarks.bench_explore.spec_model`) in a fresh
-    interpreter, so that its memory figure is its own."""
+    interpreter, so that its memory figure is its own, with ``DCA_EXPLORER=engine``."""
     out = subprocess.run(
         [sys.executable, "-m", "benchmarks.bench_verify", "--child", spec, str(max_states)],
         cwd=ROOT,
         capture_output=True,
         text=True,
         check=True,
+        env={**os.environ, ENGINE_VARIABLE: engine},
     )
     return Ours(**json.loads(out.stdout.strip().splitlines()[-1]))
 
@@ -128,10 +136,10 @@ def row(name: str, ours: Ours | str, spin: SpinResult | str) -> str:
             f"{ours.states:,}{lim} | {ours.stable:,} | {_f(ours.explore_s)} | {_f(ours.checks_s)} | "
             f"{_f(total)} | {ours.states / max(ours.explore_s, 1e-9):,.0f} | "
             f"{ours.stable / max(ours.explore_s, 1e-9):,.0f} | {ours.rss / max(ours.stable, 1):,.0f} | "
-            f"{ours.verdict}"
+            f"{ours.verdict} | {ours.engine}"
         )
     else:
-        o = " | ".join([ours] + [""] * 8)
+        o = " | ".join([ours] + [""] * 9)
     if isinstance(spin, SpinResult):
         lim = "" if spin.complete else f" (limit: {spin.stopped})"
         s = (
@@ -163,6 +171,12 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--spin-memory", type=int, default=8192, help="pan's memory bound in MB")
     ap.add_argument("--no-spin", action="store_true", help="only our verifier")
     ap.add_argument("--workdir", default=None, help="where SPIN compiles (default: a temporary directory)")
+    ap.add_argument(
+        "--engine",
+        choices=("auto", "native", "python"),
+        default="auto",
+        help="our explorer's engine (DCA_EXPLORER): auto takes the native one where it is built",
+    )
     ap.add_argument("--child", nargs=2, metavar=("SPEC", "MAX_STATES"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
@@ -192,10 +206,10 @@ def main(argv: list[str] | None = None) -> None:
     )
     print(
         "| spec | our states | stable | explore s | checks s | time to verdict s | states/s | stable/s "
-        "| B/stable | our verdict | SPIN states | SPIN compile s | SPIN verify s | SPIN states/s "
+        "| B/stable | our verdict | engine | SPIN states | SPIN compile s | SPIN verify s | SPIN states/s "
         "| SPIN verdict | = | ÷ SPIN |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---|---|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|---:|---:|---:|---:|---|---|---:|")
 
     with tempfile.TemporaryDirectory(prefix="dca-bench-spin-") as tmp:
         workdir = Path(args.workdir or tmp)
@@ -212,7 +226,7 @@ def main(argv: list[str] | None = None) -> None:
         for name, spec, model in cases:
             ours: Ours | str = "skipped (limit)"
             if ours_on:
-                ours = ours_in_child(spec, args.max_states)
+                ours = ours_in_child(spec, args.max_states, args.engine)
                 if not ours.complete and name.startswith("tidy"):
                     ours_on = False
             spin: SpinResult | str = "skipped (limit)" if use_spin else "not run"

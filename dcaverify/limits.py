@@ -49,7 +49,11 @@ def rss_bytes() -> int:
 def held_states(exc: BaseException) -> int | None:
     """The number of states the exploration interrupted by ``exc`` held: the longest
     ``states`` list among the locals of the frames it unwound (an explorer keeps its states
-    in one), or ``None`` when none of them has one."""
+    in one; the native explorer, which has no Python frame, puts its count on the exception
+    as ``states_held``), or ``None`` when none of them has one."""
+    held = getattr(exc, "states_held", None)
+    if isinstance(held, int):
+        return held
     best: int | None = None
     tb: TracebackType | None = exc.__traceback__
     while tb is not None:

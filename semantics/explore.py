@@ -49,13 +49,21 @@ the plain rules, object for object; ``tests/semantics/test_explore_fast.py`` che
   arrays, equal to the tuple of ``Transition`` objects): a chain is a few ``extend`` calls
   of its derived template (labels, positions, world flags) and two ranges of state
   numbers, not one object per step.
+
+Two engines follow this contract: the compiled one of :mod:`semantics.explore_native`
+(``semantics/native/``: the same rules and the same loop in C, several times faster) runs
+where it is built; the pure-Python one of this module runs where it is not, where a term
+is too deep for it, or where ``DCA_EXPLORER=python`` asks for it. Both give the identical
+LTS (``tests/semantics/test_explore_native.py``; ``docs/explorer.md``).
 """
 
 from __future__ import annotations
 
+import os
 import time
 from collections import deque
 
+from semantics import explore_native
 from semantics.enabled import ROOT_STATUS, annotate, event_pos
 from semantics.explore_ref import bin_pos, exploring, prepare, progress_display
 from semantics.lts import (
@@ -347,6 +355,48 @@ class _Builder:
             self.concurrent.append(ConcurrentStart(chain_start + at, name, cpos))
 
 
+#: The environment variable that chooses the engine: ``python`` forces the pure-Python
+#: engine below, ``native`` requires the compiled one, ``auto`` (or unset) takes the
+#: compiled one wherever :func:`semantics.explore_native.supports` the layout.
+ENGINE_VARIABLE = "DCA_EXPLORER"
+_ENGINES = ("auto", "native", "python")
+
+
+def engine_choice() -> str:
+    """The engine :data:`ENGINE_VARIABLE` asks for (``auto``, ``native`` or ``python``);
+    ``ValueError`` naming the variable for anything else."""
+    choice = os.environ.get(ENGINE_VARIABLE, "auto").strip().lower() or "auto"
+    if choice not in _ENGINES:
+        raise ValueError(
+            f"{ENGINE_VARIABLE}={os.environ[ENGINE_VARIABLE]!r} is not an explorer engine: "
+            f"use one of {', '.join(_ENGINES)} (or leave it unset)"
+        )
+    return choice
+
+
+def engine_for(lay: Layout | None = None) -> str:
+    """The engine :func:`explore` runs (``native`` or ``python``) under the current
+    :data:`ENGINE_VARIABLE`, for ``lay`` (``None``: for a layout the native engine takes).
+    ``native`` when the extension is not built (or cannot take ``lay``) is a ``ValueError``
+    that says how to build it."""
+    choice = engine_choice()
+    if choice == "python":
+        return "python"
+    ok = explore_native.available() if lay is None else explore_native.supports(lay)
+    if ok:
+        return "native"
+    if choice == "native":
+        why = (
+            "the extension semantics._explore_native is not built (`pip install -e .` builds it; it "
+            "needs a C compiler and the Python headers)"
+            if not explore_native.available()
+            else f"the term is nested {lay.depth if lay else '?'} deep, past the native engine's "
+            f"{explore_native.MAX_DEPTH}"
+        )
+        raise ValueError(f"{ENGINE_VARIABLE}=native, but {why}; unset it to use the Python engine")
+    return "python"
+
+
 def explore(
     model: Model,
     root: str | None = None,
@@ -361,9 +411,15 @@ def explore(
     has ``complete=False`` and the stable states left unexpanded have no transitions.
     ``progress=True`` shows a progress bar (states, states/s) on stderr. Raises ``ValueError`` when the
     root is not a group instance of the model.
+
+    The native engine (:mod:`semantics.explore_native`) explores where the extension is
+    built and :data:`ENGINE_VARIABLE` does not say ``python`` (:func:`engine_for`), this
+    module's engine elsewhere; both give the identical LTS (``docs/explorer.md``).
     """
     lay, root = prepare(model, root, max_states)
     with exploring(lay):
+        if engine_for(lay) == "native":
+            return explore_native.explore_native(lay, root, max_states, progress)[0]
         return _explore(lay, root, max_states, progress)
 
 
@@ -403,4 +459,4 @@ def _explore(lay: Layout, root: str, max_states: int, progress: bool) -> Lts:
     )
 
 
-__all__ = ["explore"]
+__all__ = ["ENGINE_VARIABLE", "engine_choice", "engine_for", "explore"]

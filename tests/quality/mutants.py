@@ -14,10 +14,12 @@ a version that breaks exactly one rule of §4.2 / docs/decisions.md:
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 from semantics import rules, terms
+from semantics.explore import ENGINE_VARIABLE
 from semantics.lts import LabelKind, Side
 
 
@@ -90,11 +92,20 @@ MUTANTS: dict[str, tuple[str, Callable[..., object]]] = {
 
 @contextmanager
 def mutated(name: str) -> Iterator[None]:
-    """Within the block, the explorer runs with mutant ``name``."""
+    """Within the block, the explorer runs with mutant ``name``: on its Python engine
+    (``DCA_EXPLORER=python``), the one that runs :class:`semantics.rules.Reactor`; the native
+    engine is C, which no mutant reaches, and ``tests/semantics/test_explore_native.py``
+    holds it equal to the Python engine."""
     method, replacement = MUTANTS[name]
     original = getattr(rules.Reactor, method)  # AttributeError if the method was renamed
+    saved = os.environ.get(ENGINE_VARIABLE)
     setattr(rules.Reactor, method, replacement)
+    os.environ[ENGINE_VARIABLE] = "python"
     try:
         yield
     finally:
         setattr(rules.Reactor, method, original)
+        if saved is None:
+            os.environ.pop(ENGINE_VARIABLE, None)
+        else:
+            os.environ[ENGINE_VARIABLE] = saved

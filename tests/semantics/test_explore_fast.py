@@ -11,13 +11,14 @@ concurrent-start records, and the same completeness at a state limit.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 
 from benchmarks.bench_explore import tidy_up_spec
-from semantics.explore import explore
+from semantics.explore import ENGINE_VARIABLE, explore
 from semantics.explore_ref import explore_reference
 from semantics.frontend import load_file, load_text
 from semantics.lts import Lts
@@ -27,6 +28,17 @@ from semantics.reaction_memo import ReactionMemo
 from semantics.rules import Divergence, Reactor
 from semantics.terms import RUNNING, build_layout
 from tests.support.strategies import GeneratedSpec, specs
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _python_engine() -> Iterator[None]:
+    """These tests hold the pure-Python engine to the reference (module-scoped: hypothesis
+    refuses function-scoped fixtures); the native engine's own comparisons are
+    tests/semantics/test_explore_native.py."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv(ENGINE_VARIABLE, "python")
+        yield
+
 
 ROOT = Path(__file__).resolve().parents[2]
 SPEC_FILES = sorted(
