@@ -24,7 +24,9 @@ limit, the time limit without an end, an exception). Printed as markdown:
     .venv/bin/python -m benchmarks.bench_door --scenarios 100 --compliance 10 --faults
 
 Episodes run in ``--jobs`` processes (default: the machine's cores); each episode's
-timings are its own (one core each).
+timings are its own (one core each), from the start of the spec's root to the episode's
+end: the scene's build, the spec's load and the camera's opening (its OpenGL context,
+``examples.door.world.World.open_camera``) are set-up, not timed.
 """
 
 from __future__ import annotations

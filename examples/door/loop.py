@@ -177,6 +177,7 @@ class DoorLoop:
         ready = rt.init()
         if not ready.ok:
             raise RuntimeError(f"init failed: {ready.reason}")
+        w.open_camera()  # set-up, as the scene's build and the spec's load: not timed
         t_wall = time.perf_counter()
         t_cpu = time.process_time()
         rt.start()
@@ -188,12 +189,16 @@ class DoorLoop:
         def ended() -> bool:
             return rt.ended
 
+        # Resolved once: this body runs every physics step (1 kHz), where each attribute
+        # look-up and method call is a measurable part of the real-time factor.
+        model, data, dt = w.model, w.data, self.physics_dt
+        run_clock, step, step_sensors = self.clock.run, mujoco.mj_step, w.step_sensors
+        perf, door_angle, true_force = time.perf_counter, w.door_angle, w.true_force
         for i in range(steps):
-            t = i * self.physics_dt
-            t0 = time.perf_counter()
-            self.clock.run(until=t + 0.5 * self.physics_dt, stop=ended)
+            t0 = perf()
+            run_clock(until=(i + 0.5) * dt, stop=ended)
             if i % tick_stride == 0:  # a control tick: every 500 Hz calc ran just now
-                tick_times.append(time.perf_counter() - t0)
+                tick_times.append(perf() - t0)
             if rt.ended:
                 root = self.deployment.root
                 end = next((e for e in reversed(rt.recorder.events) if e.instance == root), None)
@@ -201,33 +206,37 @@ class DoorLoop:
                 reason = end.reason if end is not None else ""
                 ended_by = f"root ended: {status}" + (f": {reason}" if reason else "")
                 break
-            mujoco.mj_step(w.model, w.data)
-            w.step_sensors()
+            step(model, data)
+            step_sensors()
             faults.step(w)
-            angle = w.door_angle()
-            max_angle = max(max_angle, angle)
+            angle = door_angle()
+            if angle > max_angle:
+                max_angle = angle
             if i % rec_stride == 0:
-                f = w.true_force()
-                rec.t.append(w.data.time)
+                f = true_force()
+                rec.t.append(data.time)
                 rec.door_angle.append(angle)
                 rec.handle_angle.append(w.handle_angle())
                 rec.force.append(f)
-                rec.base_vel.append(np.array(w.data.qvel[w.ix.base_qvel]))
-                rec.arm_vel.append(np.array(w.data.qvel[w.ix.arm_qvel]))
+                rec.base_vel.append(np.array(data.qvel[w.ix.base_qvel]))
+                rec.arm_vel.append(np.array(data.qvel[w.ix.arm_qvel]))
                 if self.observer is not None:
                     self.observer(w)
-            if w.data.time > 0.5 and i % 2 == 0:  # sampled at the control rate, like the F/T
-                f_now = w.true_force()
+            # Sampled at the control rate, at the F/T's own instants (the physics time a
+            # whole number of ticks: the step before the next tick's calcs), where the
+            # device layer has just computed the true wrench for the sensor sample.
+            if (i + 1) % tick_stride == 0 and data.time > 0.5:
+                f_now = true_force()
                 if f_now > peak:
-                    peak, peak_time = f_now, float(w.data.time)
+                    peak, peak_time = f_now, float(data.time)
             if frame_stride is not None and i % frame_stride == 0:
                 view = w.render_view(self.frame_size)
                 if self.frame_sink is None:
                     frames.append(view)
                 else:  # streamed (a video), with the trace so far for its overlay
-                    self.frame_sink(float(w.data.time), view, rt.recorder.events, w)
+                    self.frame_sink(float(data.time), view, rt.recorder.events, w)
             if task.succeeded(angle) and time_to_open is None:
-                time_to_open = float(w.data.time)
+                time_to_open = float(data.time)
                 ended_by = "success"
                 break
         wall = time.perf_counter() - t_wall

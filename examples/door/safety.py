@@ -10,7 +10,9 @@ says what it saw, so the spec's algebra decides what happens next):
 * :class:`JamMonitor` — a jammed door: the wrist force stays above ``jam_force`` while the
   tool stands still (a door that moves yields; one that is stuck only pushes back);
 * :class:`RetryBudget` — the bounded retry: ends ✓ while attempts are left (one per
-  start), fails when they are used up.
+  start), fails when they are used up;
+* :class:`Deadline` — the time budget: fails when the task has run too long for the
+  safe stop to fit in the time left.
 
 And the motions that end a failure safely:
 
@@ -52,8 +54,12 @@ class SafetyTuning:
     #: Per-finger opening below which the fingers hold nothing (a lever is far thicker).
     empty_opening: float = 0.004
     #: The grasp is lost when the fingers open this much wider than the width they settled
-    #: at (a lever that turns in the fingers while the door is pulled spreads them by 4-5 mm).
-    grasp_slip: float = 0.012
+    #: at. The pull holds the lever pressed while its spring turns it back towards rest
+    #: in the fingers, so it lies across them and spreads them: by 6-9 mm at 30 deg of
+    #: door, by 12-13 mm near 70 deg against the stiffest closers (55-62 N), where a
+    #: tighter bound gave up grasps that held. A lever that slips out closes the fingers
+    #: (``empty_opening``); fingers forced open go to the full 45 mm.
+    grasp_slip: float = 0.02
     #: Consecutive 10 ms readings that must agree before the grasp counts as lost.
     grasp_ticks: int = 3
     #: Pulling time within which the door must have moved (s), whatever the force; the pull
@@ -81,6 +87,13 @@ class SafetyTuning:
     #: ``examples.door.scenarios.jammed_door_scenarios`` with 0.2 s windows).
     jam_motion: float = 0.002
     jam_still: float = 0.1  #: s
+    #: Tool rotation over ``jam_still`` below which it counts as standing still (rad): the
+    #: press turns the tool about the lever's spindle, a few cm away, so a lever pressed
+    #: slowly against its spring moves the tool by less than ``jam_motion`` while it turns
+    #: at 0.25 rad/s (0.025 rad in 0.1 s); against the lever's stop the turn stalls. A
+    #: stalled pull still turns the tool by up to ~0.01 rad in 0.1 s (its wrist yields to
+    #: the chatter of the contact), which must not hold the trip back.
+    jam_turn: float = 0.014
     #: How far ``Retract`` backs the tool off (m): far enough that the wrist camera sees the
     #: whole lever again for the next approach.
     retract_distance: float = 0.3
@@ -148,6 +161,31 @@ class RetryBudget(SafetyController):
             self.done(self.started)
 
 
+class Deadline(SafetyController):
+    """The task's time budget: fails once ``seconds`` (the instance's argument, default
+    45) have passed since its start. Beside the task (``task # deadline``) it ends an
+    attempt that is still going when the budget is spent, so the safe stop (typically
+    5-10 s: the door swings back with the tool yielding, the gripper opens, the tool
+    backs off) begins while there is time for it; without it a second attempt that runs
+    late is cut off by the episode's end instead of ending through the spec."""
+
+    def init(self) -> None:
+        raw = self.params.get("seconds", "45").strip('"')
+        try:
+            self.limit = float(raw)
+        except ValueError as exc:
+            raise ValueError(f"Deadline: seconds must be a number, got {raw!r}") from exc
+        if self.limit <= 0.0:
+            raise ValueError(f"Deadline: seconds must be > 0, got {self.limit!r}")
+
+    def run(self) -> None:
+        self.t0 = self.now()
+
+    def calc(self) -> None:
+        if self.now() - self.t0 >= self.limit:
+            self.fail(f"time budget used up: the task has run {self.limit:.0f} s")
+
+
 class GraspMonitor(SafetyController):
     """Watches the grasp from the finger encoders while the handle is pressed and pulled.
 
@@ -212,7 +250,8 @@ class LatchMonitor(SafetyController):
 
 class JamMonitor(SafetyController):
     """Fails when the wrist force, averaged over ``jam_window``, is above ``jam_force``
-    while the tool moved less than ``jam_motion`` in the last ``jam_still``: the robot is
+    while the tool moved less than ``jam_motion`` and turned less than ``jam_turn`` in
+    the last ``jam_still``: the robot is
     pushing or pulling against something that does not give (a jammed door, a stuck
     latch). Input ``In``: the wrench (world axes)."""
 
@@ -221,7 +260,7 @@ class JamMonitor(SafetyController):
     def run(self) -> None:
         s = self.safety
         self.forces: deque[float] = deque(maxlen=max(1, round(s.jam_window / PERIOD)))
-        self.places: deque[FloatArray] = deque(maxlen=max(2, round(s.jam_still / PERIOD)))
+        self.places: deque[pin.SE3] = deque(maxlen=max(2, round(s.jam_still / PERIOD)))
 
     def calc(self) -> None:
         w = self.In.read()
@@ -229,15 +268,17 @@ class JamMonitor(SafetyController):
             return
         s = self.safety
         self.forces.append(float(np.linalg.norm(np.asarray(w)[:3])))
-        self.places.append(self.world.tool_pose().translation.copy())
+        self.places.append(self.world.tool_pose())
         if len(self.places) < (self.places.maxlen or 1):
             return
         mean = sum(self.forces) / len(self.forces)
-        travel = float(np.linalg.norm(self.places[-1] - self.places[0]))
-        if mean > s.jam_force and travel < s.jam_motion:
+        first, last = self.places[0], self.places[-1]
+        travel = float(np.linalg.norm(last.translation - first.translation))
+        turn = float(np.linalg.norm(pin.log3(last.rotation @ first.rotation.T)))
+        if mean > s.jam_force and travel < s.jam_motion and turn < s.jam_turn:
             self.fail(
-                f"door jammed: {mean:.0f} N at the wrist with the tool standing still "
-                f"(it moved {travel * 1e3:.1f} mm in {s.jam_still:.1f} s)"
+                f"door jammed: {mean:.0f} N at the wrist with the tool standing still (it moved "
+                f"{travel * 1e3:.1f} mm and turned {np.rad2deg(turn):.1f} deg in {s.jam_still:.1f} s)"
             )
 
 
@@ -362,6 +403,7 @@ class Halt(SafetyController):
 #: ``WorldController`` (that would make the import go both ways).
 SAFETY_TYPES: tuple[type[Any], ...] = (
     RetryBudget,
+    Deadline,
     GraspMonitor,
     LatchMonitor,
     JamMonitor,

@@ -147,6 +147,7 @@ CAUSES: dict[str, str] = {
     "watch.jam": "door jammed",
     "watch.limit": "force limit",
     "tries": "retries used up",
+    "deadline.budget": "time budget used up",
 }
 TASK_GROUP = "main.dooropensyst"
 

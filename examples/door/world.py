@@ -14,12 +14,19 @@ every sensor is taken (F/T, laser and odometry through their models, the joint
 encoders, the state the camera images) into a buffer; a reading returns the sample
 ``suite.latency_ticks`` ticks old. The task and the report read ground truth through
 the ``true_*`` / ``door_angle`` accessors only.
+
+The wrist camera is a triggered camera: it renders a frame when a controller asks for
+one (:meth:`World.render`), so frames come at the rate their reader runs -- the visual
+servo's 10 Hz (``Tuning.vs_period``), and the approach's one frame each time it looks --
+and never while no controller reads it. A frame shows the state of the sample it is
+due with (the same latency as every sensor), one sample a pixel (:data:`CAMERA_MSAA`).
 """
 
 from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -45,6 +52,14 @@ FloatArray = npt.NDArray[np.float64]
 #: lever 1.8 m away is under 12 pixels, see examples/door/README.md, "Sensing").
 WRIST_IMAGE_SIZE: tuple[int, int] = next((c.width, c.height) for c in CAMERAS if c.name == "wrist_cam")
 
+#: Multisample anti-aliasing of the robot's camera renderer (MSAA samples a pixel; 0:
+#: one sample a pixel). The scene's MJCF asks for 4, which the third-person view of the
+#: report keeps; on the CPU (llvmpipe) renderer the 4 samples cost three times the
+#: rendering of one (about 17 against 5 ms a 320 x 240 frame), and the handle is found
+#: as well without them across the scenario distribution, the far doors included
+#: (``tests/door/test_door_camera.py``).
+CAMERA_MSAA = 0
+
 
 @dataclass
 class Recorder:
@@ -58,9 +73,12 @@ class Recorder:
     arm_vel: list[FloatArray] = field(default_factory=list)
 
 
-@dataclass(frozen=True)
-class SensorSample:
-    """Every sensor's reading at one control tick (as the sensor models report it)."""
+class SensorSample(NamedTuple):
+    """Every sensor's reading at one control tick (as the sensor models report it).
+
+    A named tuple, immutable like a frozen dataclass: one is made every control tick,
+    and a frozen dataclass's ``__init__`` (``object.__setattr__`` a field) costs several
+    times a tuple's."""
 
     time: float
     arm: FloatArray
@@ -191,13 +209,29 @@ class World:
     def finger_opening(self) -> float:
         return float(self.data.qpos[self.ix.finger_qpos][0])
 
-    def render(self, camera: str = "wrist_cam") -> npt.NDArray[np.uint8]:
+    def open_camera(self) -> CameraRenderer:
+        """The robot's camera renderer, created on first use (an OpenGL context, the
+        scene's meshes and textures uploaded, the shaders compiled by a first frame:
+        about 0.4 s on the CPU renderer). The loop opens it before the episode's clock
+        starts, as a robot opens its camera before the task; :meth:`render` opens it
+        when nobody did."""
         if self._renderer is None:
-            self._renderer = CameraRenderer(self.model, *self.render_size)
+            model = self.model
+            samples = model.vis.quality.offsamples
+            model.vis.quality.offsamples = CAMERA_MSAA  # read when the context is made
+            try:
+                self._renderer = CameraRenderer(model, *self.render_size)
+            finally:
+                model.vis.quality.offsamples = samples
+            self._renderer.render(self.data, self.ix.wrist_cam)  # compiles the shaders
+        return self._renderer
+
+    def render(self, camera: str = "wrist_cam") -> npt.NDArray[np.uint8]:
+        renderer = self.open_camera()
         self.renders += 1
         cam = self.ix.wrist_cam if camera == "wrist_cam" else self.ix.base_cam
         if self._ideal:
-            return self._renderer.render(self.data, cam)
+            return renderer.render(self.data, cam)
         data = self.data
         if self.sensors.latency_ticks > 0:  # the frame exposed latency_ticks ago
             if self._scratch is None:
@@ -206,15 +240,14 @@ class World:
             data.qpos[:] = self._reading().qpos
             mujoco.mj_kinematics(self.model, data)
             mujoco.mj_camlight(self.model, data)
-        image = self._renderer.render(data, cam)
+        image = renderer.render(data, cam)
         cm = self._models.camera
         return image if cm is None else cm.apply(image)
 
     def render_view(self, size: tuple[int, int] = (200, 150)) -> npt.NDArray[np.uint8]:
         """A third-person view of robot and door (for the report's video, not for control)."""
         if self._view is None or self._view_size != size:
-            if self._renderer is None:  # it sets up the headless OpenGL platform first
-                self._renderer = CameraRenderer(self.model, *self.render_size)
+            self.open_camera()  # it sets up the headless OpenGL platform first
             if self._view is not None:
                 self._view.close()
             self._view = mujoco.Renderer(self.model, size[1], size[0])
@@ -255,9 +288,9 @@ class World:
 
     def true_force(self) -> float:
         """|F| of :meth:`true_wrench` (N), without computing the torque when it is not cached."""
-        if self._wrench_time == self.data.time:
-            return float(np.linalg.norm(self._wrench[:3]))
-        return float(np.linalg.norm(self._external.force()))
+        # The loop asks every control tick: a dot product, not np.linalg.norm's ~4 us.
+        f = self._wrench[:3] if self._wrench_time == self.data.time else self._external.force()
+        return float(f @ f) ** 0.5
 
     def true_base_pose(self) -> FloatArray:
         return np.array(self.data.qpos[self.ix.base_qpos], dtype=float)

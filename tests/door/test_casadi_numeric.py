@@ -57,3 +57,15 @@ def test_bad_use_is_a_clear_error() -> None:
     sparse = ca.Function("s", [x], [ca.SX(ca.Sparsity.diag(3))])
     with pytest.raises(ValueError, match=r"output .* of s is not dense"):
         NumpyFunction(sparse)
+
+
+def test_evaluate_returns_the_result_buffers_overwritten_by_each_call() -> None:
+    x = ca.SX.sym("x", 3)
+    fast = NumpyFunction(ca.Function("g", [x], [2 * x, x + 1]))
+    first = fast.evaluate(np.ones(3))
+    assert first is fast.results and all(a is b for a, b in zip(first, fast.results, strict=True))
+    np.testing.assert_array_equal(first[0], 2 * np.ones(3))
+    second = fast.evaluate(np.full(3, 5.0))
+    assert second[0] is first[0]  # the same buffer, now holding the second call's values
+    np.testing.assert_array_equal(first[0], np.full(3, 10.0))
+    np.testing.assert_array_equal(second[1], np.full(3, 6.0))

@@ -10,20 +10,21 @@ import pinocchio as pin
 
 from dcagen.build import deployment_of
 from dcagen.runtime import Controller, InstanceDecl, Output, Runtime, SimClock
-from examples.door.safety import GraspMonitor, JamMonitor, RetryBudget, level
+from examples.door.safety import Deadline, GraspMonitor, JamMonitor, RetryBudget, level
 from semantics.frontend import load_text
 
 
 class FakeWorld:
-    """The device layer the detectors read: a tool moving at ``speed`` along x (one step of
-    10 ms per reading) and scripted finger openings."""
+    """The device layer the detectors read: a tool moving at ``speed`` along x and turning
+    at ``turn`` rad/s about z (one step of 10 ms per reading), scripted finger openings."""
 
-    def __init__(self, speed: float = 0.0, fingers: list[float] | None = None) -> None:
-        self.speed, self.fingers, self.k, self.f = speed, fingers or [0.011], 0, 0
+    def __init__(self, speed: float = 0.0, fingers: list[float] | None = None, turn: float = 0.0) -> None:
+        self.speed, self.turn, self.fingers, self.k, self.f = speed, turn, fingers or [0.011], 0, 0
 
     def tool_pose(self) -> pin.SE3:
         self.k += 1
-        return pin.SE3(np.eye(3), np.array([self.speed * 0.01 * self.k, 0.0, 0.0]))
+        r = pin.exp3(np.array([0.0, 0.0, self.turn * 0.01 * self.k]))
+        return pin.SE3(r, np.array([self.speed * 0.01 * self.k, 0.0, 0.0]))
 
     def finger_opening(self) -> float:
         x = self.fingers[min(self.f, len(self.fingers) - 1)]
@@ -94,9 +95,13 @@ def _grasp(fingers: list[float]) -> list[Any]:
 
 def test_the_grasp_monitor_tells_an_empty_grasp_a_lost_one_and_a_good_one_apart() -> None:
     assert "closed on nothing" in _grasp([0.001])[0].reason
-    lost = _grasp([0.011] * 5 + [0.03])
-    assert lost and "went from 11.0 to 30.0 mm" in lost[0].reason
-    assert _grasp([0.011, 0.012, 0.016, 0.011]) == []  # a lever that turns spreads the fingers a little
+    lost = _grasp([0.011] * 5 + [0.04])
+    assert lost and "went from 11.0 to 40.0 mm" in lost[0].reason
+    slipped = _grasp([0.011] * 5 + [0.002])
+    assert slipped and "went from 11.0 to 2.0 mm" in slipped[0].reason
+    # A pressed lever that turns back in the fingers under the pull spreads them (13 mm
+    # more near 70 deg against the stiffest closers): still a grasp.
+    assert _grasp([0.011, 0.012, 0.016, 0.024, 0.020]) == []
 
 
 JAM = """
@@ -110,9 +115,9 @@ process main() {
 """
 
 
-def _jam(force: float, speed: float) -> list[Any]:
+def _jam(force: float, speed: float, turn: float = 0.0) -> list[Any]:
     Wrench.force = force
-    world = FakeWorld(speed=speed)
+    world = FakeWorld(speed=speed, turn=turn)
     table = {"Wrench": lambda _i: Wrench(), "JamMonitor": lambda _i: JamMonitor(world)}
     return [e for e in _run(JAM, table, 1.0) if e.label == "fail(main.jam)"]
 
@@ -121,6 +126,39 @@ def test_the_jam_monitor_fires_on_force_without_motion_only() -> None:
     assert _jam(70.0, 0.0) and "door jammed: 70 N" in _jam(70.0, 0.0)[0].reason
     assert _jam(70.0, 0.05) == []  # a door that moves under the same force
     assert _jam(30.0, 0.0) == []  # a gentle push on a still door
+
+
+def test_a_tool_that_turns_is_not_standing_still() -> None:
+    """The press turns the tool about the lever's spindle at 0.25 rad/s, moving it by less
+    than the travel bound against a stiff lever spring: not a jam. A wrist that yields by
+    a fraction of that while the pull has stalled still is one."""
+    assert _jam(70.0, 0.0, turn=0.25) == []
+    assert _jam(70.0, 0.0, turn=0.05)
+
+
+DEADLINE = """
+controller Deadline(host, seconds) { runs forever; may fail; }
+process main() {
+    instantiated_processes { budget instof Deadline("h", 0.5); }
+    internal_event_actions { budget }
+}
+"""
+
+
+def test_the_deadline_fails_once_its_time_is_used_up() -> None:
+    events = _run(DEADLINE, {"Deadline": lambda _i: Deadline(None)}, 2.0)
+    failed = [e for e in events if e.label == "fail(main.budget)"]
+    assert failed and failed[0].reason == "time budget used up: the task has run 0 s"
+    assert 0.5 <= failed[0].time < 0.52
+
+
+def test_a_deadline_that_is_not_a_positive_number_is_a_clear_error() -> None:
+    for arg, message in (('"soon"', "must be a number, got 'soon'"), ("0", "must be > 0, got 0.0")):
+        res = load_text(DEADLINE.replace("0.5", arg))
+        assert res.ok and res.model is not None
+        rt = Runtime(deployment_of(res.model), {"Deadline": lambda _i: Deadline(None)}, clock=SimClock())
+        ready = rt.init()
+        assert not ready.ok and f"Deadline: seconds {message}" in ready.reason
 
 
 def test_level_undoes_the_press_turn_and_keeps_the_approach_axis() -> None:

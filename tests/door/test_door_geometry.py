@@ -24,6 +24,7 @@ from models.sensors import CameraModel, CameraNoise
 ROOT = Path(__file__).resolve().parents[2]
 CONTROL_MODULES = sorted(
     [ROOT / "examples/door/controllers.py", ROOT / "examples/door/perception.py",
+     ROOT / "examples/door/motion.py", ROOT / "examples/door/base.py",
      *(ROOT / "examples/door/control").glob("*.py")]
 )
 FORBIDDEN_MODULES = {"models.scene", "models.mjcf_gen"}

@@ -38,15 +38,20 @@ class AdmittanceParams:
     deadband: tuple[float, ...] = (2.0, 2.0, 2.0, 2.5, 2.5, 2.5)
     #: Torque rates are clipped per axis (rad/s); the first three are unused (``v_max_lin``).
     v_max: tuple[float, ...] = (0.25, 0.25, 0.25, 0.6, 0.6, 0.6)
-    tau: float = 0.03
-    #: Force (N) from which the yield grows faster than ``1/D``: above what nine doors in ten
-    #: need (``models.scene.required_pull_force``, standard family: 90 % under 58 N at 70 deg
-    #: at the full pull rate, less at the slower pull the knee gives).
-    knee: float = 55.0
-    #: The contact force (N) at which the yield reaches ``stall_speed``: where a pull of that
-    #: speed stalls against a door that does not move, below the 90 N force limit by the
-    #: contact's chatter (+-15 N) and the impact of a door that stops mid-swing.
-    stall_force: float = 72.0
+    #: The filter's time constant (s): short, so that the yield answers the force spikes of
+    #: a door that stops dead within a few ms (0.03 s let a stall's chatter reach 91-93 N).
+    tau: float = 0.015
+    #: Force (N) from which the yield grows faster than ``1/D``: above what the doors of the
+    #: standard family need at 70 deg (``models.scene.required_pull_force``: 99 % under 67 N,
+    #: seeds 0-99 at most 64 N), so a stiff closer is pulled with the plain damping. (At
+    #: 55 N the pull slowed under 2 cm/s near 60 deg against 21-24 N m/rad closers and the
+    #: stall detector ended it.)
+    knee: float = 62.0
+    #: The contact force (N) at which the yield reaches ``stall_speed``. With the velocity
+    #: servos' droop under load (~0.07 m/s at 60 N) a pull at its top speed stalls at 66-72 N
+    #: against a door that does not move: over what the stiff doors need, under the 90 N
+    #: force limit by the contact's chatter (+-10-15 N) when a door stops mid-swing.
+    stall_force: float = 76.0
     #: The pull's top speed (m/s; ``Tuning.twist_lin_max``, passed by the controller).
     stall_speed: float = 0.3
     v_max_lin: float = 0.45  #: the yield's cap (m/s), above ``stall_speed``

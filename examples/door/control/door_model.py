@@ -8,17 +8,18 @@ door's (``spindle_to_hinge_guess``) and is measured from the arc once the door m
 
 From the grasp at the start of the pull, :meth:`DoorModel.from_grasp` puts the hinge on
 the door plane, ``spindle_to_hinge_guess`` from the spindle towards the hinge side. As the
-door swings, :meth:`DoorModel.observe` refits the hinge's place along the door from the
-arc the grasp point draws: the hinge stays on the line through the first estimate along
-the door (the door plane and the side are measured; only the distance is not), so the fit
-has one unknown and is linear (each sample p satisfies ``c . (p - p0) = (|p|^2 - |p0|^2) / 2``
-for the centre ``c``). :meth:`pull_twist` is the model-based command: the tangential
+door swings, :meth:`DoorModel.observe` refits the hinge from the arc the grasp point
+draws: its place along the door and its depth behind the face (the pin sits in the
+leaf's thickness or the frame's rebate, not on the face), two unknowns of a linear fit
+(each sample p satisfies ``c . (p - p0) = (|p|^2 - |p0|^2) / 2`` for the centre ``c``),
+each bounded around the first estimate. :meth:`pull_twist` is the model-based command: the tangential
 velocity of a door turning at ``rate`` about the estimated axis, a radial correction
 toward the estimated radius, and the door's own rotation for the tool.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -115,19 +116,32 @@ class DoorModel:
         ang = np.arctan2(a[0] * b[1] - a[1] * b[0], float(a @ b))
         return float(self.sign * ang)
 
-    def observe(self, p_tcp: FloatArray, min_angle: float = 0.25, max_shift: float = 0.25) -> None:
-        """Add a grasp-point sample; refit the hinge's place along the door once the arc
-        is long enough (``min_angle``), within ``max_shift`` of the first estimate."""
+    def observe(
+        self,
+        p_tcp: FloatArray,
+        min_angle: float = 0.25,
+        max_shift: float = 0.25,
+        max_depth: float = 0.08,
+    ) -> None:
+        """Add a grasp-point sample; refit the hinge once the arc is long enough
+        (``min_angle``): its place along the door within ``max_shift`` of the first
+        estimate and its depth behind the door's face within ``max_depth`` of it. Both are
+        fitted: the hinge pin is not on the face (it sits in the leaf's thickness, a
+        frame's rebate, a few cm), and a centre held on the face line by a 2 cm error
+        would bend a 0.25 rad arc's fit by 0.1-0.15 m along the door (the arc's first
+        metres run along the door normal, which fixes the depth far better than the
+        distance)."""
         if not self.samples or np.linalg.norm(p_tcp[:2] - self.samples[-1]) > 0.005:
             self.samples.append(p_tcp[:2].copy())
         if len(self.samples) < 8 or self.angle(p_tcp) < min_angle:
             return
         d = np.array(self.samples) - self.start_xy
-        a = d @ self.along
+        across = np.array([-self.along[1], self.along[0]])
+        a = np.column_stack((d @ self.along, d @ across))
         e = 0.5 * ((np.array(self.samples) ** 2).sum(axis=1) - self.start_xy @ self.start_xy) - d @ self.first
-        t = float(a @ e) / max(float(a @ a), 1e-12)
-        if abs(t) < max_shift:
-            self.hinge = self.first + t * self.along
+        (t, u), *_ = np.linalg.lstsq(a, e, rcond=None)
+        if abs(t) < max_shift and abs(u) < max_depth:
+            self.hinge = self.first + float(t) * self.along + float(u) * across
             self.radius = float(np.linalg.norm(self.start_xy - self.hinge))
 
     def pull_twist(self, p_tcp: FloatArray, rate: float, k_radial: float = 2.0) -> FloatArray:
@@ -138,3 +152,38 @@ class DoorModel:
         tangent = self.sign * np.array([-rel[1], rel[0]])
         lin = rate * tangent + k_radial * (self.radius - dist) * radial
         return np.array([lin[0], lin[1], 0.0, 0.0, 0.0, self.sign * rate])
+
+
+@dataclass
+class PullPace:
+    """Keeps the pull at the door rate the model asks for, under load.
+
+    The tool lags the pull by more the harder the door pulls back: the compliant
+    controller yields ``(|F| - 2 N) / 400 N s/m`` along the force, and the velocity servos
+    droop under the load (about 0.07 m/s at 60 N). Against a stiff closer that alone
+    halves the pull near 70 deg and stalls it at ~60 N. :meth:`speed` measures the grasp
+    point's speed over ``window`` s (encoders and odometry) and integrates the shortfall
+    against the target (gain ``gain``, 1/s) into a boost of the commanded speed, capped
+    at ``cap`` (the pull's top speed, where the force-saturated admittance stalls the
+    pull under the force limit): a stiff door is pulled harder, a jammed one no harder
+    than the cap allows.
+    """
+
+    cap: float  #: m/s, the commanded speed's ceiling
+    window: float = 0.1  #: s
+    gain: float = 3.0  #: 1/s
+    boost: float = 0.0  #: m/s, added to the target
+    history: deque[tuple[float, FloatArray]] = field(default_factory=deque)
+
+    def speed(self, now: float, p_tcp: FloatArray, target: float, dt: float) -> float:
+        """The speed (m/s) to command for a ``target`` speed, given the grasp point now."""
+        self.history.append((now, p_tcp.copy()))
+        while self.history and now - self.history[0][0] > self.window + 1e-9:
+            self.history.popleft()
+        t0, p0 = self.history[0]
+        if now - t0 < 0.5 * self.window:
+            return min(target, self.cap)
+        measured = float(np.linalg.norm(p_tcp - p0)) / (now - t0)
+        room = max(0.0, self.cap - target)
+        self.boost = min(max(self.boost + self.gain * (target - measured) * dt, 0.0), room)
+        return min(target + self.boost, self.cap)

@@ -5,7 +5,8 @@ and in CasADi 3.8 that conversion costs 25-40 us per argument: several times wha
 small function's arithmetic (or the box QP's solve) takes, at 500 Hz in every episode.
 :class:`NumpyFunction` evaluates through a ``FunctionBuffer`` over numpy arrays of its
 own instead: each call copies the arguments into them, evaluates, and returns copies
-of the results. Same numbers as the plain call (it is the same compiled function).
+of the results (:meth:`NumpyFunction.evaluate`: the result buffers themselves). Same
+numbers as the plain call (it is the same compiled function).
 
 Contract: dense inputs and outputs only; a numpy matrix argument is taken in CasADi's
 column-major order, and results come back flat (a matrix result column-major). One
@@ -55,6 +56,17 @@ class NumpyFunction:
 
     def __call__(self, *args: FloatArray | Sequence[float] | float) -> tuple[FloatArray, ...]:
         """Every output (flat, new arrays) of ``fn`` at ``args`` (a scalar fills its input)."""
+        return tuple(res.copy() for res in self.evaluate(*args))
+
+    @property
+    def results(self) -> tuple[FloatArray, ...]:
+        """The result buffers themselves (flat): what the latest :meth:`evaluate` wrote."""
+        return self._results
+
+    def evaluate(self, *args: FloatArray | Sequence[float] | float) -> tuple[FloatArray, ...]:
+        """Like calling it, but the outputs are the result buffers themselves (:attr:`results`),
+        not copies: they hold this call's values until the next call overwrites them. For
+        a caller that reads them at once (saves a copy an output at the control rate)."""
         if len(args) != len(self._args):
             raise TypeError(f"{self.fn.name()} takes {len(self._args)} arguments, got {len(args)}")
         for buf, value in zip(self._args, args, strict=True):
@@ -62,4 +74,4 @@ class NumpyFunction:
                 value = value.ravel(order="F")  # CasADi's nonzeros are column-major
             buf[:] = value
         self._eval()
-        return tuple(res.copy() for res in self._results)
+        return self._results

@@ -134,8 +134,15 @@ class RedundancyQP:
         lb = ca.fmax(-vmax, w.limit_gain * (qmin - q))
         ub = ca.fmin(vmax, w.limit_gain * (qmax - q))
         ub = ca.fmax(ub, lb)  # outside a limit: the bound pair still admits a point
+        # Common subexpressions merged (the Jacobian's products recur across H's entries):
+        # about 13 % fewer instructions for CasADi's virtual machine, the same numbers.
         self.matrices = ca.Function(
-            "rr_qp", [q, v, qd_pref], [h, g, lb, ub], ["q", "v", "qd_pref"], ["h", "g", "lbx", "ubx"]
+            "rr_qp",
+            [q, v, qd_pref],
+            [h, g, lb, ub],
+            ["q", "v", "qd_pref"],
+            ["h", "g", "lbx", "ubx"],
+            {"cse": True},
         )
         self.solver_name = solver
         self.solver = box_qp_solver(solver, self.nq)
@@ -150,28 +157,32 @@ class RedundancyQP:
             "rr_solve", [qm, vm, pm], [ca.vertcat(sol["x"], lbm, ubm)], ["q", "v", "qd_pref"], ["qd_lbx_ubx"]
         )
         # Called from numpy without the DM conversion (~35 us an argument, four times the
-        # solve itself): see control.numeric.
+        # solve itself): see control.numeric. Views into its result buffer, resolved once.
         self._fused = NumpyFunction(self.fused)
+        (out,) = self._fused.results
+        n = self.nq
+        self._x, self._lb, self._ub = out[:n], out[n : 2 * n], out[2 * n :]
         self._zeros = np.zeros(self.nq)
 
     def solve(self, q: FloatArray, v: FloatArray, qd_pref: FloatArray | None = None) -> FloatArray:
-        """Joint-space velocity ``qd`` (9) realising the tool twist ``v`` as well as the bounds allow.
+        """Joint-space velocity ``qd`` (9, a new array) realising the tool twist ``v`` as well
+        as the bounds allow.
 
         On a solver failure the result is zero velocity (safe: the servos hold position),
         counted in ``stats.failures``."""
         t0 = time.perf_counter()
-        (out,) = self._fused(q, v, self._zeros if qd_pref is None else qd_pref)
+        self._fused.evaluate(q, v, self._zeros if qd_pref is None else qd_pref)
         self.stats.solve_times.append(time.perf_counter() - t0)
         self.stats.solves += 1
-        n = self.nq
-        x, lb, ub = out[:n], out[n : 2 * n], out[2 * n :]
+        x = self._x
+        qd = np.minimum(np.maximum(x, self._lb), self._ub)  # np.clip, without its Python-side overhead
         # The fused call hides the plugin's success flag; a failed solve shows as a
-        # non-finite or out-of-bounds answer (NaN fails both comparisons, and the bounds
-        # are finite), and is replaced by the safe zero.
-        if not ((x >= lb - 1e-6).all() and (x <= ub + 1e-6).all()):
+        # non-finite or out-of-bounds answer (NaN propagates through the clamp and fails
+        # the comparison; the bounds are finite), and is replaced by the safe zero.
+        if not float(np.abs(qd - x).max()) <= 1e-6:
             self.stats.failures += 1
             return np.zeros(self.nq)
-        return np.minimum(np.maximum(x, lb), ub)  # np.clip, without its Python-side overhead
+        return qd
 
     def solve_checked(
         self, q: FloatArray, v: FloatArray, qd_pref: FloatArray | None = None
