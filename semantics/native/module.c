@@ -125,7 +125,10 @@ static PyObject *py_explore(PyObject *self, PyObject *args) {
  * (value, template) of pairs, each made as object.__new__(cls) with the instance dict
  * {name: value} | templates[template] — what a dataclass's __init__ would give it when
  * templates hold its other fields (the records of an LTS: one per stable state, too many
- * to make through __init__). */
+ * to make through __init__). The instances and their dicts are left untracked by the cyclic
+ * collector: a frozen record whose fields (an int and the templates' values) never refer
+ * back to it is in no cycle, and walking them (1.1 million objects at tidy-up N = 10) was a
+ * large part of every collection after an exploration. */
 static PyObject *py_instances(PyObject *self, PyObject *args) {
     (void)self;
     PyTypeObject *cls;
@@ -151,6 +154,10 @@ static PyObject *py_instances(PyObject *self, PyObject *args) {
         PyObject *v = PyLong_FromLong(p[2 * i]);
         int bad = !obj || !d || !v || PyDict_SetItem(d, name, v) < 0 || PyDict_Update(d, t) < 0 ||
                   PyObject_GenericSetAttr(obj, dict_name, d) < 0;
+        if (!bad) { /* no cycle passes through a record (see above): the collector need not walk it */
+            PyObject_GC_UnTrack(d);
+            PyObject_GC_UnTrack(obj);
+        }
         Py_XDECREF(d);
         Py_XDECREF(v);
         if (bad) {

@@ -121,6 +121,9 @@ PyObject *explorer_states(const Explorer *e, PyObject *objects) {
         Py_INCREF(x);
         PyTuple_SET_ITEM(out, (Py_ssize_t)i, x);
     }
+    /* No cycle passes through the tuple (its StateInfos never refer to it), and walking its
+     * millions of items was most of the first collection after a large exploration. */
+    if (out) PyObject_GC_UnTrack(out);
     for (int i = 0; i < 6; i++) Py_XDECREF(fields[i]);
     Py_XDECREF(no_args);
     Py_XDECREF(empty);

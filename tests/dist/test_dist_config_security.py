@@ -166,8 +166,11 @@ def test_an_insider_answering_catch_up_can_relay_but_not_forge_or_delete(team: T
     mlog.apply(ra.log.missing(b"\x00"))
     with mlog.doc.transaction():
         del mlog.log[0 : len(mlog.log)]
+    # made once, before any query: every replica's sync asks state/* (hostB's too), and an
+    # answer made in the callback (a store, a signature) can miss a loaded machine's sync timeout
+    forged = _update_as(tmp_path, cfg, "hostB", 666.0)
     answers = {
-        "a record it says hostB wrote": lambda q: _update_as(tmp_path, cfg, "hostB", 666.0),
+        "a record it says hostB wrote": lambda q: forged,
         "a deletion": lambda q: mlog.missing(q.payload.to_bytes()),
     }
     log_before = len(ra.log.log)

@@ -14,6 +14,7 @@ these tests fail, rather than skip, when it is not.
 from __future__ import annotations
 
 import dataclasses
+import gc
 from pathlib import Path
 
 import pytest
@@ -324,3 +325,12 @@ def test_a_deep_term_within_the_native_limit_gives_the_same_lts() -> None:
     lts = native(model)
     assert sum(t.world for t in lts.transitions) == 1
     assert_same_lts(lts, python(model))
+
+
+def test_large_objects_are_not_walked_by_the_collector() -> None:
+    """The native engine untracks the states tuple and the preemption records (nothing in them
+    can be in a cycle; walking millions of them was most of the collection after a run)."""
+    lts = explore(_model(tidy_up_spec(4)))
+    assert not gc.is_tracked(lts.states)
+    assert lts.preemptions and not gc.is_tracked(lts.preemptions[0])
+    assert not gc.is_tracked(lts.preemptions[0].__dict__)
