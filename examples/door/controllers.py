@@ -303,22 +303,61 @@ class GripperControl(WorldController):
 
 # ====================================================================== door opening
 class CompliantCtrl(WorldController):
-    """Admittance on the wrist wrench (``control.compliant``): yields to contact forces."""
+    """Admittance on the wrist wrench (``control.compliant``): yields to contact forces.
+
+    At a stall -- the contact force over ``hold_trigger`` while the tool (encoders and
+    odometry through the kinematics) moved less than ``hold_motion`` in ``hold_window``
+    -- it switches to a softer saturation (``hold``: stalls at ``hold_force``) until the
+    tool moves again: a door that stopped dead is held at a force the grasp's friction
+    carries, over the jam detector's threshold, instead of at the full pull's stall."""
 
     Wrench = Input()
     Joints = Input()
     Vel = Output()
     period = FAST
+    #: N. Near 70 N the pressed lever, carried by the fingers' friction (2 x 40 N x 1.2,
+    #: less what holds its spring), slides in them: stick-slip contact spikes of 2 ms to
+    #: 127 N (seed 6 of ``examples.door.scenarios.jammed_door_scenarios``).
+    hold_trigger: float = 60.0
+    #: m in ``hold_window`` s: under 6.7 cm/s, while a pull runs at 0.19-0.3 m/s and the
+    #: 15 stiffest-closer standard doors checked (seeds 7, 11, 21, 82, 91, ...) open as before.
+    hold_motion: float = 0.002
+    hold_window: float = 0.03
+    #: N, the held stall: over the jam detector's 50 N (it must still trip), under the slip.
+    hold_force: float = 60.0
+
+    @classmethod
+    def hold_params(cls, top_speed: float) -> AdmittanceParams:
+        """The held saturation: a pull of up to ``top_speed`` stalls at ``hold_force``."""
+        return AdmittanceParams(stall_speed=top_speed, knee=cls.hold_force - 10.0, stall_force=cls.hold_force)
 
     def run(self) -> None:
         # The force saturation is set for the pull's top speed (``twist_lin_max``).
-        self.adm = Admittance(AdmittanceParams(stall_speed=self.tuning.twist_lin_max))
+        top = self.tuning.twist_lin_max
+        self.adm = Admittance(AdmittanceParams(stall_speed=top))
+        self.hold = Admittance(self.hold_params(top))
+        self.places: deque[FloatArray] = deque(maxlen=max(2, round(self.hold_window / FAST) + 1))
+        self.held = False
 
     def calc(self) -> None:
         w = self.Wrench.read()
         if w is None:
             return
-        self.Vel.write(VelocityCommand(self.adm.step(np.asarray(w), FAST)))
+        wrench = np.asarray(w)
+        self.places.append(self.world.tool_pose().translation.copy())
+        full = len(self.places) == self.places.maxlen
+        travel = float(np.linalg.norm(self.places[-1] - self.places[0]))
+        force = float(np.linalg.norm(wrench[:3]))
+        held = self.held
+        if not held and full and force > self.hold_trigger and travel < self.hold_motion:
+            held = True
+        elif held and full and travel > 2.0 * self.hold_motion:
+            held = False
+        if held != self.held:  # the filter's state carries over: no step in the command
+            (self.hold if held else self.adm).v = (self.adm if held else self.hold).v.copy()
+            self.held = held
+        adm = self.hold if held else self.adm
+        self.Vel.write(VelocityCommand(adm.step(wrench, FAST)))
 
 
 def _tool_pose_from(world: World, joints: FloatArray, pose: FloatArray) -> pin.SE3:

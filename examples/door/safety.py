@@ -76,8 +76,9 @@ class SafetyTuning:
     #: pushing against a stuck door. A door that moves, even one that creeps open against
     #: a stiff (or tilted) closer, keeps the tool moving (``jam_motion``); against a stuck
     #: one the force-saturated admittance (``control.compliant``) stalls the pull at
-    #: 58-72 N (pulls of 0.19-0.3 m/s) within ~0.1 s of the impact, so the detector trips on
-    #: that stall, under the stall force of the slowest pull and well below the 90 N limit.
+    #: 58-72 N (pulls of 0.19-0.3 m/s) within ~0.1 s of the impact, and the compliant
+    #: controller's hold (``CompliantCtrl.hold_force``) then keeps it at 55-60 N, so the
+    #: detector trips on that stall, under the held force and well below the 90 N limit.
     jam_force: float = 50.0
     jam_window: float = 0.1  #: s, the force's mean
     #: Net tool travel over ``jam_still`` below which the tool counts as standing still (m):

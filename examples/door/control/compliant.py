@@ -13,7 +13,12 @@ of time constant ``tau`` (the admittance's virtual inertia).
   cancels it, at or under ``stall_force`` against an immovable door whatever the pull's
   speed, while a door that needs less than the knee is pulled with the plain damping.
 
-``tests/door`` checks the plain law and the stall.
+At a stall (the tool still under a force over the knee) ``CompliantCtrl`` switches to a
+second, softer law of the same form (``CompliantCtrl.hold_params``: the full pull stalls
+at ~60 N): near 70 N the pressed lever slides in the fingers, whose friction carries the
+pull, and its stick-slip makes 2 ms contact spikes over the force limit.
+
+``tests/door`` checks the plain law, the stall and the hold.
 """
 
 from __future__ import annotations
