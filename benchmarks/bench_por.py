@@ -29,13 +29,17 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
+from typing import Any
 
 from dcaverify.checks.deadlock import check_deadlock
 from dcaverify.checks.preemption import check_preemption
 from dcaverify.compose.por import por_deadlock
 from dcaverify.compose.por_preemption import por_preemption
+from dcaverify.verdict import CheckResult
 from semantics.explore import explore
 from semantics.frontend import load_text
+from semantics.lts import Lts
 from semantics.model import Model
 
 __all__ = ["guarded", "ring", "shared"]
@@ -96,14 +100,20 @@ def _model(text: str) -> Model:
     return res.model
 
 
-def row(family: str, n: int, max_states: int) -> str:
-    """One table row: the flat and the reduced deadlock check of ``family`` at size ``n``."""
-    model = _model(ring(n) if family == "ring" else shared(n))
+def _compare(
+    model: Model,
+    max_states: int,
+    flat_check: Callable[[Model, Lts], list[CheckResult]],
+    reduced: Callable[..., Any],
+) -> tuple[str, float, Any, float, str]:
+    """Time the flat exploration and ``flat_check`` on it, then the ``reduced`` check: the flat
+    cell (its states, or the limit it hit), both times, the reduced result and the "same" cell
+    (the verdicts' status, subject and witness length equal, where the flat one finished)."""
     t0 = time.perf_counter()
     flat = explore(model, max_states=max_states)
-    flat_results = check_deadlock(model, flat)
+    flat_results = flat_check(model, flat)
     t1 = time.perf_counter()
-    red = por_deadlock(model, max_states=max_states)
+    red = reduced(model, max_states=max_states)
     t2 = time.perf_counter()
     if flat.complete:
         same = [(r.status, r.subject, len(r.trace)) for r in flat_results] == [
@@ -112,9 +122,16 @@ def row(family: str, n: int, max_states: int) -> str:
         flat_cell, same_cell = f"{flat.n_states:,}", "yes" if same else "**no**"
     else:
         flat_cell, same_cell = f"> {max_states:,} (limit)", "–"
+    return flat_cell, t1 - t0, red, t2 - t1, same_cell
+
+
+def row(family: str, n: int, max_states: int) -> str:
+    """One table row: the flat and the reduced deadlock check of ``family`` at size ``n``."""
+    model = _model(ring(n) if family == "ring" else shared(n))
+    flat_cell, flat_s, red, red_s, same_cell = _compare(model, max_states, check_deadlock, por_deadlock)
     share = red.stats.explored / max(red.stats.enabled, 1)
     return (
-        f"| {family} | {n} | {flat_cell} | {t1 - t0:.2f} | {red.lts.n_states:,} | {t2 - t1:.2f} "
+        f"| {family} | {n} | {flat_cell} | {flat_s:.2f} | {red.lts.n_states:,} | {red_s:.2f} "
         f"| {share:.0%} | {same_cell} |"
     )
 
@@ -122,23 +139,11 @@ def row(family: str, n: int, max_states: int) -> str:
 def preemption_row(family: str, n: int, max_states: int) -> str:
     """One row of the preemption table: the flat and the goal-directed reduced check."""
     model = _model(guarded(n, starved=family == "starved"))
-    t0 = time.perf_counter()
-    flat = explore(model, max_states=max_states)
-    flat_results = check_preemption(model, flat)
-    t1 = time.perf_counter()
-    red = por_preemption(model, max_states=max_states)
-    t2 = time.perf_counter()
-    if flat.complete:
-        same = [(r.status, r.subject, len(r.trace)) for r in flat_results] == [
-            (r.status, r.subject, len(r.trace)) for r in red.results
-        ]
-        flat_cell, same_cell = f"{flat.n_states:,}", "yes" if same else "**no**"
-    else:
-        flat_cell, same_cell = f"> {max_states:,} (limit)", "–"
+    flat_cell, flat_s, red, red_s, same_cell = _compare(model, max_states, check_preemption, por_preemption)
     share = red.stats.explored / max(red.stats.enabled, 1)
     verdicts = sorted({r.status.value for r in red.results})
     return (
-        f"| {family} | {n} | {flat_cell} | {t1 - t0:.2f} | {red.lts.n_states:,} | {t2 - t1:.2f} "
+        f"| {family} | {n} | {flat_cell} | {flat_s:.2f} | {red.lts.n_states:,} | {red_s:.2f} "
         f"| {share:.0%} | {n} × {'/'.join(verdicts)} | {same_cell} |"
     )
 
