@@ -5,18 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from examples.door.control.door_model import DoorBelief, DoorModel, PullPace
-
-
-def _belief(side: float) -> DoorBelief:
-    """A door face at x = 1.5 (normal +x), the spindle ray at y = 0.08, the hinge on the
-    robot's right (side +1) or left (-1)."""
-    return DoorBelief(
-        face_point=np.array([1.5, 0.0, 1.0]),
-        normal=np.array([1.0, 0.0, 0.0]),
-        spindle_ray=(np.array([1.2, 0.08, 1.0]), np.array([1.0, 0.0, 0.0])),
-        hinge_dir=np.array([0.0, -side, 0.0]),
-    )
+from examples.door.control.door_model import DoorModel, PullPace
+from tests.door.test_door_controllers import _belief
 
 
 @pytest.mark.parametrize("side", [1.0, -1.0], ids=["right", "left"])
