@@ -12,6 +12,7 @@ from pathlib import Path
 
 from dcagen.config import ConfigStore
 from dcagen.config.replica import ReplicaLog
+from tests.support.netns import bridge as _bridge
 from tests.support.netns import ip as _ip
 from tests.support.netns import unavailable as _unavailable
 
@@ -37,23 +38,10 @@ class Team:
         self.ns = {r: f"{self.tag}h{i + 1}" for i, r in enumerate(self.names)}
         self.procs: dict[str, subprocess.Popen[str]] = {}
         self.made: list[str] = []
-        _ip("netns", "add", self.sw)
-        self.made.append(self.sw)
-        _ip("link", "add", "br0", "type", "bridge", ns=self.sw)
-        _ip("link", "set", "br0", "up", ns=self.sw)
-        for i, r in enumerate(self.names):
-            ns = self.ns[r]
-            _ip("netns", "add", ns)
-            self.made.append(ns)
-            a, b = f"{self.tag}a{i}", f"{self.tag}b{i}"
-            _ip("link", "add", a, "type", "veth", "peer", "name", b)
-            _ip("link", "set", a, "netns", ns)
-            _ip("link", "set", b, "netns", self.sw)
-            _ip("link", "set", b, "master", "br0", ns=self.sw)
-            _ip("link", "set", b, "up", ns=self.sw)
-            _ip("addr", "add", f"{self.address(r)}/24", "dev", a, ns=ns)
-            _ip("link", "set", a, "up", ns=ns)
-            _ip("link", "set", "lo", "up", ns=ns)
+        _bridge(
+            self.tag, [self.ns[r] for r in self.names], [self.address(r) for r in self.names],
+            self.made,
+        )
 
     def address(self, robot: str) -> str:
         return f"10.214.0.{self.names.index(robot) + 1}"

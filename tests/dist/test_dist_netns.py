@@ -29,6 +29,7 @@ from tests.dist.dist_helpers import (
     tls_lines,
     user_env,
 )
+from tests.support.netns import bridge as _bridge
 from tests.support.netns import ip as _ip
 from tests.support.netns import unavailable
 
@@ -62,23 +63,10 @@ class Net:
         self.sw = f"{self.tag}sw"
         self.ns = {h: f"{self.tag}h{i + 1}" for i, h in enumerate(hosts)}
         self.made: list[str] = []
-        _ip("netns", "add", self.sw)
-        self.made.append(self.sw)
-        _ip("link", "add", "br0", "type", "bridge", ns=self.sw)
-        _ip("link", "set", "br0", "up", ns=self.sw)
-        for i, h in enumerate(hosts):
-            ns = self.ns[h]
-            _ip("netns", "add", ns)
-            self.made.append(ns)
-            a, b = f"{self.tag}a{i}", f"{self.tag}b{i}"
-            _ip("link", "add", a, "type", "veth", "peer", "name", b)
-            _ip("link", "set", a, "netns", ns)
-            _ip("link", "set", b, "netns", self.sw)
-            _ip("link", "set", b, "master", "br0", ns=self.sw)
-            _ip("link", "set", b, "up", ns=self.sw)
-            _ip("addr", "add", f"10.213.0.{i + 1}/24", "dev", a, ns=ns)
-            _ip("link", "set", a, "up", ns=ns)
-            _ip("link", "set", "lo", "up", ns=ns)
+        _bridge(
+            self.tag, [self.ns[h] for h in hosts], [f"10.213.0.{i + 1}" for i in range(len(hosts))],
+            self.made,
+        )
         lines = [
             'system = "netns"', f'runner_host = "{runner}"', 'placement = "instance"',
             f"lease_ms = {lease_ms}",

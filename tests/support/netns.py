@@ -27,3 +27,28 @@ def unavailable(probe: str = "dcaprobe") -> str:
         return f"`ip netns add` is not permitted here: {r.stderr.strip()}"
     subprocess.run(["ip", "netns", "del", name], capture_output=True)
     return ""
+
+
+def bridge(tag: str, hosts: list[str], addresses: list[str], made: list[str]) -> None:
+    """Make the switch namespace ``<tag>sw`` with a bridge ``br0`` and join each namespace
+    ``hosts[i]`` (made here) to it by the veth pair ``<tag>a<i>`` (host side, address
+    ``addresses[i]/24``) / ``<tag>b<i>`` (switch side). Every namespace is appended to
+    ``made`` as soon as it exists, so that a failure half-way leaves the caller able to remove
+    what was made; raises on failure."""
+    sw = f"{tag}sw"
+    ip("netns", "add", sw)
+    made.append(sw)
+    ip("link", "add", "br0", "type", "bridge", ns=sw)
+    ip("link", "set", "br0", "up", ns=sw)
+    for i, (ns, address) in enumerate(zip(hosts, addresses, strict=True)):
+        ip("netns", "add", ns)
+        made.append(ns)
+        a, b = f"{tag}a{i}", f"{tag}b{i}"
+        ip("link", "add", a, "type", "veth", "peer", "name", b)
+        ip("link", "set", a, "netns", ns)
+        ip("link", "set", b, "netns", sw)
+        ip("link", "set", b, "master", "br0", ns=sw)
+        ip("link", "set", b, "up", ns=sw)
+        ip("addr", "add", f"{address}/24", "dev", a, ns=ns)
+        ip("link", "set", a, "up", ns=ns)
+        ip("link", "set", "lo", "up", ns=ns)
