@@ -12,6 +12,7 @@ A missing ``spin`` or ``gcc`` raises :class:`SpinUnavailable` naming the fix.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
@@ -130,40 +131,17 @@ def run_spin(
     """
     spin = _which("spin", "spin")
     gcc = _which("gcc", "gcc")
-    if workdir is None:
-        with tempfile.TemporaryDirectory(prefix="dca-spin-") as tmp:
-            return _run_in(
-                Path(tmp),
-                promela_text,
-                spin,
-                gcc,
-                max_depth,
-                timeout_s,
-                max_errors,
-                memory_mb,
-                hash_bits,
-                optimize,
-                no_reduce,
-                shortest_trail,
-                want_trail,
-            )
-    wd = Path(workdir)
-    wd.mkdir(parents=True, exist_ok=True)
-    return _run_in(
-        wd,
-        promela_text,
-        spin,
-        gcc,
-        max_depth,
-        timeout_s,
-        max_errors,
-        memory_mb,
-        hash_bits,
-        optimize,
-        no_reduce,
-        shortest_trail,
-        want_trail,
-    )
+    with (
+        tempfile.TemporaryDirectory(prefix="dca-spin-")
+        if workdir is None
+        else contextlib.nullcontext(os.fspath(workdir))
+    ) as where:
+        wd = Path(where)
+        wd.mkdir(parents=True, exist_ok=True)
+        return _run_in(
+            wd, promela_text, spin, gcc, max_depth, timeout_s, max_errors, memory_mb,
+            hash_bits, optimize, no_reduce, shortest_trail, want_trail,
+        )  # fmt: skip
 
 
 def _run_in(
