@@ -16,7 +16,12 @@ Specs, generated here:
 * **one arm** K×N: the same robots sharing one arm (every two placing actions conflict:
   50 million pairs at 100×100, counted rather than listed);
 * **sequence** N: ``init ; (find1 : place1 , … , findN : placeN) ; cleanup`` (a ``;`` at
-  the root, decided part by part), N = 2, 4, 8, 100, 1,000.
+  the root, decided part by part), N = 2, 4, 8, 100, 1,000;
+* **watchdog** N: ``init ; (timeout # (find1 : place1 , … , findN : placeN)) ; cleanup``
+  (a ``#`` as a part of the root's ``;``: a watchdog around a concurrent phase),
+  N = 2, 4, 8, 100, 1,000.
+
+``--only tidy-up,watchdog`` runs those families alone.
 
 Each of our runs is a fresh interpreter (``--one``): *s* is load + all checks, *MiB* that
 run's peak resident memory (``ru_maxrss``). ``--engine compositional`` runs every size;
@@ -95,6 +100,16 @@ def sequence_spec(n: int) -> str:
     )
 
 
+def watchdog_spec(n: int) -> str:
+    """``init ; (timeout # (find1 : place1 , … , findN : placeN)) ; cleanup``."""
+    return (
+        sequence_spec(n)
+        .replace("init ; (", "init ; (timeout # (")
+        .replace(") ; cleanup", ")) ; cleanup")
+        .replace("cleanup instof Step();", "cleanup instof Step(); timeout instof Step();")
+    )
+
+
 def one(path: str, engine: str, max_states: int) -> dict[str, object]:
     """Check one spec file in this interpreter; the figures as a JSON-able dict."""
     from dcacli.spec import load_spec
@@ -170,6 +185,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--spin-memory", type=int, default=8192, help="pan's memory bound in MB")
     ap.add_argument("--no-spin", action="store_true")
     ap.add_argument("--quick", action="store_true", help="small sizes only")
+    ap.add_argument("--only", default="", help="comma-separated families to run (default: all)")
     args = ap.parse_args(argv)
     if args.one:
         print(json.dumps(one(args.one[0], args.one[1], int(args.one[2]))))
@@ -183,14 +199,20 @@ def main(argv: list[str] | None = None) -> int:
     )
     seq = [2, 4, 8] if args.quick else [2, 4, 8, 100, 1000]
     cases += [("sequence", n, sequence_spec(n), n <= args.flat_tidy) for n in seq]
+    cases += [("watchdog", n, watchdog_spec(n), n <= args.flat_tidy) for n in seq]
     cases += [("robots", f"{k}x{n}", robots_spec(k, n), k * n <= args.flat_robots) for k, n in grid]
     cases += [("one arm", f"{k}x{n}", robots_spec(k, n, True), k * n <= args.flat_robots) for k, n in grid]
+    if args.only:
+        wanted = set(args.only.split(","))
+        cases = [c for c in cases if c[0] in wanted]
     print(
         "| spec | n | compositional s | MiB | decided by | failed checks | flat s | MiB | flat states "
         "| same | SPIN states | SPIN compile s | SPIN verify s | SPIN MiB | SPIN verdict |"
     )
     print("|---|---:|---:|---:|---|---|---:|---:|---:|---|---:|---:|---:|---:|---|")
-    spin_on = {name: not args.no_spin for name in ("tidy-up", "fleet", "sequence", "robots", "one arm")}
+    spin_on = {
+        name: not args.no_spin for name in ("tidy-up", "fleet", "sequence", "watchdog", "robots", "one arm")
+    }
     with tempfile.TemporaryDirectory() as tmp:
         for f in DOOR.glob("*.dca"):
             shutil.copy(f, tmp)

@@ -56,7 +56,7 @@ from semantics.printer import show_term
 from semantics.span import Span
 from semantics.syntax import Op
 
-__all__ = ["RuleMemo", "can_end", "check_preemption", "rule_violations"]
+__all__ = ["RuleMemo", "can_end", "check_preemption", "rule_violations", "sequenced_after"]
 
 
 @dataclass(frozen=True)
@@ -382,7 +382,7 @@ def _sequences(op: Op) -> bool:
     assert_never(op)
 
 
-def _after(term: TermNode | None, target: Bin) -> list[TermNode]:
+def sequenced_after(term: TermNode | None, target: Bin) -> list[TermNode]:
     """The parts of ``term`` that can only start once ``target`` has ended (sequenced after it)."""
     out: list[TermNode] = []
 
@@ -417,7 +417,7 @@ def _undecided(
         how = "can end by itself" if _can_end(model, g, n).any else "cannot end by itself"
         parts.append(f"the {side} side `{_text(model, n)}` {how}")
     msg = f"neither side ever wins, so `{_text(model, node)}` never ends ({'; '.join(parts)})"
-    later = _after(model.term_of(g), node)
+    later = sequenced_after(model.term_of(g), node)
     never = [n for n in later if not starts(n)]
     status = Status.WARN
     if never:

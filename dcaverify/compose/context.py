@@ -53,8 +53,9 @@ class Ctx:
         self.head: list[WitnessStep] = list(prefix) if prefix else comps[0].first_steps()[: self.w]
         self.own = len(prefix) if prefix else 0  # where this part's own steps begin in the head
         self.then: list[WitnessStep] = []  # the next part's first chain (set by the caller)
-        self.last = False  # the last part of a root `;` (set by the caller)
+        self.last = False  # the last part of a root `;` or `:`: its end ends the root (caller)
         self.cond = False  # a part of a root `:` but the last: its ✗ end ends the root (caller)
+        self.part = False  # a part of a root `;`, `:` or `:;` (set by the caller): its end may go on
         self.head_pos: list[list[int]] = []
         started: dict[str, int] = {}
         self.leaves_under: dict[str, int] = {}  # nest group -> its operands
@@ -133,9 +134,22 @@ class Ctx:
 
     def decision(self, side: int, ok: bool) -> list[WitnessStep]:
         """The end of the decision's chain once every operand of ``side`` has ended (the others
-        where their first chain left them): ``stop`` of every running instance of the other
-        side (post-order, left to right), then ``done``/``fail`` of the split group (the
-        winner's result) and of each group above it."""
+        where their first chain left them): :meth:`stops`, then what the end of the ``#``
+        leads to in the same chain — ``done``/``fail`` of the split group (the winner's
+        result, ``ok``) and of each group above it, or, for a part of a root ``;`` (a ``:``
+        whose winner ended ✓) that is not the last, the next part's first chain (§4.2)."""
+        out = self.stops(side)
+        if self.part and not self.last and (ok or not self.cond):
+            out.extend(self.then)
+            return out
+        end = "done" if ok else "fail"
+        for g in reversed(self.dec.chain):
+            out.append(WitnessStep(f"{end}({g})", None, None, self.model.instances[g].span))
+        return out
+
+    def stops(self, side: int) -> list[WitnessStep]:
+        """``stop`` of every instance of the side other than ``side`` that runs where its
+        operands' first chains left them (post-order, left to right: the abort rule)."""
         running: set[str] = set()
         losers = [k for k, s in enumerate(self.sides) if s != side]
         for k in losers:
@@ -143,12 +157,9 @@ class Ctx:
             running.update(c.ren.path(x) for x in c.local.lts.states[c.first_stable].running)
         out: list[WitnessStep] = []
         dis = self.dec.dis
-        assert dis is not None, "only for a root `#`"
+        assert dis is not None, "only for a `#` (the root's, or a part of a root `;` or `:`)"
         # the losing side's whole term (its operands may be nested groups' leaves)
         self._stops(self.group, dis.left if side == 1 else dis.right, running, out)
-        end = "done" if ok else "fail"
-        for g in reversed(self.dec.chain):
-            out.append(WitnessStep(f"{end}({g})", None, None, self.model.instances[g].span))
         return out
 
     def _stops(self, group: str, term: TermNode, running: set[str], out: list[WitnessStep]) -> None:

@@ -11,11 +11,17 @@ side — post-order, left to right over its terms, as the abort rule says — th
 ``done``/``fail`` with the winner's result (``✓`` iff every operand of the winning side
 ended ``✓``). The verdicts and their wording follow :mod:`dcaverify.checks.preemption`;
 the winner/loser rule holds by construction of the semantics on every decision.
+
+The same holds for a ``#`` that is a part of a root ``;`` or ``:`` (a watchdog around a
+phase, ``init ; (timeout # (b1 , … , bN)) ; cleanup``): its sides' operands start in the
+chain that ends the part before, and the decision's chain goes on, after the ``stop`` s,
+with the next part's first chain (:meth:`~dcaverify.compose.context.Ctx.decision`); when
+neither side wins, the parts after it never start, a ``fail`` as in the flat check.
 """
 
 from __future__ import annotations
 
-from dcaverify.checks.preemption import can_end
+from dcaverify.checks.preemption import can_end, sequenced_after
 from dcaverify.verdict import CheckName, CheckResult, Status, WitnessStep
 from dcaverify.witness import pos_span
 from semantics.lts import RootStatus
@@ -53,7 +59,7 @@ def _win(ctx: Ctx, side: int) -> list[WitnessStep] | None:
 def root_preemption(ctx: Ctx) -> list[CheckResult]:
     """The verdicts of the root's ``#`` (see the module docstring)."""
     model, g, node = ctx.model, ctx.group, ctx.dec.dis
-    assert node is not None, "only for a root whose term is a `#`"
+    assert node is not None, "only for a term that is a `#` (the root's, or a part of its `;`/`:`)"
     subject = f"{g}: {show_term(node)}"
     spans: tuple[Span, ...] = tuple(s for s in (pos_span(model, node.pos),) if s is not None)
     sides = {"left": node.left, "right": node.right}
@@ -70,7 +76,14 @@ def root_preemption(ctx: Ctx) -> list[CheckResult]:
             how = "can end by itself" if any(can_end(model, g, n)) else "cannot end by itself"
             parts.append(f"the {name} side `{show_term(n)}` {how}")
         msg = f"neither side ever wins, so `{show_term(node)}` never ends ({'; '.join(parts)})"
-        return [make_result(CheckName.PREEMPTION, Status.WARN, subject, msg, list(ctx.head), spans=spans)]
+        # a part of a root `;`/`:`: the parts after it never start (no `#` encloses the split
+        # group's term: the groups above it run it alone)
+        later = sequenced_after(model.term_of(g), node)
+        status = Status.WARN
+        if later:
+            status = Status.FAIL
+            msg += f"; what follows it never starts: {', '.join(f'`{show_term(n)}`' for n in later)}"
+        return [make_result(CheckName.PREEMPTION, status, subject, msg, list(ctx.head), spans=spans)]
     out: list[CheckResult] = []
     for name, n in sides.items():
         if wins[name] is not None:

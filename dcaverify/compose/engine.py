@@ -1,7 +1,7 @@
 """The compositional engine: the checks of a root whose term is a ``,`` of independent
 operands, or a ``#`` whose sides are ``,`` chains of them (or a ``;`` or ``:`` of such
-chains, part by part: :mod:`dcaverify.compose.seq`), decided from each operand's LTS
-without their product.
+chains and such ``#`` s, part by part: :mod:`dcaverify.compose.seq`), decided from each
+operand's LTS without their product.
 
 :func:`compose_root` explores each operand shape once (:mod:`dcaverify.compose.structure`),
 then decides each check it can decide exactly (docs/compositional.md says why each is
@@ -53,8 +53,8 @@ from .deadlock import compose_deadlock
 from .dis import root_preemption
 from .local import Component, Local, first_chain, renamer
 from .nonterm import compose_nontermination
-from .props import compose_properties
-from .seq import end_run, ends, merge
+from .props import compose_part_properties, compose_properties
+from .seq import end_run, ends, follow_up, merge, started_leaves
 from .structure import Decomposition, NotDecomposable, Renaming, operand_model, renaming
 
 __all__ = ["Composed", "compose_root"]
@@ -313,9 +313,12 @@ def _compose_sequence(
     max_states: int,
     min_product: int,
 ) -> Composed | NotDecomposable:
-    """A root ``P1 ; … ; Pm`` (or ``P1 : … : Pm``) from its parts (:mod:`dcaverify.compose.seq`):
-    each reachable part decided with the end runs (✓-end runs) of the parts before it as its
-    witnesses' prefix."""
+    """A root ``P1 ; … ; Pm`` (or ``P1 : … : Pm``, or ``P :; Q``) from its parts
+    (:mod:`dcaverify.compose.seq`): each reachable part decided with the end runs (✓-end
+    runs) of the parts before it as its witnesses' prefix. ``P :; Q`` is ``P : Q`` whose Q
+    ends into P's first chain again (round one holds every shortest witness); its
+    non-termination is left to the flat engine (its cycles run through both parts)."""
+    joint = ":;" if dec.loop else ":" if dec.cond else ";"
     ctxs: list[Ctx] = []
     locals_: list[Local] = []
     prefix: list[WitnessStep] | None = None
@@ -323,18 +326,22 @@ def _compose_sequence(
     for i, part in enumerate(dec.phases):
         got = _components(model, part, max_states)
         if isinstance(got, NotDecomposable):
-            return NotDecomposable(f"part {i + 1} of `;`: {got.reason}")
+            return NotDecomposable(f"part {i + 1} of `{joint}`: {got.reason}")
         ctx = Ctx(model, part, got[0], prefix)
         if ctxs and prefix is not None:
             ctxs[-1].then = ctx.head[len(prefix) :]
         ctxs.append(ctx)
         locals_.extend(got[1])
-        ctx.last = i == len(dec.phases) - 1
-        ctx.cond = dec.cond and not ctx.last
+        ctx.part = True
+        # the last part's end ends the root (for `:;`: starts the first again)
+        ctx.last = i == len(dec.phases) - 1 and not dec.loop
+        ctx.cond = dec.cond and i < len(dec.phases) - 1
         prefix = end_run(ctx, ok_only=dec.cond)
         if prefix is None:
             stuck = True
             break
+    if dec.loop and len(ctxs) == 2:
+        ctxs[1].then = ctxs[0].head[ctxs[0].w :]  # Q's end: P's first chain again (fresh)
     size = min(sum(_capped_product(c.local.lts.n_states for c in x.comps) for x in ctxs), 10**18)
     if size <= min_product:
         return NotDecomposable(
@@ -344,15 +351,21 @@ def _compose_sequence(
     results: dict[CheckName, list[CheckResult] | None] = {}
     fallback: dict[str, str] = {}
     has_props = any(p.group in covered and not isinstance(p.decl.prop, RunsForever) for p in model.properties)
-    doomed = _doomed_after(dec, ctxs) if dec.cond else [stuck and i < len(ctxs) - 1 for i in range(len(ctxs))]
-    joint = ":" if dec.cond else ";"
+    doomed: list[bool] | str
+    if dec.loop:
+        doomed = f"the term of `{dec.group}` is a `:;` (it loops back into its first part: cycles span both)"
+    elif dec.cond:
+        doomed = _doomed_after(dec, ctxs)
+    else:
+        doomed = [stuck and i < len(ctxs) - 1 for i in range(len(ctxs))]
     for name in CheckName:
         if only is not None and name not in only:
             continue
         if name is CheckName.PROPERTY:
-            results[name] = None if has_props else []
-            if has_props:
-                fallback[name.value] = f"the properties of a root `{joint}` are checked on the flat LTS"
+            got_p = compose_part_properties(ctxs, dec.phases, max_states) if has_props else []
+            results[name] = None if isinstance(got_p, str) else got_p
+            if isinstance(got_p, str):
+                fallback[name.value] = got_p
             continue
         if name is CheckName.NON_TERMINATION and isinstance(doomed, str):
             results[name] = None
@@ -367,10 +380,7 @@ def _compose_sequence(
             also = frozenset(
                 f"{dec.group}: {show_term(n)}"
                 for part in dec.phases[len(ctxs) :]
-                for op in part.operands
-                if op.parent(dec.group) == dec.group
-                for n in nodes(op.term)
-                if isinstance(n, Bin) and n.op is Op.DIS
+                for n in _own_composites(dec.group, part)
             )
             extra = _unreached_composites(ctxs[0], covered | set(model.descendants(dec.root)), also)
         else:
@@ -393,7 +403,11 @@ def _compose_sequence(
         else:
             if extra:
                 parts.append(extra)
-            results[name] = merge(name, dec.root, parts)
+            merged = merge(name, dec.root, parts)
+            if name is CheckName.PREEMPTION:
+                begun = started_leaves(ctxs)
+                merged = [follow_up(model, dec.group, r, begun) for r in merged]
+            results[name] = merged
     return Composed(
         results,
         operands=sum(len(x.comps) for x in ctxs),
@@ -403,6 +417,15 @@ def _compose_sequence(
         product=size,
         fallback=fallback,
     )
+
+
+def _own_composites(group: str, part: Decomposition) -> list[Bin]:
+    """The ``#`` composites of ``group``'s own term in ``part``: the part's own ``#`` (a
+    watchdog around the phase) and those inside its operands that ``group`` runs directly."""
+    own = [n for op in part.operands if op.parent(group) == group for n in nodes(op.term)]
+    if part.dis is not None:
+        own.append(part.dis)
+    return [n for n in own if isinstance(n, Bin) and n.op is Op.DIS]
 
 
 def _doomed_after(dec: Decomposition, ctxs: list[Ctx]) -> list[bool] | str:

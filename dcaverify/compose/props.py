@@ -33,6 +33,12 @@ over two operands (the order of two operands' events is every interleaving: it h
 ``E2`` cannot happen at all before ``E1`` can, which needs the first-chain order too) and
 a formula over a group above the operands are left to the flat engine; the reason is
 returned and shown in the JSON's ``note``.
+
+Of a root ``;`` / ``:`` / ``:;`` (:func:`compose_part_properties`): each flat stable
+configuration is one reached part's, nothing of the other parts running, so ``never F`` /
+``always F`` is violated iff in some part with the other parts' atoms false (the nearest
+part's violation is the flat nearest), and ``E2 only after E1`` over one operand of one
+part is that part's; events of two parts stay flat.
 """
 
 from __future__ import annotations
@@ -50,9 +56,9 @@ from semantics.model import Model, PropertyDecl
 
 from .context import Ctx, make_result
 from .local import Component, Local, first_chain
-from .structure import Renaming, operand_model
+from .structure import Decomposition, Renaming, operand_model
 
-__all__ = ["compose_properties"]
+__all__ = ["compose_part_properties", "compose_properties"]
 
 
 def _paths(f: ast.StateFormula, group: str) -> set[str]:
@@ -165,10 +171,13 @@ def _across(ctx: Ctx, p: PropertyDecl, paths: set[str], max_states: int) -> Chec
     return make_result(CheckName.PROPERTY, Status.FAIL, subject, msg, steps, spans=spans)
 
 
-def _one(ctx: Ctx, p: PropertyDecl, max_states: int) -> CheckResult | str:
+def _one(ctx: Ctx, p: PropertyDecl, max_states: int, only: set[str] | None = None) -> CheckResult | str:
+    """``p`` decided from ``ctx``'s operands, or why not; ``only``: for ``never``/``always``,
+    the instances of ``F`` that ``ctx`` runs (the others, of other parts of a root ``;``,
+    never run in its configurations: their atoms are false there)."""
     prop = p.decl.prop
     if isinstance(prop, (ast.Never, ast.Always)):
-        paths = _paths(prop.formula, p.group)
+        paths = _paths(prop.formula, p.group) if only is None else only
     elif isinstance(prop, ast.Precedence):
         paths = {pat.event_label(e, p.group).instance for e in (prop.event, prop.after)}
     elif isinstance(prop, ast.Response):
@@ -202,6 +211,74 @@ def _one(ctx: Ctx, p: PropertyDecl, max_states: int) -> CheckResult | str:
     # chain, that is the whole flat first chain; an event's ends with the event
     steps = ctx.run(k, path, settle=not isinstance(prop, ast.Precedence), comp=comp)
     return replace(r, trace=tuple(s.label for s in steps), steps=tuple(steps))
+
+
+def _nothing_runs(ctx: Ctx, p: PropertyDecl) -> CheckResult:
+    """``never F`` / ``always F`` in a part of a root ``;`` that runs none of ``F``'s
+    instances: every atom is false in each of its configurations, so ``F`` has one value
+    there; violated, the witness ends at the part's first stable configuration (the head)."""
+    prop = p.decl.prop
+    assert isinstance(prop, (ast.Never, ast.Always))
+    v = pat.state_predicate(prop.formula, p.group)(StateInfo(True, RootStatus.RUNNING, frozenset()))
+    text = pat.show_property(prop)
+    name = p.decl.name.name if p.decl.name is not None else text
+    subject, spans = f"{p.group}: {name}", (p.decl.span,)
+    if v != isinstance(prop, ast.Never):
+        return make_result(CheckName.PROPERTY, Status.PASS, subject, f"`{text}` holds", spans=spans)
+    what = "holds" if isinstance(prop, ast.Never) else "fails"
+    msg = f"`{text}` is violated: the witness reaches a configuration where it {what}"
+    return make_result(CheckName.PROPERTY, Status.FAIL, subject, msg, list(ctx.head), spans=spans)
+
+
+def _in_parts(
+    ctxs: list[Ctx], phases: tuple[Decomposition, ...], p: PropertyDecl, max_states: int
+) -> CheckResult | str:
+    """``p`` of a root ``P1 ; … ; Pm`` (``:``, ``:;``) from its reached parts ``ctxs``."""
+    prop = p.decl.prop
+    if isinstance(prop, (ast.Never, ast.Always)):
+        paths = _paths(prop.formula, p.group)
+        every = {c for ph in phases for op in ph.operands for c in op.children}
+        if not all(any(q == c or q.startswith(c + ".") for c in every) for q in paths):
+            return "it speaks of a group above the operands"
+        # the flat stable configurations are each reached part's, with nothing of the other
+        # parts running: violated iff in some part, the nearest violation the nearest part's
+        found: list[CheckResult] = []
+        for x in ctxs:
+            mine = {q for q in paths if _operand_of(x, q) is not None}
+            got = _one(x, p, max_states, mine) if mine else _nothing_runs(x, p)
+            if isinstance(got, str):
+                return got
+            found.append(got)
+        fails = [r for r in found if r.status is Status.FAIL]
+        return min(fails, key=lambda r: len(r.trace)) if fails else found[0]
+    if isinstance(prop, ast.Precedence):
+        # both events of one operand of one part: no other part does either, and (`:;`)
+        # a later round of that part repeats a round-one run
+        paths = {pat.event_label(e, p.group).instance for e in (prop.event, prop.after)}
+        for x in ctxs:
+            if _owner(x, paths) is not None:
+                return _one(x, p, max_states)
+        return "its events lie in several operands or parts, in a part never reached, or above them"
+    return _one(ctxs[0], p, max_states)  # the reason it does not decompose
+
+
+def compose_part_properties(
+    ctxs: list[Ctx], phases: tuple[Decomposition, ...], max_states: int
+) -> list[CheckResult] | str:
+    """Every user property of a root ``;`` / ``:`` / ``:;`` with parts ``phases`` (``ctxs``:
+    those reached) decided part by part, or why not (docs/compositional.md, "Properties")."""
+    model, root = ctxs[0].model, ctxs[0].root
+    below = set(model.descendants(root))
+    out: list[CheckResult] = []
+    for p in model.properties:
+        if p.group not in below or isinstance(p.decl.prop, ast.RunsForever):
+            continue
+        got = _in_parts(ctxs, phases, p, max_states)
+        if isinstance(got, str):
+            name = p.decl.name.name if p.decl.name is not None else pat.show_property(p.decl.prop)
+            return f"property `{p.group}: {name}`: {got}"
+        out.append(got)
+    return out
 
 
 def compose_properties(ctx: Ctx, max_states: int) -> list[CheckResult] | str:

@@ -20,46 +20,85 @@ the parts before it (each operand driven to its nearest ✓ end: a `,` chain is 
 operand is), a part that cannot end ✓ leaves the later ones never started, and
 :func:`ends` says which ends a part can reach from its start.
 
-:func:`merge` puts the parts' verdicts together, per check.
+:func:`merge` puts the parts' verdicts together, per check; :func:`follow_up` rewords a
+``#`` that neither side wins by what follows it in the whole term (later parts included).
+
+A part may be a ``#`` of ``,`` chains (``init ; (timeout # (b1 , … , bN)) ; cleanup``): it
+ends at its nearest *decision* (:func:`end_run`), and it can end ✓ / ✗ as its winner can
+(:func:`ends`). ``P :; Q`` is ``P : Q`` whose Q ends into P's first chain again: round one
+holds every shortest witness (docs/compositional.md, "`:;` at the root").
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from dcaverify.checks.deadlock import MAX_FINDINGS
+from dcaverify.checks.preemption import sequenced_after
+from dcaverify.checks.term_walk import leaves, nodes
 from dcaverify.verdict import CheckName, CheckResult, Status, WitnessStep
-from semantics.lts import RootStatus
+from semantics.lts import LabelKind, RootStatus
+from semantics.model import Bin, Model
+from semantics.operators import Op
+from semantics.printer import show_term
 
 from .context import Ctx, make_result
+from .local import Component
 
-__all__ = ["end_run", "ends", "merge"]
+__all__ = ["end_run", "ends", "follow_up", "merge", "started_leaves"]
+
+
+def _nearest_end(c: Component, ok_only: bool) -> int | None:
+    """Operand ``c``'s nearest reachable end (``ok_only``: ✓ end), as a local state."""
+    lts = c.local.lts
+    finals = [
+        s
+        for s in c.local.an.final
+        if c.local.dist(s) >= 0 and (not ok_only or lts.states[s].root is RootStatus.DONE)
+    ]
+    return min(finals, key=lambda s: (c.local.dist(s), s)) if finals else None
 
 
 def end_run(ctx: Ctx, ok_only: bool = False) -> list[WitnessStep] | None:
-    """The shortest flat run that ends ``ctx``'s part (``ok_only``: ends it ✓; ``None``: some
-    operand never ends so)."""
-    segments = []
-    for c in ctx.comps:
-        lts = c.local.lts
-        finals = [
-            s
-            for s in c.local.an.final
-            if c.local.dist(s) >= 0 and (not ok_only or lts.states[s].root is RootStatus.DONE)
-        ]
-        if not finals:
-            return None
-        segments.append(c.to_state(min(finals, key=lambda s: (c.local.dist(s), s))))
-    return ctx.witness(segments)
+    """The shortest flat run that ends ``ctx``'s part (``ok_only``: ends it ✓; ``None``: it
+    never ends so). A ``,`` part: each operand driven to its nearest end. A ``#`` part: its
+    nearest *decision* — per side, each of its operands driven to its nearest end (its ✓
+    end for ``ok_only``: the ``#`` is ✓ iff its winner is), then the abort of the other
+    side (:meth:`Ctx.stops`); the shorter of the two sides' runs."""
+    sides = (0,) if ctx.dec.dis is None else (0, 1)
+    best: list[WitnessStep] | None = None
+    for side in sides:
+        segments = []
+        for k, c in enumerate(ctx.comps):
+            if ctx.sides[k] != side:
+                continue
+            s = _nearest_end(c, ok_only)
+            if s is None:
+                break
+            segments.append(c.to_state(s))
+        else:
+            run = ctx.witness(segments)
+            if ctx.dec.dis is not None:
+                run.extend(ctx.stops(side))
+            if best is None or len(run) < len(best):
+                best = run
+    return best
 
 
 def ends(ctx: Ctx) -> tuple[bool, bool]:
-    """Whether ``ctx``'s part can end ✓, and whether it can end ✗, from its start: every
-    operand ends ✓; every operand ends and one of them ✗ (``P , Q`` is ✓ iff both are)."""
-    kinds = []
-    for c in ctx.comps:
-        lts = c.local.lts
-        kinds.append({lts.states[s].root for s in c.local.an.final if c.local.dist(s) >= 0})
-    ok = all(RootStatus.DONE in k for k in kinds)
-    fail = all(k for k in kinds) and any(RootStatus.FAILED in k for k in kinds)
+    """Whether ``ctx``'s part can end ✓, and whether it can end ✗, from its start. A ``,``
+    chain: every operand ends ✓; every operand ends and one of them ✗ (``P , Q`` is ✓ iff
+    both are). A ``#``: either side so (the winner's result is the ``#``'s, and each side can
+    win while the other stays where its first chain left it)."""
+    ok = fail = False
+    for side in (0,) if ctx.dec.dis is None else (0, 1):
+        kinds = []
+        for k, c in enumerate(ctx.comps):
+            if ctx.sides[k] == side:
+                lts = c.local.lts
+                kinds.append({lts.states[s].root for s in c.local.an.final if c.local.dist(s) >= 0})
+        ok = ok or all(RootStatus.DONE in k for k in kinds)
+        fail = fail or (all(k for k in kinds) and any(RootStatus.FAILED in k for k in kinds))
     return ok, fail
 
 
@@ -91,3 +130,53 @@ def merge(check: CheckName, root: str, parts: list[list[CheckResult]]) -> list[C
     if first is not None:
         return [first]  # every part passes: the first part's words (they are the root's)
     return [make_result(check, Status.PASS, root, "nothing to check")]
+
+
+def started_leaves(ctxs: list[Ctx]) -> frozenset[int]:
+    """The term positions of the leaves that some run of the reached parts starts."""
+    return frozenset(
+        p
+        for x in ctxs
+        for c in x.comps
+        for t in c.local.lts.transitions
+        if t.label.kind is LabelKind.START and (p := c.ren.pos(t.pos)) is not None
+    )
+
+
+_UNDECIDED = "neither side ever wins, so "
+_FOLLOWS = "; what follows it "
+_LIVELOCK = "; once it starts, the supervisors livelock"
+
+
+def follow_up(model: Model, group: str, r: CheckResult, started: frozenset[int]) -> CheckResult:
+    """A `#` of the split group's term that neither side wins, judged by a part's own LTS:
+    what follows it there is only its operand's rest, while in the flat term it is also
+    every later part of the root `;`/`:`. Its status and its "what follows" clause
+    recomputed over the whole term, as the flat check words them (``fail`` when something
+    after it never starts on any run: none of its leaves' starts is in ``started``)."""
+    prefix = f"{group}: "
+    term = model.term_of(group)
+    if not (r.subject.startswith(prefix) and r.message.startswith(_UNDECIDED)) or term is None:
+        return r
+    text = r.subject[len(prefix) :]
+    node = next(
+        (n for n in nodes(term) if isinstance(n, Bin) and n.op is Op.DIS and show_term(n) == text), None
+    )
+    if node is None:
+        return r
+    later = sequenced_after(term, node)
+    never = [n for n in later if not any(lf.pos in started for lf in leaves(n))]
+    msg, livelock = r.message, ""
+    if _LIVELOCK in msg:
+        msg, livelock = msg[: msg.index(_LIVELOCK)], msg[msg.index(_LIVELOCK) :]
+    msg = msg.partition(_FOLLOWS)[0]
+    status = Status.WARN
+    if never:
+        status = Status.FAIL
+        msg += f"{_FOLLOWS}never starts: {', '.join(f'`{show_term(n)}`' for n in never)}"
+    elif later:
+        msg += (
+            f"{_FOLLOWS}still starts, on runs where an enclosing `#` cuts it short or it is "
+            f"not reached: {', '.join(f'`{show_term(n)}`' for n in later)}"
+        )
+    return replace(r, status=status, message=msg + livelock)

@@ -83,10 +83,13 @@ class Decomposition:
     dis: Bin | None = None
     prefix: tuple[str, ...] = ()  # the root, then each group down to the one split (see `group`)
     #: for a split group whose term is ``P1 ; P2 ; … ; Pm`` (or ``P1 : P2 : … : Pm``): each
-    #: phase's decomposition (then :attr:`operands` is empty; :mod:`dcaverify.compose.seq`)
+    #: phase's decomposition, a ``,`` chain or a ``#`` of them (then :attr:`operands` is
+    #: empty; :mod:`dcaverify.compose.seq`)
     phases: tuple[Decomposition, ...] = ()
     #: the phases are joined by ``:``: a part that ends ✗ ends the root ✗, only ✓ goes on
     cond: bool = False
+    #: the two phases are ``P :; Q`` (then :attr:`cond` too): Q's end starts P again, fresh
+    loop: bool = False
 
     @property
     def group(self) -> str:
@@ -201,11 +204,10 @@ def decompose(model: Model, root: str) -> Decomposition | NotDecomposable:
     steps, joint = _seq_operands(term, Op.SEQ), ";"
     if len(steps) < 2:
         steps, joint = _seq_operands(term, Op.COND), ":"
+    if len(steps) < 2 and isinstance(term, Bin) and term.op is Op.REC:
+        # `P :; Q` = `P : (Q ; (P :; Q))`: P's ✓ end goes on into Q, Q's end starts P again
+        steps, joint = [term.left, term.right], ":;"
     if len(steps) < 2:
-        if isinstance(term, Bin) and term.op is Op.REC:
-            return NotDecomposable(
-                f"the term of `{group}` is a `:;` (it loops back into its first part: its cycles span parts)"
-            )
         return split_term(model, root, chain, term)
     # `P1 ; … ; Pm` (or `P1 : … : Pm`): each phase on its own (its instances its own: they
     # never run together)
@@ -218,12 +220,8 @@ def decompose(model: Model, root: str) -> Decomposition | NotDecomposable:
         got = split_term(model, root, chain, step, single=True)
         if isinstance(got, NotDecomposable):
             return NotDecomposable(f"part {i + 1} of `{joint}`: {got.reason}")
-        if got.dis is not None:
-            return NotDecomposable(
-                f"part {i + 1} of `{joint}` is a `#` (only `,` chains are composed in a `{joint}`)"
-            )
-        phases.append(got)
-    return Decomposition(root, (), None, None, chain, tuple(phases), joint == ":")
+        phases.append(got)  # a `,` chain, or a `#` of them (a watchdog around a phase)
+    return Decomposition(root, (), None, None, chain, tuple(phases), joint != ";", joint == ":;")
 
 
 def _seq_operands(term: TermNode, op: Op) -> list[TermNode]:

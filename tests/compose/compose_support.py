@@ -7,10 +7,12 @@ a connection across operands), so both the composed path and the fall-back are
 exercised; the operands may sit one or two groups below the root, and an operand may be
 a group P whose own term is a ``,`` of parts, one of them a group Q (nested teams). The
 root (or the group it runs alone) may declare a user property over its instances, and its
-term may be a ``;`` or a ``:`` of ``,`` chains, or a ``:;``. Groups G and H may
-declare ``runs forever`` (intended non-termination). Controllers draw their termination
-clause, ``may fail``, ``needs In`` (fed, when a connection set feeds them, or not) and
-``uses arm`` / ``uses hand`` (types alike but for their resources share an exploration).
+term may be a ``;`` or a ``:`` of ``,`` chains, or a ``:;`` (and, where asked, a ``;`` or ``:``
+with a ``#`` of ``,`` chains as a part: :data:`WATCHDOG_SHAPES`; a ``:;`` with one:
+:data:`LOOP_SHAPES`). Groups G and H may declare ``runs forever`` (intended
+non-termination). Controllers draw their termination clause, ``may fail``, ``needs In``
+(fed, when a connection set feeds them, or not) and ``uses arm`` / ``uses hand`` (types
+alike but for their resources share an exploration).
 """
 
 from __future__ import annotations
@@ -22,10 +24,37 @@ from hypothesis import strategies as st
 
 from dcaverify.verdict import CheckResult
 from dcaverify.verify import Engine, VerifyReport, run_checks
+from semantics.lts import Lts
 from semantics.model import Model
 from tests.verifier.verifier_support import replay
 
-__all__ = ["TYPES", "same_as_flat", "specs", "verdict_keys"]
+__all__ = [
+    "LOOP_SHAPES",
+    "SHAPES",
+    "TYPES",
+    "WATCHDOG_SHAPES",
+    "preemption_as_near",
+    "same_as_flat",
+    "specs",
+    "verdict_keys",
+]
+
+
+def preemption_as_near(lts: Lts, mine: tuple[str, ...], flat: tuple[str, ...]) -> bool:
+    """Whether a compositional preemption witness is as near as the flat engine's: no longer,
+    or its last chain (a decision's, or the reaction a composite starts in) begins as far
+    in. The flat check takes the decision nearest at the stable state before its chain
+    (ties: the first transition explored); the compositional engine the shortest whole
+    run. The two differ only where equally near decisions have chains of different
+    lengths (two winners' ends from one state, a `:` part's ✓ or ✗ going on differently)."""
+    if len(mine) <= len(flat):
+        return True
+
+    def chain_at(trace: tuple[str, ...]) -> int:
+        states = replay(lts, trace)
+        return max((i for i in range(len(states) - 1) if lts.states[states[i]].stable), default=0)
+
+    return chain_at(mine) == chain_at(flat)
 
 
 def verdict_keys(rep: VerifyReport) -> list[tuple[str, str, str, bool]]:
@@ -82,9 +111,63 @@ def _term(draw: st.DrawFn, names: list[str], depth: int = 0) -> str:
     return f"({draw(_term(names, depth + 1))} {op} {draw(_term(names, depth + 1))})"
 
 
+#: the root's term: a `,`, a `#` of `,` chains, a `;` / `:` of `,` chains, a `:;`
+SHAPES = ("par", "par", "dis-left", "dis-right", "seq", "seq", "cond", "rec")
+#: a `;` / `:` with a `#` of `,` chains as one part or more (a watchdog around a phase)
+WATCHDOG_SHAPES = ("seq-dis", "cond-dis")
+#: a `:;` of `,` chains, one side possibly a `#` of them
+LOOP_SHAPES = ("rec", "rec-dis")
+
+
+def _watchdog_term(draw: st.DrawFn, operands: list[str], joint: str, extra: list[str]) -> str:
+    """``(pre) ; ((L) # (R)) ; (post)`` over ``operands`` (``joint``: `` ; `` or `` : ``),
+    the ``#`` over at least two of them; ``extra`` (fresh controllers) make up the parts
+    before or after when the operands leave none; a part of two or more may be a ``#`` too."""
+    n = len(operands)
+    a = draw(st.integers(0, n - 2))
+    b = draw(st.integers(a + 2, n))
+    pre, post = list(operands[:a]), list(operands[b:])
+    if not pre and not post:
+        if draw(st.booleans()):
+            pre = [extra[0]]
+        else:
+            post = [extra[0]]
+        if draw(st.booleans()):
+            (post if pre else pre).append(extra[1])
+
+    def part(ops: list[str], dis: bool) -> str:
+        if len(ops) >= 2 and dis:
+            cut = draw(st.integers(1, len(ops) - 1))
+            return f"(({' , '.join(ops[:cut])}) # ({' , '.join(ops[cut:])}))"
+        return f"({' , '.join(ops)})"
+
+    parts = [part(pre, draw(st.booleans())) if pre else "", part(operands[a:b], True)]
+    parts.append(part(post, draw(st.booleans())) if post else "")
+    return joint.join(p for p in parts if p)
+
+
+def _loop_term(draw: st.DrawFn, operands: list[str], extra: list[str]) -> str:
+    """``(P) :; (Q)`` over ``operands``, one of P and Q a ``#`` of two ``,`` chains (``extra``
+    joins P when the operands leave both single)."""
+    a = draw(st.integers(1, len(operands) - 1))
+    sides = [list(operands[:a]), list(operands[a:])]
+    if all(len(x) < 2 for x in sides):
+        sides[0].append(extra[0])
+    which = draw(st.sampled_from([i for i, x in enumerate(sides) if len(x) >= 2]))
+    out = []
+    for i, ops in enumerate(sides):
+        if i == which:
+            cut = draw(st.integers(1, len(ops) - 1))
+            out.append(f"(({' , '.join(ops[:cut])}) # ({' , '.join(ops[cut:])}))")
+        else:
+            out.append(f"({' , '.join(ops)})")
+    return " :; ".join(out)
+
+
 @st.composite
-def specs(draw: st.DrawFn) -> str:
-    """A spec text (see the module docstring)."""
+def specs(draw: st.DrawFn, shapes: tuple[str, ...] = SHAPES) -> str:
+    """A spec text (see the module docstring); ``shapes``: the root terms to draw from
+    (:data:`SHAPES`, :data:`WATCHDOG_SHAPES`)."""
     insts: list[str] = []
     operands: list[str] = []
     conns: list[str] = []
@@ -195,8 +278,19 @@ def specs(draw: st.DrawFn) -> str:
         props = f" properties {{ {props} }}\n"
     # the root's term: a `,` of the operands, or a `#` with a `,` chain on one side
     root_term = " , ".join(operands)
-    shape = draw(st.sampled_from(["par", "par", "dis-left", "dis-right", "seq", "seq", "cond", "rec"]))
-    if shape in ("seq", "cond") and len(operands) >= 2:
+    shape = draw(st.sampled_from(shapes))
+    if shape in (*WATCHDOG_SHAPES, "rec-dis"):
+        # fresh controllers for the parts around the `#` where the operands leave none
+        extra = []
+        for _ in range(2):
+            insts.append(f"c{k} instof {draw(st.sampled_from(ctypes))}();")
+            extra.append(f"c{k}")
+            k += 1
+        if shape == "rec-dis":
+            root_term = _loop_term(draw, operands, extra)
+        else:
+            root_term = _watchdog_term(draw, operands, " ; " if shape == "seq-dis" else " : ", extra)
+    elif shape in ("seq", "cond") and len(operands) >= 2:
         # `P1 ; P2 (; P3)` or `P1 : P2 (: P3)`: each part a `,` chain of the operands (or one)
         cuts = sorted(set(draw(st.lists(st.integers(1, len(operands) - 1), min_size=1, max_size=2))))
         bounds = [0, *cuts, len(operands)]

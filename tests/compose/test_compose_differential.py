@@ -15,7 +15,7 @@ from dcaverify.verdict import CheckName, CheckResult
 from dcaverify.verify import Engine, run_checks
 from semantics.lts import Lts
 from semantics.model import Model
-from tests.compose.compose_support import specs
+from tests.compose.compose_support import preemption_as_near, specs
 from tests.verifier.verifier_support import load, replay
 
 # Checks whose findings are one per subject on both engines (deadlock: ties among equally
@@ -57,7 +57,7 @@ def _assert_witness(model: Model, lts: Lts, flat: CheckResult | None, r: CheckRe
                 assert lts.states[end].stable
                 assert not (an.enabled_done[end] & fair_events(model, lts.root))
     if r.check is CheckName.PREEMPTION and flat is not None and flat.status is r.status and flat.trace:
-        assert len(r.trace) == len(flat.trace)  # as short as the flat one
+        assert preemption_as_near(lts, r.trace, flat.trace)  # as short as the flat one
     if r.check is CheckName.PROPERTY:
         assert flat is not None and len(r.trace) == len(flat.trace)  # as short as the flat one
     if r.check is CheckName.CONCURRENT_USE:

@@ -1,8 +1,9 @@
 """A `;` at the root: ``init ; (o1 , … , oN) ; cleanup`` decided part by part, each part's
 witnesses after the shortest run that ends the parts before it — the flat engine's
 verdicts, witnesses that replay on the flat LTS; a part that never ends leaves the later
-ones never started; `:;` and a part that is a `#` go to the flat engine and say why. A `:`
-at the root (``probe : (o1 , … , oN)``) likewise, after the shortest ✓-end run."""
+ones never started; a `:;` leaves non-termination to the flat engine and says why (the
+rest: test_compose_loop.py; a part that is a `#`: test_compose_watchdog.py). A `:` at the
+root (``probe : (o1 , … , oN)``) likewise, after the shortest ✓-end run."""
 
 from __future__ import annotations
 
@@ -50,16 +51,17 @@ def test_the_parts_after_one_that_never_ends_never_start() -> None:
     assert {"main.find1", "main.cleanup"} <= dead
 
 
-def test_recurrent_and_preempting_parts_go_to_the_flat_engine() -> None:
-    cases = (
-        ("init :; cleanup", "is a `:;`"),
-        ("init ; (cleanup # find1)", "is a `#`"),
-        ("init : (cleanup # find1)", "part 2 of `:` is a `#`"),
-    )
-    for term, why in cases:
-        text = tidy_seq(1).replace("init ; (find1 : place1) ; cleanup", term)
-        rep = run_checks(load(text), engine=Engine.COMPOSITIONAL)
-        assert why in rep.engines["main"].note and set(rep.engines["main"].decided_by.values()) == {"flat"}
+def test_a_loops_non_termination_goes_to_the_flat_engine_and_preempting_parts_do_not() -> None:
+    # a `:;`: only non-termination (tests/compose/test_compose_loop.py has the rest)
+    text = tidy_seq(1).replace("init ; (find1 : place1) ; cleanup", "init :; cleanup")
+    rep = run_checks(load(text), engine=Engine.COMPOSITIONAL)
+    info = rep.engines["main"]
+    assert "is a `:;`" in info.note
+    assert {c for c, e in info.decided_by.items() if e == "flat"} == {"non-termination"}
+    # a `#` part (tests/compose/test_compose_watchdog.py has the rest)
+    for term in ("init ; (cleanup # find1)", "init : (cleanup # find1)"):
+        model = load(tidy_seq(1).replace("init ; (find1 : place1) ; cleanup", term))
+        same_as_flat(model, lambda r: r.check in (CheckName.DEADLOCK, CheckName.CONCURRENT_USE))
 
 
 def probe_spec(n: int, probe: str = "Find", then: str = "") -> str:
