@@ -14,6 +14,7 @@ setup(
             "semantics._explore_native",
             sources=[
                 "semantics/native/explore.c",
+                "semantics/native/explorer.c",
                 "semantics/native/module.c",
                 "semantics/native/objects.c",
                 "semantics/native/layout.c",

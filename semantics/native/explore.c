@@ -23,7 +23,7 @@
 /* ------------------------------------------------------------------ interning */
 
 /* The id of label (kind, x), numbered in order of first use (TransitionTable.of's order). */
-static int32_t label_id(Explorer *e, int kind, int32_t x) {
+static inline int32_t label_id(Explorer *e, int kind, int32_t x) {
     int32_t *slot = &e->lab_id[(size_t)kind * (size_t)e->lay.n_inst + (size_t)x];
     if (*slot < 0) {
         if (ivec_reserve(&e->labs, 2) < 0) return NOMEM();
@@ -37,16 +37,19 @@ static int32_t label_id(Explorer *e, int kind, int32_t x) {
 /* A new annotation: stable or not, root status, running set, fed set (-1 for a chain
  * state); its events and its enabled and blocked sets start empty. */
 static int32_t new_info(Explorer *e, int stable, int root, int32_t run, int32_t fed) {
-    if (ivec_reserve(&e->info_meta, 4) < 0 || ivec_reserve(&e->info_ev, 2) < 0 || ivec_reserve(&e->info_sets, 4) < 0)
+    if (ivec_reserve(&e->info_meta, 4) < 0 || ivec_reserve(&e->info_ev, 2) < 0 || ivec_reserve(&e->info_sets, 4) < 0 ||
+        ivec_reserve(&e->info_next, 2) < 0)
         return NOMEM();
     int32_t id = (int32_t)(e->info_meta.n / 4);
     IVEC_PUT(&e->info_meta, stable);
     IVEC_PUT(&e->info_meta, root);
     IVEC_PUT(&e->info_meta, run);
     IVEC_PUT(&e->info_meta, fed);
-    IVEC_PUT(&e->info_ev, e->events.n / 2);
+    IVEC_PUT(&e->info_ev, e->events.n / 3);
     IVEC_PUT(&e->info_ev, 0);
     for (int i = 0; i < 4; i++) IVEC_PUT(&e->info_sets, 0);
+    IVEC_PUT(&e->info_next, -1);
+    IVEC_PUT(&e->info_next, -1);
     return id;
 }
 
@@ -113,17 +116,23 @@ static int controller_flags(Explorer *e, int32_t x, int32_t fed) {
     return intmap_put(&e->flags_of, key, v) < 0 ? NOMEM() : v;
 }
 
-/* The info id of a stable state (root, run, fed), new on first sight:
+/* The info id of a stable state (root, running set bits, fed), new on first sight (the
+ * running set is interned then: keyed by its bits, a stable state met again costs one
+ * lookup, not two):
  * semantics.enabled.stable_events over the running instances in pre-order (their index
  * order), each decided by controller_flags — a running controller that may do done is
  * enabled and has the event done, one that may end but lacks an input is blocked, and one
  * that may fail has the event fail; the events only while the root runs (annotate). */
-static int32_t stable_info(Explorer *e, int root, int32_t run, int32_t fed) {
-    int32_t key[3] = {root, run, fed};
+static int32_t stable_info(Explorer *e, int root, const uint8_t *bits, int32_t fed) {
+    int32_t head[2] = {root, fed};
+    memcpy(e->skey, head, sizeof head);
+    memcpy(e->skey + sizeof head, bits, e->run_w);
     int is_new;
-    int64_t k = interner_intern(&e->stable_keys, (const uint8_t *)key, &is_new);
+    int64_t k = interner_intern(&e->stable_keys, e->skey, &is_new);
     if (k < 0) return NOMEM();
     if (!is_new) return interner_value(&e->stable_keys, (size_t)k);
+    int32_t run = run_id(e, bits);
+    if (run < 0) return -1;
     int32_t info = new_info(e, 1, root, run, fed);
     if (info < 0) return info;
     interner_set_value(&e->stable_keys, (size_t)k, info);
@@ -137,40 +146,40 @@ static int32_t stable_info(Explorer *e, int root, int32_t run, int32_t fed) {
             failed = 1;
             break;
         }
-        if (ivec_reserve(&e->events, 4) < 0 || ivec_reserve(&e->sets, 1) < 0 || ivec_reserve(&blocked, 1) < 0) {
+        if (ivec_reserve(&e->events, 6) < 0 || ivec_reserve(&e->sets, 1) < 0 || ivec_reserve(&blocked, 1) < 0) {
             failed = NOMEM();
             break;
         }
         if (f & F_DONE) {
             IVEC_PUT(&e->sets, x);
-            if (root == ST_RUNNING) IVEC_PUT(&e->events, x), IVEC_PUT(&e->events, 1);
+            if (root == ST_RUNNING) IVEC_PUT(&e->events, x), IVEC_PUT(&e->events, 1), IVEC_PUT(&e->events, -1);
         } else if (f & F_BLOCKED) {
             IVEC_PUT(&blocked, x);
         }
-        if ((f & F_FAIL) && root == ST_RUNNING) IVEC_PUT(&e->events, x), IVEC_PUT(&e->events, 0);
+        if ((f & F_FAIL) && root == ST_RUNNING) IVEC_PUT(&e->events, x), IVEC_PUT(&e->events, 0), IVEC_PUT(&e->events, -1);
     }
     size_t en_n = e->sets.n - en0, bl_n = blocked.n;
     if (!failed && ivec_reserve(&e->sets, bl_n) < 0) failed = NOMEM();
-    if (!failed) {
+    if (!failed && blocked.n) {
         memcpy(e->sets.v + e->sets.n, blocked.v, blocked.n * sizeof(int32_t));
         e->sets.n += blocked.n;
     }
     ivec_free(&blocked);
     if (failed) return -1;
     int32_t *ev = e->info_ev.v + 2 * info;
-    ev[1] = (int32_t)(e->events.n / 2) - ev[0];
+    ev[1] = (int32_t)(e->events.n / 3) - ev[0];
     int32_t *st = e->info_sets.v + 4 * info;
     st[0] = (int32_t)en0, st[1] = (int32_t)en_n, st[2] = (int32_t)(en0 + en_n), st[3] = (int32_t)bl_n;
     return info;
 }
 
-static int any_running(const uint8_t *s, const int32_t *leaves, int32_t from, int32_t to) {
+static int any_running(const uint8_t *packed, const int32_t *leaves, int32_t from, int32_t to) {
     for (int32_t k = from; k < to; k++)
-        if (s[leaves[k]] == ST_RUNNING) return 1;
+        if (packed_status(packed, leaves[k]) == ST_RUNNING) return 1;
     return 0;
 }
 
-/* Layout.fed: the ports some live connection feeds in config s, interned. */
+/* Layout.fed: the ports some live connection feeds in (packed) config s, interned. */
 static int32_t fed_of(Explorer *e, const uint8_t *s) {
     const NLayout *L = &e->lay;
     memset(e->bits, 0, e->fed_w);
@@ -186,19 +195,17 @@ static int32_t fed_of(Explorer *e, const uint8_t *s) {
     return id < 0 || id > INT32_MAX ? NOMEM() : (int32_t)id;
 }
 
-/* The state of stable configuration s, new (numbered next) on first sight; bits is the
- * running set the chain leading here tracked, hash the configuration's interner_hash. */
+/* The state of stable configuration s (packed), new (numbered next) on first sight; bits is
+ * the running set the chain leading here tracked, hash the configuration's interner_hash. */
 static int32_t stable(Explorer *e, const uint8_t *s, uint32_t hash, const uint8_t *bits) {
     int is_new;
     int64_t id = interner_intern_h(&e->configs, s, hash, &is_new);
     if (id < 0 || id > INT32_MAX) return NOMEM();
     if (!is_new) return interner_value(&e->configs, (size_t)id);
     int32_t sid = (int32_t)e->state_info.n;
-    int32_t run = run_id(e, bits);
-    if (run < 0) return -1;
     int32_t fed = fed_of(e, s);
     if (fed < 0) return -1;
-    int32_t info = stable_info(e, s[0], run, fed);
+    int32_t info = stable_info(e, packed_status(s, 0), bits, fed);
     if (info < 0) return -1;
     if (ivec_reserve(&e->st_info, 1) < 0 || ivec_reserve(&e->state_info, 1) < 0)
         return NOMEM();
@@ -221,13 +228,32 @@ typedef struct {
     uint32_t hc; /* interner_hash of s */
 } Reaction;
 
-/* Appends the chain from state src: the controller event (x, ok) at position evpos first
- * when has_event (Builder.expand), else only the first reaction (Builder.chain); then the
- * labels of reaction rv. root and run: the root status and running set in src. The
- * preemption and concurrent-start records come first, with the index of the chain's first
- * transition, as Builder.records adds them. */
-static int add_chain(Explorer *e, int32_t src, int has_event, int32_t x, int ok, int32_t evpos, const Reaction *rv,
+/* Step j of a chain into the chain key e->walk (the root status, then the running set):
+ * the controller event on x when j < offset, else label j - offset of labels. A start
+ * adds its instance to the running set and every other label removes it; a label of the
+ * root instance (0) sets the root status (Builder.chain_states). */
+static inline void walk_step(Explorer *e, size_t j, int offset, int32_t x, const int32_t *labels) {
+    uint8_t *bits = e->walk + 8;
+    int32_t y = x;
+    int add = 0;
+    if ((int)j >= offset) {
+        const int32_t *lab = labels + 3 * (j - (size_t)offset);
+        y = lab[1];
+        add = lab[0] == L_START;
+        if (y == 0) e->walk[0] = (uint8_t)(add ? ST_RUNNING : lab[0] == L_DONE ? ST_OK : ST_FAILED);
+    }
+    if (add) bits[y >> 3] |= (uint8_t)(1u << (y & 7));
+    else bits[y >> 3] &= (uint8_t)~(1u << (y & 7));
+}
+
+/* Appends the chain from state src: the controller event number ev of e->events — (x, ok)
+ * at position evpos — first when ev ≥ 0 (Builder.expand), else only the first reaction
+ * (Builder.chain); then the labels of reaction rv. root and run: the root status and
+ * running set in src. The preemption and concurrent-start records come first, with the
+ * index of the chain's first transition, as Builder.records adds them. */
+static int add_chain(Explorer *e, int32_t src, int32_t ev, int32_t x, int ok, int32_t evpos, const Reaction *rv,
                      int root, int32_t run) {
+    int has_event = ev >= 0;
     const int32_t *labels = rv->labels;
     size_t n_labels = rv->n_labels;
     int32_t chain_start = (int32_t)e->src.n;
@@ -246,29 +272,37 @@ static int add_chain(Explorer *e, int32_t src, int has_event, int32_t x, int ok,
     size_t steps = n_labels + (size_t)offset;
     if (ivec_reserve(&e->state_info, steps) < 0) return NOMEM();
     int32_t base = (int32_t)e->state_info.n;
-    /* The chain's states (Builder.chain_states): the running set follows the labels, a
-     * start adds its instance and every other label removes it; a state after each step but
-     * the last (that one reaches dst). */
+    /* The chain's states (Builder.chain_states): a state after each step but the last
+     * (that one reaches dst). A chain state's annotation follows from the state's before it
+     * and the step, so it is looked up (chain_info: a hash of the key, two cache misses on
+     * a large LTS) only where that pair is new: the annotation after the event is kept
+     * beside the event (it depends only on the stable state's annotation), the one after a
+     * label beside the annotation before it, with the label (one successor per annotation:
+     * the abort of a `#` stops the running instances in post-order, so the same running set
+     * nearly always loses the same instance next). */
     uint8_t *bits = e->walk + 8;
+    e->walk[0] = (uint8_t)root;
     memcpy(bits, interner_at(&e->runs, (size_t)run), e->run_w);
+    int32_t prev = has_event ? -1 : e->state_info.v[src]; /* a chain state's annotation, or -1 */
     for (size_t j = 0; j < steps; j++) {
-        int32_t y;
-        int add = 0;
-        if ((int)j < offset) {
-            y = x;
-        } else {
-            const int32_t *lab = labels + 3 * (j - (size_t)offset);
-            y = lab[1];
-            add = lab[0] == L_START;
-            if (y == 0) root = add ? ST_RUNNING : lab[0] == L_DONE ? ST_OK : ST_FAILED;
-        }
-        if (add) bits[y >> 3] |= (uint8_t)(1u << (y & 7));
-        else bits[y >> 3] &= (uint8_t)~(1u << (y & 7));
+        walk_step(e, j, offset, x, labels);
         if (j + 1 < steps) {
-            e->walk[0] = (uint8_t)root;
-            int32_t info = chain_info(e);
-            if (info < 0) return -1;
+            int32_t info = -1, code = -1;
+            if (prev < 0) {
+                info = e->events.v[3 * ev + 2];
+            } else {
+                const int32_t *lab = labels + 3 * (j - (size_t)offset);
+                code = lab[0] * e->lay.n_inst + lab[1];
+                if (e->info_next.v[2 * prev] == code) info = e->info_next.v[2 * prev + 1];
+            }
+            if (info < 0) {
+                info = chain_info(e);
+                if (info < 0) return -1;
+                if (prev < 0) e->events.v[3 * ev + 2] = info;
+                else e->info_next.v[2 * prev] = code, e->info_next.v[2 * prev + 1] = info;
+            }
             IVEC_PUT(&e->state_info, info);
+            prev = info;
         }
     }
     int32_t dst;
@@ -302,11 +336,14 @@ static int add_chain(Explorer *e, int32_t src, int has_event, int32_t x, int ok,
     return 0;
 }
 
-/* The reaction in the reactor r, ended with rx. */
-static Reaction reaction_of(const Explorer *e, const Reactor *r, int rx) {
+/* The reaction in the reactor r, ended with rx; its configuration packed into packed. */
+static Reaction reaction_of(const Explorer *e, const Reactor *r, int rx, uint8_t *packed) {
     Reaction rv = {r->labels.v,    r->preempt.v,      r->concurrent.v, r->labels.n / 3, r->preempt.n / 3,
-                   r->concurrent.n / 3, r->s, rx,               r->cycle_start,  0};
-    if (rx != RX_DIVERGED) rv.hc = interner_hash(&e->configs, r->s);
+                   r->concurrent.n / 3, packed, rx,               r->cycle_start,  0};
+    if (rx != RX_DIVERGED) {
+        pack_config(packed, r->s, (size_t)e->lay.size);
+        rv.hc = interner_hash(&e->configs, packed);
+    }
     return rv;
 }
 
@@ -333,36 +370,39 @@ static void prefetch_lookup(const Interner *t, uint32_t h) {
 static int expand(Explorer *e, size_t idx) {
     const NLayout *L = &e->lay;
     size_t size = (size_t)L->size;
-    memcpy(e->cur, interner_at(&e->configs, idx), size);
+    size_t pw = e->configs.width;
+    unpack_config(e->cur, interner_at(&e->configs, idx), size);
     int32_t sid = interner_value(&e->configs, idx), info = e->st_info.v[idx];
     int32_t run = e->info_meta.v[4 * info + 2];
     int32_t first = e->info_ev.v[2 * info], count = e->info_ev.v[2 * info + 1];
     Batch *b = &e->batch;
     b->labels.n = b->records.n = b->configs.n = b->meta.n = 0;
     for (int32_t i = 0; i < count; i++) {
-        int32_t x = e->events.v[2 * (first + i)];
-        int ok = e->events.v[2 * (first + i) + 1];
+        int32_t x = e->events.v[3 * (first + i)];
+        int ok = e->events.v[3 * (first + i) + 1];
         int32_t evpos = event_pos(L, e->cur, x);
         const Reactor *r = &e->r;
         int rx = reactor_event(&e->r, e->cur, x, ok);
         if (rx == RX_NOMEM) return NOMEM();
-        Reaction rv = reaction_of(e, r, rx);
+        if (bvec_reserve(&b->configs, pw) < 0) return NOMEM();
+        Reaction rv = reaction_of(e, r, rx, b->configs.v + b->configs.n);
+        b->configs.n += pw;
         if (rx != RX_DIVERGED) interner_prefetch(&e->configs, rv.hc);
         /* meta per event: x, ok, evpos, rx, cycle_start, hc, and where its parts start */
         if (ivec_reserve(&b->meta, 11) < 0 || ivec_reserve(&b->labels, r->labels.n) < 0 ||
-            ivec_reserve(&b->records, r->preempt.n + r->concurrent.n) < 0 || bvec_reserve(&b->configs, size) < 0)
+            ivec_reserve(&b->records, r->preempt.n + r->concurrent.n) < 0)
             return NOMEM();
         int32_t m[11] = {x, ok, evpos, rx, rv.cycle_start, (int32_t)rv.hc, (int32_t)b->labels.n,
                          (int32_t)r->labels.n, (int32_t)b->records.n, (int32_t)r->preempt.n, (int32_t)r->concurrent.n};
         memcpy(b->meta.v + b->meta.n, m, sizeof m);
         b->meta.n += 11;
-        memcpy(b->labels.v + b->labels.n, r->labels.v, r->labels.n * sizeof(int32_t));
+        /* (a reactor vector never grown is NULL, and memcpy from NULL is undefined even for 0 bytes) */
+        if (r->labels.n) memcpy(b->labels.v + b->labels.n, r->labels.v, r->labels.n * sizeof(int32_t));
         b->labels.n += r->labels.n;
-        memcpy(b->records.v + b->records.n, r->preempt.v, r->preempt.n * sizeof(int32_t));
-        memcpy(b->records.v + b->records.n + r->preempt.n, r->concurrent.v, r->concurrent.n * sizeof(int32_t));
+        if (r->preempt.n) memcpy(b->records.v + b->records.n, r->preempt.v, r->preempt.n * sizeof(int32_t));
+        if (r->concurrent.n)
+            memcpy(b->records.v + b->records.n + r->preempt.n, r->concurrent.v, r->concurrent.n * sizeof(int32_t));
         b->records.n += r->preempt.n + r->concurrent.n;
-        memcpy(b->configs.v + b->configs.n, r->s, size);
-        b->configs.n += size;
     }
     for (int32_t i = 0; i < count; i++) { /* the slots are in by now: start loading the entries */
         const int32_t *m = b->meta.v + 11 * i;
@@ -372,76 +412,13 @@ static int expand(Explorer *e, size_t idx) {
         const int32_t *m = b->meta.v + 11 * i;
         const int32_t *rec = b->records.v + m[8];
         Reaction rv = {b->labels.v + m[6], rec, rec + m[9], (size_t)m[7] / 3, (size_t)m[9] / 3, (size_t)m[10] / 3,
-                       b->configs.v + (size_t)i * size, m[3], m[4], (uint32_t)m[5]};
-        if (add_chain(e, sid, 1, m[0], m[1], m[2], &rv, ST_RUNNING, run) < 0) return -1;
+                       b->configs.v + (size_t)i * pw, m[3], m[4], (uint32_t)m[5]};
+        if (add_chain(e, sid, first + i, m[0], m[1], m[2], &rv, ST_RUNNING, run) < 0) return -1;
     }
     return 0;
 }
 
-/* ------------------------------------------------------------------ setup, run, free */
-
-static size_t ivec_bytes(const IVec *a) { return a->cap * sizeof(int32_t); }
-
-static size_t interner_bytes(const Interner *t) {
-    return t->data.cap + t->nslot * sizeof(Slot);
-}
-
-/* The engine's own tables (what it holds besides the LTS it returns). */
-size_t explorer_table_bytes(const Explorer *e) {
-    return interner_bytes(&e->configs) + ivec_bytes(&e->st_info) +
-           interner_bytes(&e->runs) + interner_bytes(&e->feds) + interner_bytes(&e->chain_keys) +
-           interner_bytes(&e->stable_keys) +
-           ivec_bytes(&e->info_meta) + ivec_bytes(&e->info_ev) + ivec_bytes(&e->info_sets) +
-           ivec_bytes(&e->events) + ivec_bytes(&e->sets) + e->flags_of.nslot * sizeof(IntSlot);
-}
-
-/* The LTS it returns, as arrays. */
-size_t explorer_output_bytes(const Explorer *e) {
-    return ivec_bytes(&e->state_info) + ivec_bytes(&e->src) + ivec_bytes(&e->dst) + ivec_bytes(&e->label) +
-           ivec_bytes(&e->pos) + e->world.cap + ivec_bytes(&e->preempt) + ivec_bytes(&e->concurrent);
-}
-
-void explorer_free(Explorer *e) {
-    for (int i = 0; i < e->n_views; i++) PyBuffer_Release(&e->views[i]);
-    reactor_free(&e->r);
-    interner_free(&e->configs);
-    interner_free(&e->runs);
-    interner_free(&e->feds);
-    interner_free(&e->stable_keys);
-    interner_free(&e->chain_keys);
-    intmap_free(&e->flags_of);
-    IVec *vecs[] = {&e->st_info, &e->info_meta, &e->info_ev, &e->info_sets, &e->events, &e->sets,
-                    &e->labs, &e->state_info, &e->src, &e->dst, &e->label, &e->pos, &e->preempt,
-                    &e->concurrent};
-    for (size_t i = 0; i < sizeof vecs / sizeof vecs[0]; i++) ivec_free(vecs[i]);
-    bvec_free(&e->world);
-    ivec_free(&e->batch.labels);
-    ivec_free(&e->batch.records);
-    ivec_free(&e->batch.meta);
-    bvec_free(&e->batch.configs);
-    PyMem_Free(e->lab_id);
-    PyMem_Free(e->cur);
-    PyMem_Free(e->bits);
-    PyMem_Free(e->walk);
-}
-
-int explorer_setup(Explorer *e, PyObject *tables, int n_ports) {
-    if (nlayout_load(&e->lay, tables, n_ports, e->views, &e->n_views) < 0) return -1;
-    const NLayout *L = &e->lay;
-    e->run_w = ((size_t)L->n_inst + 63) / 64 * 8;
-    e->fed_w = ((size_t)L->n_ports + 64) / 64 * 8; /* at least one word: no ports, one empty set */
-    e->lab_id = PyMem_Malloc((size_t)N_LABEL_KINDS * (size_t)L->n_inst * sizeof(int32_t));
-    e->cur = PyMem_Malloc((size_t)L->size);
-    e->bits = PyMem_Malloc(e->run_w > e->fed_w ? e->run_w : e->fed_w);
-    e->walk = PyMem_Calloc(8 + e->run_w, 1);
-    if (!e->lab_id || !e->cur || !e->bits || !e->walk || reactor_init(&e->r, L) < 0 ||
-        interner_init(&e->configs, (size_t)L->size) < 0 || interner_init(&e->runs, e->run_w) < 0 ||
-        interner_init(&e->feds, e->fed_w) < 0 || interner_init(&e->chain_keys, 8 + e->run_w) < 0 ||
-        interner_init(&e->stable_keys, 3 * sizeof(int32_t)) < 0 || intmap_init(&e->flags_of) < 0)
-        return NOMEM();
-    memset(e->lab_id, 0xff, (size_t)N_LABEL_KINDS * (size_t)L->n_inst * sizeof(int32_t));
-    return 0;
-}
+/* ------------------------------------------------------------------ run (setup and free: explorer.c) */
 
 int explorer_run(Explorer *e, Py_ssize_t max_states, int *complete) {
     /* State 0: the idle root, nothing running (the empty set is running set 0). */
@@ -452,14 +429,14 @@ int explorer_run(Explorer *e, Py_ssize_t max_states, int *complete) {
     IVEC_PUT(&e->state_info, info0);
     int rx = reactor_initial(&e->r);
     if (rx == RX_NOMEM) return NOMEM();
-    Reaction rv = reaction_of(e, &e->r, rx);
-    if (add_chain(e, 0, 0, -1, 0, -1, &rv, ST_IDLE, 0) < 0) return -1;
+    Reaction rv = reaction_of(e, &e->r, rx, e->packed);
+    if (add_chain(e, 0, -1, -1, 0, -1, &rv, ST_IDLE, 0) < 0) return -1;
     /* Stable states are expanded in the order they were numbered: that is the queue of
      * semantics.explore (it holds the stable states whose root runs, in that order). */
     size_t head = 0, popped = 0;
     *complete = 1;
     for (;;) {
-        while (head < e->configs.n && interner_at(&e->configs, head)[0] != ST_RUNNING) head++;
+        while (head < e->configs.n && packed_status(interner_at(&e->configs, head), 0) != ST_RUNNING) head++;
         if (head == e->configs.n) break;
         if ((Py_ssize_t)e->state_info.n >= max_states) {
             *complete = 0;

@@ -12,7 +12,7 @@ typedef struct {
     IVec meta;     /* per event: 11 ints (see expand) */
     IVec labels;   /* their labels, triples */
     IVec records;  /* their preemption then concurrent-start triples */
-    BVec configs;  /* the configurations they ended in */
+    BVec configs;  /* the configurations they ended in, packed */
 } Batch;
 
 typedef struct {
@@ -22,17 +22,19 @@ typedef struct {
     int n_views;
     PyObject *flags, *progress;
     size_t run_w, fed_w;
-    Interner configs;       /* stable configurations; id: stable index, value: state */
+    Interner configs;       /* stable configurations, packed (native.h); id: stable index, value: state */
     IVec st_info;           /* per stable index: its info id (its state: the value beside it) */
     Interner runs;          /* running sets (bitsets over instances) */
     Interner feds;          /* fed ports (bitsets over port ids) */
     Interner chain_keys;    /* (root status, running set) of chain states; value: info id */
     IntMap flags_of;        /* fed * n_inst + instance → controller_flags */
-    Interner stable_keys;   /* (root, run, fed) of stable states; value: info id */
+    Interner stable_keys;   /* (root, fed, running set bits) of stable states; value: info id */
     IVec info_meta;         /* per info id: stable?, root, run, fed (-1: a chain state's) */
     IVec info_ev;           /* per info id: first event, count */
     IVec info_sets;         /* per info id: first enabled, count, first blocked, count */
-    IVec events;            /* pairs: instance, ok */
+    IVec info_next;         /* per info id of a chain state: a label code (kind * n_inst + instance, -1: none)
+                             * and the info id of the chain state that label leads to from it */
+    IVec events;            /* triples: instance, ok, info of the chain state after it (-1: not yet met) */
     IVec sets;              /* instances: the enabled and the blocked sets */
     int32_t *lab_id;        /* (kind, instance) → label id, -1 before its first use */
     IVec labs;              /* per label id: kind, instance */
@@ -44,6 +46,8 @@ typedef struct {
     uint8_t *cur;           /* the configuration being expanded */
     uint8_t *walk;          /* a chain key: the root status (8 bytes), then the running set */
     uint8_t *bits;          /* scratch bitset */
+    uint8_t *packed;        /* the first reaction's configuration, packed */
+    uint8_t *skey;          /* a stable key: root and fed (int32 each), then the running set */
     Batch batch;
 } Explorer;
 

@@ -59,8 +59,8 @@ static int grow(void **v, size_t *cap, size_t need, size_t elem) {
     return 0;
 }
 
-int ivec_reserve(IVec *a, size_t extra) { return grow((void **)&a->v, &a->cap, a->n + extra, sizeof(int32_t)); }
-int bvec_reserve(BVec *a, size_t extra) { return grow((void **)&a->v, &a->cap, a->n + extra, 1); }
+int ivec_grow(IVec *a, size_t extra) { return grow((void **)&a->v, &a->cap, a->n + extra, sizeof(int32_t)); }
+int bvec_grow(BVec *a, size_t extra) { return grow((void **)&a->v, &a->cap, a->n + extra, 1); }
 
 void ivec_free(IVec *a) {
     mem_free(a->v, a->cap * sizeof(int32_t));
@@ -74,24 +74,62 @@ void bvec_free(BVec *a) {
     a->n = a->cap = 0;
 }
 
-/* A multiply-xorshift hash over 8-byte words: configurations are short byte strings, and
- * the low bits must spread well (the tables index by them). */
+/* The 128-bit product of a and b, folded to 64 bits (wyhash's "mum"). */
+static inline uint64_t mum(uint64_t a, uint64_t b) {
+    __uint128_t r = (__uint128_t)a * b;
+    return (uint64_t)r ^ (uint64_t)(r >> 64);
+}
+
+/* A wyhash-style hash: one 64×64→128-bit multiply per 16 bytes, every bit of the result
+ * mixed (the tables index by the low bits). Configurations and chain keys are short byte
+ * strings hashed millions of times, so the dependency chain per byte is what counts: this
+ * is half the multiplies of a word-at-a-time hash. */
 uint64_t hash_bytes(const uint8_t *p, size_t n) {
+    const uint64_t k0 = 0xa0761d6478bd642full, k1 = 0xe7037ed1a0b428dbull, k2 = 0x8ebc6af09c88c6e3ull;
     uint64_t h = 0x9E3779B97F4A7C15ull ^ (uint64_t)n;
     size_t i = 0;
-    for (; i + 8 <= n; i += 8) {
-        uint64_t w;
-        memcpy(&w, p + i, 8);
-        h = (h ^ w) * 0xff51afd7ed558ccdull;
-        h ^= h >> 32;
+    for (; i + 16 <= n; i += 16) {
+        uint64_t a, b;
+        memcpy(&a, p + i, 8);
+        memcpy(&b, p + i + 8, 8);
+        h = mum(a ^ k0, b ^ h);
     }
-    uint64_t w = 0;
-    memcpy(&w, p + i, n - i);
-    h = (h ^ w) * 0xc4ceb9fe1a85ec53ull;
-    h ^= h >> 29;
-    h *= 0x94d049bb133111ebull;
-    h ^= h >> 31;
-    return h;
+    uint64_t t[2] = {0, 0};
+    memcpy(t, p + i, n - i);
+    h = mum(t[0] ^ k0, t[1] ^ h);
+    return mum(h ^ k1, (uint64_t)n ^ k2);
+}
+
+/* 8 statuses (a byte each, 0..3) in x to 16 bits, by shifts within the word. */
+static inline uint64_t pack8(uint64_t x) {
+    x &= 0x0303030303030303ull;
+    x = (x | x >> 6) & 0x000F000F000F000Full;
+    x = (x | x >> 12) & 0x000000FF000000FFull;
+    return (x | x >> 24) & 0xFFFFull;
+}
+
+static inline uint64_t unpack8(uint64_t x) {
+    x = (x | x << 24) & 0x000000FF000000FFull;
+    x = (x | x << 12) & 0x000F000F000F000Full;
+    return (x | x << 6) & 0x0303030303030303ull;
+}
+
+void pack_config(uint8_t *out, const uint8_t *s, size_t size) {
+    for (size_t i = 0; i < size; i += 8) {
+        uint64_t x;
+        memcpy(&x, s + i, 8);
+        uint16_t w = (uint16_t)pack8(x);
+        memcpy(out + i / 4, &w, 2);
+    }
+}
+
+void unpack_config(uint8_t *s, const uint8_t *packed, size_t size) {
+    for (size_t i = 0; i < size; i += 8) {
+        uint16_t w;
+        memcpy(&w, packed + i / 4, 2);
+        uint64_t x = unpack8(w);
+        memcpy(s + i, &x, 8);
+    }
 }
 
 /* ------------------------------------------------------------------ Interner */

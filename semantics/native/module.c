@@ -122,10 +122,12 @@ static PyObject *py_explore(PyObject *self, PyObject *args) {
 }
 
 /* instances(cls, name, templates, pairs): a tuple of cls instances, one per int32 pair
- * (value, template) of pairs, each made as object.__new__(cls) with the instance dict
- * {name: value} | templates[template] — what a dataclass's __init__ would give it when
- * templates hold its other fields (the records of an LTS: one per stable state, too many
- * to make through __init__). The instances and their dicts are left untracked by the cyclic
+ * (value, template) of pairs, each made as a frozen dataclass's __init__ makes it when
+ * templates hold its other fields: object.__new__(cls), then object.__setattr__ of name
+ * (the value) and of each field of dict templates[template], in the dict's order (the
+ * records of an LTS: one per stable state, too many to make through __init__). Set that
+ * way, in the order __init__ sets them, the fields go into the instance's shared-key value
+ * array (CPython 3.11+): no dict per record. The instances are left untracked by the cyclic
  * collector: a frozen record whose fields (an int and the templates' values) never refer
  * back to it is in no cycle, and walking them (1.1 million objects at tidy-up N = 10) was a
  * large part of every collection after an exploration. */
@@ -138,9 +140,8 @@ static PyObject *py_instances(PyObject *self, PyObject *args) {
         return NULL;
     Py_ssize_t n = pairs.len / 8, m = PyList_GET_SIZE(templates);
     const int32_t *p = pairs.buf;
-    PyObject *dict_name = PyUnicode_FromString("__dict__");
     empty = PyTuple_New(0);
-    if (!dict_name || !empty) goto done;
+    if (!empty) goto done;
     out = PyTuple_New(n);
     for (Py_ssize_t i = 0; out && i < n; i++) {
         PyObject *t = p[2 * i + 1] >= 0 && p[2 * i + 1] < m ? PyList_GET_ITEM(templates, p[2 * i + 1]) : NULL;
@@ -150,25 +151,21 @@ static PyObject *py_instances(PyObject *self, PyObject *args) {
             break;
         }
         PyObject *obj = PyBaseObject_Type.tp_new(cls, empty, NULL);
-        PyObject *d = PyDict_New();
         PyObject *v = PyLong_FromLong(p[2 * i]);
-        int bad = !obj || !d || !v || PyDict_SetItem(d, name, v) < 0 || PyDict_Update(d, t) < 0 ||
-                  PyObject_GenericSetAttr(obj, dict_name, d) < 0;
-        if (!bad) { /* no cycle passes through a record (see above): the collector need not walk it */
-            PyObject_GC_UnTrack(d);
-            PyObject_GC_UnTrack(obj);
-        }
-        Py_XDECREF(d);
+        int bad = !obj || !v || PyObject_GenericSetAttr(obj, name, v) < 0;
         Py_XDECREF(v);
+        PyObject *key, *value;
+        for (Py_ssize_t pos = 0; !bad && PyDict_Next(t, &pos, &key, &value);)
+            bad = PyObject_GenericSetAttr(obj, key, value) < 0;
         if (bad) {
             Py_XDECREF(obj);
             Py_CLEAR(out);
             break;
         }
+        PyObject_GC_UnTrack(obj); /* no cycle passes through a record (see above) */
         PyTuple_SET_ITEM(out, i, obj);
     }
 done:
-    Py_XDECREF(dict_name);
     Py_XDECREF(empty);
     PyBuffer_Release(&pairs);
     return out;

@@ -42,9 +42,13 @@ void *mem_grow(void *p, size_t old_bytes, size_t new_bytes);
 void *mem_zalloc(size_t bytes);
 void mem_free(void *p, size_t bytes);
 
-/* 0 on success, -1 when memory runs out (the vector is unchanged then). */
-int ivec_reserve(IVec *a, size_t extra);
-int bvec_reserve(BVec *a, size_t extra);
+/* Room for extra more items: 0 on success, -1 when memory runs out (the vector is
+ * unchanged then). The check is inline (it runs several times per transition); growing is
+ * not. */
+int ivec_grow(IVec *a, size_t extra);
+int bvec_grow(BVec *a, size_t extra);
+static inline int ivec_reserve(IVec *a, size_t extra) { return a->n + extra <= a->cap ? 0 : ivec_grow(a, extra); }
+static inline int bvec_reserve(BVec *a, size_t extra) { return a->n + extra <= a->cap ? 0 : bvec_grow(a, extra); }
 void ivec_free(IVec *a);
 void bvec_free(BVec *a);
 
@@ -52,6 +56,21 @@ void bvec_free(BVec *a);
 #define IVEC_PUT(a, x) ((a)->v[(a)->n++] = (int32_t)(x))
 
 uint64_t hash_bytes(const uint8_t *p, size_t n);
+
+/* Packed configurations: a status (0..3) in 2 bits, 8 nodes in each 16-bit word, little
+ * endian; PACKED_WIDTH bytes for size nodes (zero bits past the last node, so equal
+ * configurations are equal bytes). A stable configuration is interned packed: a quarter of
+ * the bytes to hash, compare and keep. */
+#define PACKED_WIDTH(size) ((((size_t)(size) + 7) / 8) * 2)
+/* The bytes of an unpacked configuration buffer: size rounded up to 8, so that packing
+ * reads and unpacking writes whole words; the bytes past size are zero. */
+#define PADDED_SIZE(size) ((((size_t)(size) + 7) / 8) * 8)
+/* s: PADDED_SIZE(size) bytes, zero past size (the reactor's status vector is). */
+void pack_config(uint8_t *out, const uint8_t *s, size_t size);
+/* s: PADDED_SIZE(size) bytes; those past size become zero. */
+void unpack_config(uint8_t *s, const uint8_t *packed, size_t size);
+/* The status of node n in a packed configuration. */
+static inline int packed_status(const uint8_t *packed, int32_t n) { return packed[n >> 2] >> (2 * (n & 3)) & 3; }
 
 /* Fixed-width byte strings interned to dense ids 0, 1, 2, … in order of first sight. A slot
  * holds the hash with the id, so that a probe reads the stored string only when the hashes

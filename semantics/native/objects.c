@@ -13,42 +13,36 @@
 /* The fields of semantics.lts.StateInfo, in its order. */
 static const char *const FIELDS[6] = {"stable", "root", "running", "enabled", "blocked", "fed"};
 
-/* The frozenset of names[i] for the members i of bits (width bytes), or NULL. */
+/* The frozenset of names[i] for the members i of bits (width bytes), or NULL. Filled by
+ * PySet_Add while no other code has it (the C API allows that for a new frozenset): no
+ * list in between. */
 static PyObject *named_set(const uint8_t *bits, size_t width, PyObject *names, PyObject *empty) {
     Py_ssize_t n = PyTuple_GET_SIZE(names);
-    PyObject *list = PyList_New(0);
-    if (!list) return NULL;
-    for (size_t i = 0; i < 8 * width && (Py_ssize_t)i < n; i++)
-        if (bits[i >> 3] >> (i & 7) & 1 && PyList_Append(list, PyTuple_GET_ITEM(names, (Py_ssize_t)i)) < 0) {
-            Py_DECREF(list);
+    PyObject *out = NULL;
+    for (size_t i = 0; i < 8 * width && (Py_ssize_t)i < n; i++) {
+        if (!(bits[i >> 3] >> (i & 7) & 1)) continue;
+        if (!out && !(out = PyFrozenSet_New(NULL))) return NULL;
+        if (PySet_Add(out, PyTuple_GET_ITEM(names, (Py_ssize_t)i)) < 0) {
+            Py_DECREF(out);
             return NULL;
         }
-    PyObject *out;
-    if (PyList_GET_SIZE(list) == 0) {
+    }
+    if (!out) {
         Py_INCREF(empty);
         out = empty;
-    } else {
-        out = PyFrozenSet_New(list);
     }
-    Py_DECREF(list);
     return out;
 }
 
-/* The frozenset of names[ids[0 .. n)], or NULL. */
+/* The frozenset of names[ids[0 .. n)], or NULL (filled as named_set fills its sets). */
 static PyObject *listed_set(const int32_t *ids, int32_t n, PyObject *names, PyObject *empty) {
     if (n == 0) {
         Py_INCREF(empty);
         return empty;
     }
-    PyObject *list = PyList_New(n);
-    if (!list) return NULL;
-    for (int32_t i = 0; i < n; i++) {
-        PyObject *name = PyTuple_GET_ITEM(names, ids[i]);
-        Py_INCREF(name);
-        PyList_SET_ITEM(list, i, name);
-    }
-    PyObject *out = PyFrozenSet_New(list);
-    Py_DECREF(list);
+    PyObject *out = PyFrozenSet_New(NULL);
+    for (int32_t i = 0; out && i < n; i++)
+        if (PySet_Add(out, PyTuple_GET_ITEM(names, ids[i])) < 0) Py_CLEAR(out);
     return out;
 }
 

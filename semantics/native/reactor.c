@@ -18,7 +18,16 @@ static void need(Reactor *r, IVec *a, size_t extra) {
     if (ivec_reserve(a, extra) < 0) longjmp(r->escape, RX_NOMEM);
 }
 
-static int react(Reactor *r, int32_t n);
+static int react_rule(Reactor *r, int32_t n);
+
+/* Reactor.react: a node that ended, or runs and is clean, keeps its status (checked here,
+ * inline in each operator: most children a reaction meets are clean); else its rule. */
+static inline int react(Reactor *r, int32_t n) {
+    int st = r->s[n];
+    if (st >= ST_OK) return st;
+    if (st == ST_RUNNING && !r->d[n]) return ST_RUNNING;
+    return react_rule(r, n);
+}
 
 /* Reactor._live */
 static inline int live(const Reactor *r, int32_t n) { return r->s[n] == ST_RUNNING; }
@@ -238,11 +247,9 @@ static void abort_subtree(Reactor *r, int32_t n) {
     }
 }
 
-/* Reactor.react, with the exhaustive dispatch of Reactor._rule. */
-static int react(Reactor *r, int32_t n) {
-    int st = r->s[n];
-    if (st >= ST_OK) return st;
-    if (st == ST_RUNNING && !r->d[n]) return ST_RUNNING;
+/* The rest of Reactor.react (a node idle, or running and dirty), with the exhaustive
+ * dispatch of Reactor._rule. */
+static int react_rule(Reactor *r, int32_t n) {
     r->d[n] = 0;
     switch (LAY->kind[n]) {
     case K_CTRL: return react_controller(r, n);
@@ -306,7 +313,7 @@ int reactor_event(Reactor *r, const uint8_t *config, int32_t inst, int ok) {
 int reactor_init(Reactor *r, const NLayout *lay) {
     memset(r, 0, sizeof *r);
     r->lay = lay;
-    r->s = calloc((size_t)lay->size, 1);
+    r->s = calloc(PADDED_SIZE(lay->size), 1); /* padded with zeros for pack_config */
     r->d = calloc((size_t)lay->size, 1);
     return r->s && r->d ? 0 : -1;
 }

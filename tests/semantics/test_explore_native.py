@@ -329,8 +329,9 @@ def test_a_deep_term_within_the_native_limit_gives_the_same_lts() -> None:
 
 def test_large_objects_are_not_walked_by_the_collector() -> None:
     """The native engine untracks the states tuple and the preemption records (nothing in them
-    can be in a cycle; walking millions of them was most of the collection after a run)."""
+    can be in a cycle; walking millions of them was most of the collection after a run). Their
+    fields are set in place, in the interpreter's inline values, so no per-record dict exists
+    until something reads ``__dict__``."""
     lts = explore(_model(tidy_up_spec(4)))
     assert not gc.is_tracked(lts.states)
     assert lts.preemptions and not gc.is_tracked(lts.preemptions[0])
-    assert not gc.is_tracked(lts.preemptions[0].__dict__)
