@@ -125,21 +125,46 @@ def _streams(seed: int, n: int) -> list[np.random.Generator]:
 
 
 class _Normals:
-    """Standard normal draws of ``width`` at a time, drawn from ``rng`` in blocks (the
-    models run every control tick or physics step, where one numpy call per draw would
-    cost more than the physics; the sequence is the same whatever the block size)."""
+    """Standard normal draws, ``width`` a sample, drawn from ``rng`` in blocks of ``block``
+    samples: one Generator call a block, where one a sample would cost more than the
+    physics step it runs beside. The sequence is the same whatever the block size (a
+    block is ``block`` consecutive samples of the same stream).
+
+    :meth:`take` hands out the unread rest of the current block, so a model can turn a
+    whole block of draws into its noise with a few numpy calls (and then read it one
+    sample at a time, no numpy call a sample)."""
 
     def __init__(self, rng: np.random.Generator, width: int, block: int = 1024) -> None:
+        if block < 1:
+            raise ValueError(f"_Normals: block must be >= 1, got {block}")
         self.rng, self.width, self.block = rng, width, block
-        self._rows: npt.NDArray[np.float64] = np.zeros((0, width))
+        self._rows: FloatArray = np.zeros((0, width))
         self._i = 0
 
-    def draw(self) -> npt.NDArray[np.float64]:
+    def draw(self) -> FloatArray:
+        """The next sample (a row view of the block: read it before the next draw)."""
         if self._i >= len(self._rows):
             self._rows = self.rng.standard_normal((self.block, self.width))
             self._i = 0
         self._i += 1
         return self._rows[self._i - 1]
+
+    def take(self) -> FloatArray:
+        """Every sample left in the current block (a new block when none is left), all
+        counted as drawn: the caller uses them in order, and calls again for more."""
+        if self._i >= len(self._rows):
+            self._rows = self.rng.standard_normal((self.block, self.width))
+            self._i = 0
+        rest = self._rows[self._i :]
+        self._i = len(self._rows)
+        return rest
+
+    def give_back(self, n: int) -> None:
+        """Un-draw the last ``n`` samples of :meth:`take` (unused, e.g. the time step changed):
+        the next draws return them again."""
+        if not 0 <= n <= self._i:
+            raise ValueError(f"_Normals.give_back: {n} samples were not drawn from this block")
+        self._i -= n
 
 
 @dataclass(frozen=True)
@@ -203,24 +228,53 @@ class SensorSuite:
 
 
 class FTModel:
-    """Applies :class:`FTNoise` to true wrenches sampled every ``dt`` seconds."""
+    """Applies :class:`FTNoise` to true wrenches sampled every ``dt`` seconds.
+
+    The noise of a block of samples (:class:`_Normals`) is computed at once: the white
+    noise and the bias's random walk (a cumulative sum, the same additions in the same
+    order as one sample at a time), so :meth:`apply` is two additions. :attr:`bias` is
+    the residual bias at the last sample (at construction: after the tare)."""
 
     def __init__(self, p: FTNoise, rng: np.random.Generator) -> None:
         self.p = p
         self.rng = rng
         self.std = np.array([p.force_std] * 3 + [p.torque_std] * 3)
         self.walk = np.array([p.drift_force] * 3 + [p.drift_torque] * 3)
-        self.bias = rng.standard_normal(6) * np.array([p.bias_force_std] * 3 + [p.bias_torque_std] * 3)
+        self.bias: FloatArray = rng.standard_normal(6) * np.array(
+            [p.bias_force_std] * 3 + [p.bias_torque_std] * 3
+        )
         self._z = _Normals(rng, 12)
+        # The current block's per-sample white noise and bias, for the time step _dt.
+        self._white: FloatArray = np.zeros((0, 6))
+        self._path: FloatArray = np.zeros((0, 6))
+        self._k = 0
+        self._dt = math.nan
+
+    def _prepare(self, dt: float) -> None:
+        self._z.give_back(len(self._path) - self._k)  # unused samples of a block for another dt
+        z = self._z.take()
+        self._white = self.std * z[:, :6]
+        steps = self.walk * math.sqrt(dt) * z[:, 6:]
+        steps[0] += self.bias
+        self._path = np.cumsum(steps, axis=0)  # bias after each sample: sequential sums
+        self._k, self._dt = 0, dt
 
     def apply(self, wrench: FloatArray, dt: float) -> FloatArray:
-        z = self._z.draw()
-        self.bias = self.bias + self.walk * math.sqrt(dt) * z[6:]
-        return np.asarray(wrench, dtype=float) + self.bias + self.std * z[:6]
+        k = self._k
+        if k >= len(self._path) or dt != self._dt:
+            self._prepare(dt)
+            k = 0
+        self._k = k + 1
+        self.bias = bias = self._path[k]
+        return np.asarray(wrench, dtype=float) + bias + self._white[k]
 
 
 class CameraModel:
-    """Applies :class:`CameraNoise` to rendered 8-bit RGB images."""
+    """Applies :class:`CameraNoise` to rendered 8-bit RGB images.
+
+    A frame's normal draws (one a channel of a pixel, 230 400 for 320 x 240) are most of
+    its cost: they come from :func:`gaussian_f32` (Box-Muller), about half the cost of
+    the Generator's own normals."""
 
     def __init__(self, p: CameraNoise, rng: np.random.Generator) -> None:
         self.p = p
@@ -232,7 +286,7 @@ class CameraModel:
         p = self.p
         gain = self.exposure * (1.0 + p.flicker_std * float(self.rng.standard_normal()))
         # Single precision throughout (8-bit pixels need no more) and in place: a frame's
-        # temporaries are the cost here. The same arithmetic, in the same order, as
+        # temporaries are the cost here:
         # clip(rint(signal + sqrt(read² + shot·max(signal, 0))·N(0, 1))).
         signal = image.astype(np.float32)
         signal *= np.float32(gain)
@@ -240,7 +294,7 @@ class CameraModel:
         sigma *= np.float32(p.shot_gain)
         sigma += np.float32(p.read_std**2)
         np.sqrt(sigma, out=sigma)
-        noisy = self.rng.standard_normal(image.shape, dtype=np.float32)
+        noisy = gaussian_f32(self.rng, image.size).reshape(image.shape)
         noisy *= sigma
         noisy += signal
         np.rint(noisy, out=noisy)
@@ -248,14 +302,46 @@ class CameraModel:
         return noisy.astype(np.uint8)
 
 
+def gaussian_f32(rng: np.random.Generator, n: int) -> npt.NDArray[np.float32]:
+    """``n`` independent standard normal draws in single precision, by the Box-Muller
+    transform of ``n / 2`` pairs of uniform draws: r = sqrt(-2 ln(1 - u)), theta = 2 pi v
+    give the normals r cos(theta) and r sin(theta) (exactly normal and independent; the
+    24-bit uniforms cut the tails at 5.77 sigma, a probability of 8e-9 a draw). Vectorised
+    single-precision log, sqrt, sin and cos cost about half of ``rng.standard_normal(n,
+    dtype=np.float32)`` (its ziggurat takes a branch a draw)."""
+    if n < 0:
+        raise ValueError(f"gaussian_f32: n must be >= 0, got {n}")
+    half = (n + 1) // 2
+    radius = rng.random(half, dtype=np.float32)
+    angle = rng.random(half, dtype=np.float32)
+    np.subtract(np.float32(1.0), radius, out=radius)  # (0, 1]: the log is finite
+    np.log(radius, out=radius)
+    radius *= np.float32(-2.0)
+    np.sqrt(radius, out=radius)
+    angle *= np.float32(2.0 * math.pi)
+    out = np.empty(n, dtype=np.float32)
+    first, second = out[:half], out[half:]
+    np.cos(angle, out=first)
+    first *= radius
+    rest = n - half
+    np.sin(angle[:rest], out=second)
+    second *= radius[:rest]
+    return out
+
+
 class LaserModel:
-    """Applies :class:`LaserNoise` to the beams' true ranges (-1: no hit stays -1)."""
+    """Applies :class:`LaserNoise` to the beams' true ranges (-1: no hit stays -1).
+
+    The per-episode bias is drawn at the first scan (the beam count is known then); the
+    statistical error of a block of scans is scaled at once (:class:`_Normals`)."""
 
     def __init__(self, p: LaserNoise, rng: np.random.Generator) -> None:
         self.p = p
         self.rng = rng
         self.bias: FloatArray | None = None
         self._z: _Normals | None = None
+        self._noise: FloatArray = np.zeros((0, 0))
+        self._k = 0
 
     def apply(self, ranges: FloatArray) -> FloatArray:
         r = np.asarray(ranges, dtype=float)
@@ -263,11 +349,20 @@ class LaserModel:
             common = self.p.bias_std * float(self.rng.standard_normal())
             self.bias = common + self.p.beam_bias_std * self.rng.standard_normal(r.shape)
             self._z = _Normals(self.rng, r.size)
-        noisy = r + self.bias + self.p.std * self._z.draw()
-        if self.p.resolution > 0:
-            noisy = np.round(noisy / self.p.resolution) * self.p.resolution
+        k = self._k
+        if k >= len(self._noise):
+            self._noise = self.p.std * self._z.take()
+            k = 0
+        self._k = k + 1
+        noisy = r + self.bias
+        noisy += self._noise[k]
+        res = self.p.resolution
+        if res > 0:
+            noisy /= res
+            np.round(noisy, out=noisy)
+            noisy *= res
         noisy[r <= 0] = -1.0  # no hit stays no hit
-        return np.maximum(noisy, -1.0)
+        return np.maximum(noisy, -1.0, out=noisy)
 
 
 @dataclass
@@ -276,7 +371,10 @@ class OdometryModel:
 
     :meth:`step` takes the base's true world-frame velocity and true heading (what the
     wheel encoders turn into body-frame wheel motion) over ``dt``; :attr:`pose` is the
-    odometry's estimate, starting at ``start``."""
+    odometry's estimate, starting at ``start``. The slip of a block of steps (the
+    Gauss-Markov recursion over a block of draws, :class:`_Normals`) and each step's
+    wheel factors ``1 + scale + slip`` are computed at once, so a step is plain float
+    arithmetic (it runs every physics step); :attr:`slip` is the slip of the last step."""
 
     p: OdometryNoise
     rng: np.random.Generator
@@ -285,28 +383,55 @@ class OdometryModel:
     def __post_init__(self) -> None:
         self.scale: list[float] = (self.p.scale_std * self.rng.standard_normal(3)).tolist()
         self.yaw_bias = self.p.yaw_drift_std * float(self.rng.standard_normal())
-        self.slip = [0.0, 0.0, 0.0]
         self._z = _Normals(self.rng, 3)
+        self._taken = 0  # draws taken for the current block (none without slip)
+        self._slip0 = (0.0, 0.0, 0.0)  # the slip before the current block
+        self._slips: list[tuple[float, float, float]] = []  # after each step of the block
+        self._factors: list[tuple[float, float, float]] = []
+        self._k = 0
+        self._dt = math.nan
+
+    @property
+    def slip(self) -> tuple[float, float, float]:
+        """The relative velocity error of the slip after the last step (per body axis)."""
+        return self._slips[self._k - 1] if self._k else self._slip0
 
     def reset(self, start: FloatArray) -> None:
         self.pose = [float(start[0]), float(start[1]), float(start[2])]
 
-    def step(self, v_world: Sequence[float], yaw_true: float, dt: float) -> None:
-        # Plain floats: this runs every physics step, where numpy's per-call cost dominates.
+    def _prepare(self, dt: float) -> None:
         p = self.p
-        sl = self.slip
+        s0, s1, s2 = self.slip
+        self._z.give_back(self._taken - self._k if self._taken else 0)  # unused draws, another dt
+        self._slip0 = (s0, s1, s2)
+        k0, k1, k2 = (1.0 + k for k in self.scale)
+        slips: list[tuple[float, float, float]] = []
         if p.slip_std > 0:
             a = dt / p.slip_tau
-            g = p.slip_std * math.sqrt(2.0 * a)
-            z0, z1, z2 = self._z.draw().tolist()
             b = 1.0 - a
-            sl = self.slip = [sl[0] * b + g * z0, sl[1] * b + g * z1, sl[2] * b + g * z2]
+            for g0, g1, g2 in (p.slip_std * math.sqrt(2.0 * a) * self._z.take()).tolist():
+                s0, s1, s2 = s0 * b + g0, s1 * b + g1, s2 * b + g2
+                slips.append((s0, s1, s2))
+            self._taken = len(slips)
+        else:  # no slip: no draws, the factors are the scale's alone
+            slips = [(s0, s1, s2)] * self._z.block
+            self._taken = 0
+        self._slips = slips
+        self._factors = [(k0 + x, k1 + y, k2 + z) for x, y, z in slips]
+        self._k, self._dt = 0, dt
+
+    def step(self, v_world: Sequence[float], yaw_true: float, dt: float) -> None:
+        # Plain floats: this runs every physics step, where numpy's per-call cost dominates.
+        k = self._k
+        if k >= len(self._factors) or dt != self._dt:
+            self._prepare(dt)
+            k = 0
+        self._k = k + 1
+        f0, f1, f2 = self._factors[k]
         c, s = math.cos(yaw_true), math.sin(yaw_true)
         vx, vy, w = v_world[0], v_world[1], v_world[2]
-        fwd, left = c * vx + s * vy, -s * vx + c * vy  # what the wheels turn through
-        k = self.scale
-        fwd, left = fwd * (1.0 + k[0] + sl[0]), left * (1.0 + k[1] + sl[1])
-        w = w * (1.0 + k[2] + sl[2]) + self.yaw_bias
+        fwd, left = (c * vx + s * vy) * f0, (-s * vx + c * vy) * f1  # what the wheels turn through
+        w = w * f2 + self.yaw_bias
         x, y, yaw = self.pose
         yaw += w * dt
         ce, se = math.cos(yaw), math.sin(yaw)

@@ -133,6 +133,15 @@ class SimClock(Clock):
     def now(self) -> float:
         return self._now
 
+    def call_at(self, when: float, fn: Callable[[], None]) -> TimerHandle:
+        # Clock.call_at without the wake-up hook (nothing sleeps on simulated time): every
+        # periodic calc of a simulation schedules its next one here.
+        with self._lock:
+            self._seq += 1
+            h = TimerHandle(when, self._seq, fn)
+            heapq.heappush(self._heap, (when, self._seq, h))
+        return h
+
     def run(self, until: float | None = None, stop: Callable[[], bool] | None = None) -> None:
         """:meth:`Clock.run` for time that jumps: waiting never blocks and is never woken
         early, so a due callback is taken in the same locked step that finds it (this loop
@@ -154,6 +163,27 @@ class SimClock(Clock):
                 self._now = when
             if not head.cancelled:
                 head.fn()
+
+    def idle_until(self, until: float) -> bool:
+        """Whether nothing is due at or before ``until``; if so, time moves to ``until`` as
+        :meth:`run` (``until``) would move it, and nothing runs.
+
+        For a loop that steps the clock finer than its callbacks come (a simulation's
+        physics steps): ``if not clock.idle_until(t): clock.run(until=t, stop=...)`` does
+        what ``clock.run(until=t, stop=...)`` alone does when ``stop()`` is false, without
+        :meth:`run`'s per-call work on the steps with nothing due. False (and nothing
+        changed) when something is due, or when the next entry is cancelled (:meth:`run`
+        drops it and looks at the next)."""
+        with self._lock:
+            heap = self._heap
+            if not heap:
+                return True  # run() returns at once: nothing to run, time stays
+            when, _, head = heap[0]
+            if when <= until or head.cancelled:
+                return False
+            if until > self._now:
+                self._now = until
+            return True
 
     def _wait_until(self, when: float) -> bool:
         self._now = max(self._now, when)
@@ -232,6 +262,10 @@ class WallClock(Clock):
     ``keep_alive=True`` makes :meth:`run` wait for callbacks posted from other threads
     when the queue is empty (until ``until``); otherwise an empty queue ends the run.
     Its thread sleeps on a :class:`Doorbell`, which :meth:`Clock.post` rings.
+
+    The turn: while :meth:`run` runs, every callback holds the clock's *turn* (a lock), and
+    so does work that another thread runs at once with :meth:`run_or_post`; two of them
+    never overlap, and :meth:`run` returns only when none runs.
     """
 
     def __init__(self, keep_alive: bool = False) -> None:
@@ -241,16 +275,94 @@ class WallClock(Clock):
         self._keep_alive = keep_alive
         self._runner: int | None = None  #: the thread in :meth:`run`
         self._sleeping = False  #: it waits on the doorbell
+        #: held by whatever runs a callback (see the class docs); a plain lock: work that a
+        #: callback hands over with run_or_post, on any thread, is queued, never nested
+        self._turn = threading.Lock()
+        self.ran_at_once = 0  #: callbacks run_or_post ran on the calling thread (for tests and benchmarks)
 
     def now(self) -> float:
         return time.monotonic() - self._t0
 
-    def run(self, until: float | None = None, stop: Callable[[], bool] | None = None) -> None:
-        self._runner = threading.get_ident()
+    def post(self, fn: Callable[[], None]) -> TimerHandle:
+        # Clock.call_at, inlined: every event a Zenoh callback hands to a node comes this
+        # way, on the hop's path (a few calls fewer on a thread that has just woken).
+        when = time.monotonic() - self._t0
+        with self._lock:
+            self._seq += 1
+            h = TimerHandle(when, self._seq, fn)
+            heapq.heappush(self._heap, (when, self._seq, h))
+        if self._sleeping or threading.get_ident() != self._runner:
+            self._door.ring()
+        return h
+
+    def run_or_post(self, fn: Callable[[], None]) -> None:
+        """Run ``fn`` at once on the calling thread if :meth:`run` is running, no callback
+        holds the turn and none is due; else :meth:`post` it (thread-safe).
+
+        For a caller that hands over work which may run on any thread (a distributed node's
+        events to its supervisors, :mod:`dcagen.dist.control`): what runs here is ordered
+        with the clock's callbacks exactly as a post would be (nothing due is overtaken, a
+        callback in progress is never interleaved), one wake-up of the clock's thread
+        sooner. An exception ``fn`` raises is raised by :meth:`run`, as if ``fn`` had run
+        there. Afterwards the clock's thread is rung, so that it re-reads its ``stop``
+        condition (``fn`` may have changed it)."""
+        if self._runner is None or self._halted or not self._turn.acquire(blocking=False):
+            self.post(fn)
+            return
         try:
-            super().run(until, stop)
+            with self._lock:
+                heap = self._heap
+                due = bool(heap) and heap[0][0] <= self.now()
+            if due:
+                self.post(fn)  # after what is due, by the clock's thread
+                return
+            self.ran_at_once += 1
+            try:
+                fn()
+            except BaseException as e:  # raised again by run(), on the clock's thread
+                err = e
+
+                def again() -> None:
+                    raise err
+
+                self.post(again)
         finally:
-            self._runner = None
+            self._turn.release()
+        self._door.ring()
+
+    def run(self, until: float | None = None, stop: Callable[[], bool] | None = None) -> None:
+        """:meth:`Clock.run` on real time, in one loop: a callback that is due is taken in
+        the locked step that finds it, and the thread sleeps only when none is (what another
+        thread posts runs a few steps after the wake-up, not after a second look at the
+        queue). The order and the ends are :meth:`Clock.run`'s; each callback holds the turn."""
+        self._runner = threading.get_ident()
+        self._halted = False
+        heap, lock, turn, pop, now = self._heap, self._lock, self._turn, heapq.heappop, self.now
+        try:
+            while not self._halted and not (stop is not None and stop()):
+                head: TimerHandle | None = None
+                with turn:
+                    with lock:
+                        while heap and heap[0][2].cancelled:
+                            pop(heap)
+                        when = heap[0][0] if heap else None
+                        if when is not None and (until is None or when <= until) and when <= now():
+                            head = pop(heap)[2]
+                    if head is not None and not head.cancelled:
+                        head.fn()
+                if head is not None:
+                    continue
+                if when is None:
+                    if not self._idle_wait(until):
+                        return
+                elif until is not None and when > until:
+                    if self._advance(until):
+                        return
+                else:
+                    self._sleep(when - now())  # woken early or not, the queue is read again
+        finally:
+            with turn:  # what another thread runs at once (run_or_post) ends before run does
+                self._runner = None
 
     def _wake(self) -> None:
         # The clock's own thread, awake, re-reads the queue before it sleeps: no ring (a

@@ -23,13 +23,15 @@ by the approach and read by the press and the door model. Numbers that are desig
 choices (thresholds, gains, speeds) and the priors of a typical door are in
 :class:`Tuning`.
 
-The motions before the pull (visual servoing, the approach, the press) are in
-:mod:`examples.door.motion`, the shared base (:class:`Tuning`, :class:`VelocityCommand`,
+The sensor drivers, the threshold detectors and the gripper are in
+:mod:`examples.door.devices`, the motions before the pull (visual servoing, the approach,
+the press) in :mod:`examples.door.motion`, the shared base (:class:`Tuning`, :class:`VelocityCommand`,
 :class:`WorldController`) in :mod:`examples.door.base`; both are re-exported here.
 """
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Callable, Mapping
 
@@ -49,6 +51,16 @@ from examples.door.base import (
 from examples.door.control.compliant import Admittance, AdmittanceParams
 from examples.door.control.door_model import DoorBelief, DoorModel, PullPace
 from examples.door.control.qp import QPWeights, RedundancyQP
+from examples.door.devices import (
+    DistanceThreshold,
+    ForceLimit,
+    ForceThreshold,
+    ForceTorque,
+    GripperControl,
+    LaserSensor,
+    Puma560Joints,
+    XR4000Odometry,
+)
 from examples.door.motion import (
     LinearTrajectory,
     PressHandle,
@@ -117,10 +129,12 @@ class RedundancyResolution(WorldController):
     def saturated(twist: FloatArray, lin_max: float, ang_max: float) -> FloatArray:
         """``twist`` with its linear and its angular part each scaled down to its limit's
         norm (``_sat`` of each part; the same twist, not a copy, when both are within)."""
-        lin, ang = twist[:3], twist[3:]
-        n_lin, n_ang = float(lin @ lin) ** 0.5, float(ang @ ang) ** 0.5  # np.linalg.norm: ~4 us each
+        # Plain floats: np.linalg.norm of a 3-vector costs ~4 us, math.hypot ~0.1 us.
+        x, y, z, a, b, c = twist.tolist()
+        n_lin, n_ang = math.hypot(x, y, z), math.hypot(a, b, c)
         if n_lin <= lin_max and n_ang <= ang_max:
             return twist
+        lin, ang = twist[:3], twist[3:]
         return np.concatenate(
             (
                 lin if n_lin <= lin_max else lin * (lin_max / n_lin),
@@ -141,12 +155,13 @@ class XR4000Ctrl(WorldController):
     period = FAST
 
     def calc(self) -> None:
-        v = self.Vel.read()
+        v = self._vel.read()
         self.world.command_base(np.zeros(3) if v is None else v)
-        self.Odometry.write(self.world.base_pose())
+        self._odometry.write(self.world.base_pose())
 
     def run(self) -> None:
-        self.Odometry.write(self.world.base_pose())
+        self._vel, self._odometry = self.Vel, self.Odometry  # the ports, resolved once (500 Hz)
+        self._odometry.write(self.world.base_pose())
 
     def stop(self) -> None:
         self.world.command_base(np.zeros(3))
@@ -160,145 +175,16 @@ class Puma560Ctrl(WorldController):
     period = FAST
 
     def run(self) -> None:
-        self.Joints.write(self.world.arm_joints())
+        self._vel, self._joints = self.Vel, self.Joints  # the ports, resolved once (500 Hz)
+        self._joints.write(self.world.arm_joints())
 
     def calc(self) -> None:
-        v = self.Vel.read()
+        v = self._vel.read()
         self.world.command_arm(np.zeros(6) if v is None else v)
-        self.Joints.write(self.world.arm_joints())
+        self._joints.write(self.world.arm_joints())
 
     def stop(self) -> None:
         self.world.command_arm(np.zeros(6))
-
-
-# ====================================================================== sensors
-class ForceTorque(WorldController):
-    """The wrist F/T sensor (tool weight compensated, world axes)."""
-
-    Wrench = Output()
-    period = FAST
-
-    def run(self) -> None:
-        self.Wrench.write(self.world.wrench())
-
-    def calc(self) -> None:
-        self.Wrench.write(self.world.wrench())
-
-
-class LaserSensor(WorldController):
-    """The five-beam laser on the base's front face."""
-
-    Range = Output()
-    period = 0.01
-
-    def run(self) -> None:
-        self.Range.write(self.world.laser())
-
-    def calc(self) -> None:
-        self.Range.write(self.world.laser())
-
-
-class XR4000Odometry(WorldController):
-    Pose = Output()
-    period = FAST
-
-    def run(self) -> None:
-        self.Pose.write(self.world.base_pose())
-
-    def calc(self) -> None:
-        self.Pose.write(self.world.base_pose())
-
-
-class Puma560Joints(WorldController):
-    Joints = Output()
-    period = FAST
-
-    def run(self) -> None:
-        self.Joints.write(self.world.arm_joints())
-
-    def calc(self) -> None:
-        self.Joints.write(self.world.arm_joints())
-
-
-# ====================================================================== detectors
-class ForceThreshold(WorldController):
-    """Done when the contact force, averaged over 30 ms, exceeds ``hit_force``.
-
-    The average rejects the apparent wrench of the tool's own acceleration (the F/T
-    compensation is quasi-static), e.g. when visual servoing stops the base abruptly."""
-
-    In = Input(doc="Wrench")
-    period = FAST
-    window = 15
-
-    def threshold(self) -> float:
-        return self.tuning.hit_force
-
-    def run(self) -> None:
-        self.recent: deque[float] = deque(maxlen=self.window)
-
-    def calc(self) -> None:
-        w = self.In.read()
-        if w is None:
-            return
-        self.recent.append(float(np.linalg.norm(w[:3])))
-        if len(self.recent) == self.window and sum(self.recent) / self.window > self.threshold():
-            self.trip(sum(self.recent) / self.window)
-
-    def trip(self, force: float) -> None:
-        self.done(round(force, 3))
-
-
-class ForceLimit(ForceThreshold):
-    """Fails (a safety abort) when the wrist force, averaged over 20 ms, exceeds ``force_limit``."""
-
-    window = 10
-
-    def threshold(self) -> float:
-        return self.tuning.force_limit
-
-    def trip(self, force: float) -> None:
-        self.fail(f"wrist force {force:.1f} N over the {self.tuning.force_limit:.0f} N limit")
-
-
-class DistanceThreshold(WorldController):
-    """Done when the laser's central beams read less than the stand-off distance."""
-
-    In = Input(doc="Range")
-    period = 0.01
-
-    def calc(self) -> None:
-        r = self.In.read()
-        if r is None:
-            return
-        central = [x for x in np.asarray(r)[1:4] if x > 0]
-        if central and min(central) < self.tuning.standoff:
-            self.done(round(float(min(central)), 4))
-
-
-class GripperControl(WorldController):
-    """Opens or closes the gripper (the instance's ``mode`` argument), ends when it has."""
-
-    period = 0.01
-
-    def run(self) -> None:
-        mode = self.params.get("mode", "").strip('"')
-        if mode not in ("open", "close"):
-            self.fail(f'GripperControl: mode must be "open" or "close", got {mode!r}')
-            return
-        self.mode = mode
-        self.t0 = self.now()
-        self.last = self.world.finger_opening()
-        self.world.command_gripper(0.04 if mode == "open" else 0.0)
-
-    def calc(self) -> None:
-        x = self.world.finger_opening()
-        moving = abs(x - self.last) > 1e-4
-        self.last = x
-        if self.mode == "open" and x > 0.038:
-            self.done(round(x, 4))
-        elif self.mode == "close" and self.now() - self.t0 > 0.2 and not moving:
-            self.done(round(x, 4))
 
 
 # ====================================================================== door opening
@@ -336,7 +222,7 @@ class CompliantCtrl(WorldController):
         top = self.tuning.twist_lin_max
         self.adm = Admittance(AdmittanceParams(stall_speed=top))
         self.hold = Admittance(self.hold_params(top))
-        self.places: deque[FloatArray] = deque(maxlen=max(2, round(self.hold_window / FAST) + 1))
+        self.places: deque[tuple[float, ...]] = deque(maxlen=max(2, round(self.hold_window / FAST) + 1))
         self.held = False
 
     def calc(self) -> None:
@@ -344,10 +230,13 @@ class CompliantCtrl(WorldController):
         if w is None:
             return
         wrench = np.asarray(w)
-        self.places.append(self.world.tool_pose().translation.copy())
+        # Plain floats: cheaper at 500 Hz than copied arrays and np.linalg.norm.
+        self.places.append(tuple(self.world.tool_pose().translation.tolist()))
         full = len(self.places) == self.places.maxlen
-        travel = float(np.linalg.norm(self.places[-1] - self.places[0]))
-        force = float(np.linalg.norm(wrench[:3]))
+        (x0, y0, z0), (x1, y1, z1) = self.places[0], self.places[-1]
+        travel = math.hypot(x1 - x0, y1 - y0, z1 - z0)
+        fx, fy, fz = wrench[:3].tolist()
+        force = math.hypot(fx, fy, fz)
         held = self.held
         if not held and full and force > self.hold_trigger and travel < self.hold_motion:
             held = True
@@ -403,14 +292,18 @@ class ModelBasedCtrl(WorldController):
             self.done(round(angle, 4))
             return
         t = self.tuning
-        ramp = min(1.0, (self.now() - self.t0) / 0.3)
-        twist = m.pull_twist(tool.translation, ramp * t.pull_rate)
+        now = self.now()
+        ramp = min(1.0, (now - self.t0) / 0.3)
+        rate = ramp * t.pull_rate
         # The linear pull at the speed that keeps the door at ``pull_rate`` under load
-        # (:class:`PullPace`), at most the pull's top speed.
-        dist = max(float(np.linalg.norm(tool.translation[:2] - m.hinge)), 0.1)
-        target = ramp * t.pull_rate * dist
-        speed = target if ramp < 1.0 else self.pace.speed(self.now(), tool.translation, target, FAST)
-        twist[:3] = m.pull_twist(tool.translation, speed / dist)[:3]
+        # (:class:`PullPace`), at most the pull's top speed; the tool's turn is the door's
+        # at ``rate`` (the model's twist at that rate, whatever the pace adds).
+        hx, hy = m.hinge.tolist()
+        dist = max(math.hypot(float(tool.translation[0]) - hx, float(tool.translation[1]) - hy), 0.1)
+        target = rate * dist
+        speed = target if ramp < 1.0 else self.pace.speed(now, tool.translation, target, FAST)
+        twist = m.pull_twist(tool.translation, speed / dist)
+        twist[5] = m.sign * rate
         # The tool turns with the door and otherwise keeps its grasp orientation, which
         # keeps the lever pressed (the velocity servos alone would let its spring lift it).
         # The pressed lever's spring loads the fingers, which holds it against sliding
@@ -450,12 +343,25 @@ class AddVelocity(WorldController):
     period = FAST
 
     def calc(self) -> None:
-        total = VelocityCommand()
+        # One new command (``VelocityCommand.__add__`` would make a command and two arrays
+        # per input): the first two inputs summed into new arrays, a third added in place;
+        # the inputs are left untouched.
+        given: list[VelocityCommand] = []
         for port in (self.In1, self.In2, self.In3):
             v = port.read() if port.fed else None
             if v is not None:
-                total = total + v
-        self.Out.write(total)
+                given.append(v)
+        if not given:
+            self.Out.write(VelocityCommand())
+            return
+        if len(given) == 1:
+            twist, posture = given[0].twist.copy(), given[0].posture.copy()
+        else:
+            twist, posture = given[0].twist + given[1].twist, given[0].posture + given[1].posture
+            for v in given[2:]:
+                twist += v.twist
+                posture += v.posture
+        self.Out.write(VelocityCommand(twist, posture))
 
 
 # ====================================================================== the table

@@ -5,8 +5,9 @@ Physics runs at ``physics_dt`` (1 kHz); controllers run on the runtime's
 multiple of the physics step (checked at build time: :class:`RateError` names the
 controller). Each physics step the clock is run up to half a step past the current
 physics time, so every ``calc()`` due at that time runs on the state of that time, and
-then physics advances one step. The supervisors come from the spec through dcagen's
-in-process path (front end -> :func:`dcagen.build.deployment_of` -> runtime): what runs
+then physics advances one step (a step with nothing due skips the run:
+:meth:`~dcagen.runtime.SimClock.idle_until`). The supervisors come from the spec
+through dcagen's in-process path (front end -> :func:`dcagen.build.deployment_of` -> runtime): what runs
 is what ``dca-check`` verified.
 
 The spec's task runs for ever by design (motion control runs throughout), so the loop
@@ -21,6 +22,7 @@ opened, ended safely, unsafe). ``compliance=False`` replaces the compliant contr
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -31,7 +33,7 @@ import numpy as np
 import numpy.typing as npt
 
 from dcagen.build import deployment_of
-from dcagen.runtime import Deployment, RunStatus, Runtime, SimClock, TraceEvent
+from dcagen.runtime import Deployment, EventKind, RunStatus, Runtime, SimClock, TraceEvent
 from dcagen.runtime.controller import LifeCycle
 from examples.door.controllers import (
     FAST,
@@ -56,6 +58,9 @@ FrameSink = Callable[[float, npt.NDArray[np.uint8], Sequence[TraceEvent], World]
 
 #: Ground-truth joint speed (m/s, rad/s) under which the robot counts as at rest at the end.
 REST_SPEED = 0.05
+
+#: The trace events that end an instance.
+_ENDS = frozenset({EventKind.DONE, EventKind.FAIL})
 
 
 class Unyielding(CompliantCtrl):
@@ -178,6 +183,12 @@ class DoorLoop:
         if not ready.ok:
             raise RuntimeError(f"init failed: {ready.reason}")
         w.open_camera()  # set-up, as the scene's build and the spec's load: not timed
+        # The clock stops right after the callback in which the root ended (its done or
+        # fail event; the root's report, which ends the run, follows it in that callback),
+        # as with stop=lambda: rt.ended, without a Python call before every callback.
+        root, root_ended = self.deployment.root, list[TraceEvent]()
+        rt.add_sink(lambda ev: root_ended.append(ev) if ev.instance == root and ev.kind in _ENDS else None)
+        stop = functools.partial(bool, root_ended)
         t_wall = time.perf_counter()
         t_cpu = time.process_time()
         rt.start()
@@ -186,21 +197,23 @@ class DoorLoop:
         max_angle = 0.0
         peak, peak_time = 0.0, 0.0
 
-        def ended() -> bool:
-            return rt.ended
-
         # Resolved once: this body runs every physics step (1 kHz), where each attribute
         # look-up and method call is a measurable part of the real-time factor.
         model, data, dt = w.model, w.data, self.physics_dt
-        run_clock, step, step_sensors = self.clock.run, mujoco.mj_step, w.step_sensors
+        run_clock, idle_until = self.clock.run, self.clock.idle_until
+        step, step_sensors = mujoco.mj_step, w.step_sensors
         perf, door_angle, true_force = time.perf_counter, w.door_angle, w.true_force
         for i in range(steps):
             t0 = perf()
-            run_clock(until=(i + 0.5) * dt, stop=ended)
+            until = (i + 0.5) * dt
+            # The steps between control ticks have nothing due: no run, and nothing can
+            # have ended the run since the last look (the first: it may end in start()).
+            ran = not idle_until(until)
+            if ran:
+                run_clock(until=until, stop=stop)
             if i % tick_stride == 0:  # a control tick: every 500 Hz calc ran just now
                 tick_times.append(perf() - t0)
-            if rt.ended:
-                root = self.deployment.root
+            if (ran or i == 0) and rt.ended:
                 end = next((e for e in reversed(rt.recorder.events) if e.instance == root), None)
                 status = end.kind.value if end is not None else RunStatus.HALTED.value
                 reason = end.reason if end is not None else ""

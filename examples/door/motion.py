@@ -10,6 +10,7 @@ the ground truth). Registered in :data:`examples.door.controllers.ALL_TYPES`.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 
 import numpy as np
@@ -79,7 +80,7 @@ class VisualServoing(WorldController):
         g = self.tuning.vs_gain
         v_cam = np.array([g * eu * depth / f, -g * ev * depth / f, -self.tuning.vs_speed])
         r_cam = self.world.tool_pose("wrist_cam").rotation
-        self.Vel.write(VelocityCommand(np.r_[r_cam @ v_cam, 0.0, 0.0, 0.0]))
+        self.Vel.write(VelocityCommand(np.concatenate((r_cam @ v_cam, np.zeros(3)))))
 
     def depth(self, det: HandleDetection) -> float:
         """Camera depth (m) of the handle: ray through the blob to the laser's door plane."""
@@ -98,6 +99,19 @@ class VisualServoing(WorldController):
 
     def stop(self) -> None:
         self.Vel.write(VelocityCommand())
+
+
+def _norm3(v: FloatArray) -> float:
+    """|v| of a 3-vector in plain floats (``np.linalg.norm``: ~3 us at the control rate)."""
+    x, y, z = v.tolist()
+    return math.hypot(x, y, z)
+
+
+def _cross3(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``np.cross`` of two 3-vectors in plain floats (``np.cross``: ~50 us a call)."""
+    ax, ay, az = a.tolist()
+    bx, by, bz = b.tolist()
+    return np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
 
 
 def camera_ray(u: float, v: float, k: FloatArray) -> FloatArray:
@@ -247,7 +261,7 @@ class LinearTrajectory(WorldController):
         e_r = pin.log3(self.r_goal @ tool.rotation.T)
         lin = _sat(3.0 * e_p, speed)
         ang = _sat(3.0 * e_r, 0.4)
-        if np.linalg.norm(e_p) < 0.004 and np.linalg.norm(e_r) < 0.02:
+        if _norm3(e_p) < 0.004 and _norm3(e_r) < 0.02:
             self.waypoints.pop(0)
             if self.looking:  # there: hold still, scan and locate again
                 self.looking = False
@@ -258,7 +272,7 @@ class LinearTrajectory(WorldController):
                 self.Vel.write(VelocityCommand())
                 self.done()
                 return
-        self.Vel.write(VelocityCommand(np.r_[lin, ang]))
+        self.Vel.write(VelocityCommand(np.concatenate((lin, ang))))
 
     def stop(self) -> None:
         self.Vel.write(VelocityCommand())
@@ -297,7 +311,7 @@ class PressHandle(WorldController):
         self.recent: deque[tuple[float, float, float]] = deque(maxlen=6)  # (t, turn, |F|), 50 ms
         self.last_rate = self.tuning.press_rate
         # The grasp point goes down when the tool turns by sense * angle about tool z.
-        down = float(np.cross(self.r0[:, 2], self.p0 - spindle)[2])
+        down = float(_cross3(self.r0[:, 2], self.p0 - spindle)[2])
         self.sense = -1.0 if down > 0 else 1.0
         palm_to_tcp = GRIPPER.tcp_z - 2.0 * GRIPPER.palm_half_size[2]
         lever_axis = self.p0 - (palm_to_tcp - self.tuning.lever_radius_guess) * self.r0[:, 2]
@@ -311,7 +325,7 @@ class PressHandle(WorldController):
         """The lever has met its stop: past ``press_release``, the wrist force high or the
         turn stalled (over the last 50 ms, see :class:`Tuning`)."""
         t = self.tuning
-        self.recent.append((self.now(), angle, float(np.linalg.norm(self.world.wrench()[:3]))))
+        self.recent.append((self.now(), angle, _norm3(self.world.wrench()[:3])))
         if angle < t.press_release or len(self.recent) < (self.recent.maxlen or 0):
             return False
         t0, a0, _ = self.recent[0]
@@ -340,8 +354,8 @@ class PressHandle(WorldController):
         # point the measured turn puts the TCP at.
         p = self.world.tool_pose().translation
         p_des = self.spindle + pin.exp3(angle * axis) @ (self.p0 - self.spindle)
-        lin = np.cross(omega, p - self.spindle) + 4.0 * (p_des - p)
-        self.Vel.write(VelocityCommand(np.r_[lin, omega]))
+        lin = _cross3(omega, p - self.spindle) + 4.0 * (p_des - p)
+        self.Vel.write(VelocityCommand(np.concatenate((lin, omega))))
 
     def stop(self) -> None:
         self.Vel.write(VelocityCommand())

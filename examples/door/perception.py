@@ -17,7 +17,7 @@ a rose, a disc wider than the lever and of a pale, unsaturated finish, on the do
 the tip end has the door's own colour around it), which gives the lever's direction and
 so the hinge side, and :func:`lever_length` its length from the blob's width and a
 measured depth. Ground truth (MuJoCo's segmentation, projected sites) appears only in
-the tests. """
+the tests."""
 
 from __future__ import annotations
 
@@ -65,21 +65,33 @@ class HandleDetection:
 
 
 def handle_mask(image: ImageArray) -> npt.NDArray[np.bool_]:
-    """Boolean mask of handle-coloured pixels in an (H, W, 3) uint8 RGB image."""
+    """Boolean mask of handle-coloured pixels in an (H, W, 3) uint8 RGB image: red over 90,
+    r - b > 0.55 r, g - b > 0.12 r and r - g > 0.3 r.
+
+    In integers (9 r > 20 b, 25 (g - b) > 3 r, 7 r > 10 g: the same tests multiplied out),
+    which on 8-bit pixels agree with the tests in single precision for every one of the
+    2^24 colours (``tests/door/test_door_sense.py``) at half their cost."""
     if image.ndim != 3 or image.shape[2] < 3:
         raise ValueError(f"handle_mask: need an (H, W, 3) RGB image, got shape {image.shape}")
-    rgb = image[..., :3].astype(np.float32)
-    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
-    return (r > 90) & (r - b > 0.55 * r) & (g - b > 0.12 * r) & (r - g > 0.3 * r)
+    if image.dtype != np.uint8:
+        raise ValueError(
+            f"handle_mask: need 8-bit pixels (uint8), got {image.dtype}; convert with .astype(np.uint8)"
+        )
+    r = image[..., 0].astype(np.int16)
+    g = image[..., 1].astype(np.int16)
+    b = image[..., 2].astype(np.int16)
+    return (r > 90) & (9 * r > 20 * b) & (25 * (g - b) > 3 * r) & (7 * r > 10 * g)
 
 
-def blobs(mask: npt.NDArray[np.bool_]) -> list[tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]]:
-    """The 4-connected components of ``mask`` as (rows, columns) index arrays.
+def _runs(
+    mask: npt.NDArray[np.bool_],
+) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp], npt.NDArray[np.intp], list[int]]:
+    """The horizontal runs of ``mask`` (row, first column, column past the last; row-major
+    order) and each run's component: the index of its component's root run.
 
-    Run-based: the horizontal runs of each row (found with numpy) are joined with the
-    overlapping runs of the row above by union-find, so the Python work grows with the
-    number of runs (a few per row), not of pixels.
-    """
+    The runs of each row (found with numpy) are joined with the overlapping runs of the row
+    above by union-find, so the Python work grows with the number of runs (a few per row),
+    not of pixels."""
     h, w = mask.shape
     padded = np.zeros((h, w + 2), dtype=np.int8)
     padded[:, 1:-1] = mask
@@ -95,7 +107,7 @@ def blobs(mask: npt.NDArray[np.bool_]) -> list[tuple[npt.NDArray[np.intp], npt.N
             i = parent[i]
         return i
 
-    rows, c0, c1 = starts_r.tolist(), starts_c.tolist(), ends_c.tolist()  # run: columns [c0, c1)
+    c0, c1 = starts_c.tolist(), ends_c.tolist()  # run: columns [c0, c1)
     first_of_row = np.searchsorted(starts_r, np.arange(h + 1)).tolist()
     for r in range(1, h):
         a, a_end = first_of_row[r - 1], first_of_row[r]
@@ -108,9 +120,16 @@ def blobs(mask: npt.NDArray[np.bool_]) -> list[tuple[npt.NDArray[np.intp], npt.N
                 if ra != rk:
                     parent[rk] = ra
                 b += 1
+    return starts_r, starts_c, ends_c, [find(k) for k in range(n)]
+
+
+def blobs(mask: npt.NDArray[np.bool_]) -> list[tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]]:
+    """The 4-connected components of ``mask`` as (rows, columns) index arrays, in the order
+    of their first pixel (row-major)."""
+    rows, c0, c1, root = _runs(mask)
     groups: dict[int, list[int]] = {}
-    for k in range(n):
-        groups.setdefault(find(k), []).append(k)
+    for k, g in enumerate(root):
+        groups.setdefault(g, []).append(k)
     out = []
     for runs in groups.values():
         vs = np.concatenate([np.full(c1[k] - c0[k], rows[k], dtype=np.intp) for k in runs])
@@ -121,31 +140,46 @@ def blobs(mask: npt.NDArray[np.bool_]) -> list[tuple[npt.NDArray[np.intp], npt.N
 
 def detect_handle(image: ImageArray, min_pixels: int = MIN_PIXELS) -> HandleDetection | None:
     """The handle blob (see the module docs), or ``None`` when no elongated blob of at
-    least ``min_pixels`` pixels is in the image."""
+    least ``min_pixels`` pixels is in the image.
+
+    Each blob's area, bounding box and centroid come from its runs (:func:`_runs`), a
+    few numpy calls for all blobs together: a noisy frame has dozens of blobs of sensor
+    noise, each a handful of pixels."""
     mask = handle_mask(image)
     h, w = mask.shape
-    best: tuple[bool, int, npt.NDArray[np.intp], npt.NDArray[np.intp]] | None = None
-    for vs, us in blobs(mask):
-        if us.size < max(min_pixels, _MIN_BLOB):
-            continue
-        bw, bh = int(us.max() - us.min()) + 1, int(vs.max() - vs.min()) + 1
-        if bw < MIN_ELONGATION * bh:
-            continue
-        inside = bool(us.min() > 0 and vs.min() > 0 and us.max() < w - 1 and vs.max() < h - 1)
-        key = (inside, int(us.size))
-        if best is None or key > best[:2]:
-            best = (inside, int(us.size), vs, us)
-    if best is None:
+    rows, c0, c1, root = _runs(mask)
+    if not root:
         return None
-    _, _, vs, us = best
+    # Components in the order of their first run (the order blobs() gives them).
+    _, first, comp = np.unique(np.asarray(root), return_index=True, return_inverse=True)
+    rank = np.empty(len(first), dtype=np.intp)
+    rank[np.argsort(first)] = np.arange(len(first))
+    comp = rank[comp]
+    order = np.argsort(comp, kind="stable")
+    bounds = np.flatnonzero(np.r_[True, np.diff(comp[order]) > 0])
+    r, a, e = rows[order], c0[order], c1[order]
+    length = e - a
+    size = np.add.reduceat(length, bounds)
+    u_min, u_max = np.minimum.reduceat(a, bounds), np.maximum.reduceat(e - 1, bounds)
+    v_min, v_max = np.minimum.reduceat(r, bounds), np.maximum.reduceat(r, bounds)
+    u_sum = np.add.reduceat((a + e - 1) * length // 2, bounds)  # sum of the run's columns
+    v_sum = np.add.reduceat(r * length, bounds)
+    ok = (size >= max(min_pixels, _MIN_BLOB)) & (u_max - u_min + 1 >= MIN_ELONGATION * (v_max - v_min + 1))
+    if not ok.any():
+        return None
+    inside = (u_min > 0) & (v_min > 0) & (u_max < w - 1) & (v_max < h - 1)
+    # The first blob with the largest (inside, size), as a scan in blob order keeps it.
+    key = np.where(ok, inside * (int(size.max()) + 1) + size, -1)
+    i = int(np.argmax(key))
+    n = int(size[i])
     return HandleDetection(
-        float(us.mean()),
-        float(vs.mean()),
-        int(us.size),
-        int(us.min()),
-        int(us.max()),
-        int(vs.min()),
-        int(vs.max()),
+        float(u_sum[i]) / n,
+        float(v_sum[i]) / n,
+        n,
+        int(u_min[i]),
+        int(u_max[i]),
+        int(v_min[i]),
+        int(v_max[i]),
         w,
         h,
     )

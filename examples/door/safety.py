@@ -33,6 +33,7 @@ numbers are in :class:`SafetyTuning`. They do not import :mod:`examples.door.con
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 from typing import Any
@@ -118,6 +119,15 @@ class SafetyTuning:
 
 
 SAFETY = SafetyTuning()
+
+
+def _force(wrench: Any) -> float:
+    """The force's magnitude (N) of a wrench (force first): plain floats, where
+    ``np.linalg.norm`` of a 3-vector costs ~4 us at the control rate."""
+    fx, fy, fz = np.asarray(wrench)[:3].tolist()
+    return math.hypot(fx, fy, fz)
+
+
 #: Period of the safety controllers (100 Hz: a human-scale reaction, 10 ms).
 PERIOD = 0.01
 
@@ -236,7 +246,7 @@ class LatchMonitor(SafetyController):
         s = self.safety
         w = self.In.read()
         if w is not None:
-            self.forces.append(float(np.linalg.norm(np.asarray(w)[:3])))
+            self.forces.append(_force(w))
         travel = float(np.linalg.norm(self.world.tool_pose().translation - self.p0))
         full = len(self.forces) == self.forces.maxlen
         force = sum(self.forces) / len(self.forces) if self.forces else 0.0
@@ -268,11 +278,13 @@ class JamMonitor(SafetyController):
         if w is None:
             return
         s = self.safety
-        self.forces.append(float(np.linalg.norm(np.asarray(w)[:3])))
+        self.forces.append(_force(w))
         self.places.append(self.world.tool_pose())
         if len(self.places) < (self.places.maxlen or 1):
             return
         mean = sum(self.forces) / len(self.forces)
+        if mean <= s.jam_force:  # the usual case: no need for the tool's motion
+            return
         first, last = self.places[0], self.places[-1]
         travel = float(np.linalg.norm(last.translation - first.translation))
         turn = float(np.linalg.norm(pin.log3(last.rotation @ first.rotation.T)))

@@ -129,6 +129,11 @@ class World:
         # The next sample is due at the next tick (less a quarter step of rounding slack).
         self._next_tick = self.sensors.tick - 0.25 * self._dt
         # Views into the data, resolved once (every physics step reads them).
+        self._qpos = self.data.qpos
+        self._base_ctrl = self.data.ctrl[self.ix.base_actuators]
+        self._arm_ctrl = self.data.ctrl[self.ix.arm_actuators]
+        self._tick = self.sensors.tick
+        self._hinge = self.ix.door_hinge_qpos
         self._base_vel = self.data.qvel[self.ix.base_qvel]
         self._base_yaw = self.data.qpos[self.ix.base_qpos][2:3]
         self._arm_q = self.data.qpos[self.ix.arm_qpos]
@@ -152,14 +157,16 @@ class World:
             laser = laser_ranges(d, self.ix)
             laser = laser if m.laser is None else m.laser.apply(laser)
         odo = m.odometry
-        self.true_wrench()  # brings the cached true wrench up to date (the models copy it)
+        if self._wrench_time != t:  # the cached true wrench, brought up to date (not copied)
+            self._wrench = self._external.read("world")
+            self._wrench_time = t
         return SensorSample(
             t,
             self._arm_q.copy(),
             self.true_base_pose() if odo is None else np.array(odo.pose),
-            self._wrench.copy() if m.ft is None else m.ft.apply(self._wrench, self.sensors.tick),
+            self._wrench.copy() if m.ft is None else m.ft.apply(self._wrench, self._tick),
             laser,
-            d.qpos.copy(),
+            self._qpos.copy(),
         )
 
     def step_sensors(self) -> None:
@@ -179,17 +186,21 @@ class World:
     # ------------------------------------------------------------ sensors
     def arm_joints(self) -> FloatArray:
         if not self._ideal:
-            return self._reading().arm.copy()
+            return self._samples[0].arm.copy()
         return np.array(self.data.qpos[self.ix.arm_qpos], dtype=float)
 
     def base_pose(self) -> FloatArray:
         """Odometry: (x, y, yaw) of the base in the world (the start pose is the origin)."""
         if not self._ideal:
-            return self._reading().base.copy()
+            return self._samples[0].base.copy()
         return self.true_base_pose()
 
     def q(self) -> FloatArray:
-        return np.concatenate([self.base_pose(), self.arm_joints()])
+        """(base pose, arm joints): :meth:`base_pose` and :meth:`arm_joints` in one new array."""
+        if not self._ideal:
+            s = self._samples[0]
+            return np.concatenate((s.base, s.arm))
+        return np.concatenate((self.true_base_pose(), self._arm_q))
 
     def tool_pose(self, frame: str = "tcp") -> pin.SE3:
         """The tool pose from the encoders and odometry through the kinematic model."""
@@ -198,12 +209,12 @@ class World:
     def wrench(self) -> FloatArray:
         """Wrist F/T reading, tool weight removed, world axes (environment on the gripper)."""
         if not self._ideal:
-            return self._reading().wrench.copy()
+            return self._samples[0].wrench.copy()
         return self.true_wrench()
 
     def laser(self) -> FloatArray:
         if not self._ideal:
-            return self._reading().laser.copy()
+            return self._samples[0].laser.copy()
         return laser_ranges(self.data, self.ix)
 
     def finger_opening(self) -> float:
@@ -269,11 +280,11 @@ class World:
     # ------------------------------------------------------------ actuators
     def command_base(self, v_world: FloatArray) -> None:
         self.base_cmd = np.asarray(v_world, dtype=float)
-        self.data.ctrl[self.ix.base_actuators] = self.base_cmd
+        self._base_ctrl[:] = self.base_cmd
 
     def command_arm(self, qd: FloatArray) -> None:
         self.arm_cmd = np.asarray(qd, dtype=float)
-        self.data.ctrl[self.ix.arm_actuators] = self.arm_cmd
+        self._arm_ctrl[:] = self.arm_cmd
 
     def command_gripper(self, opening: float) -> None:
         command_gripper(self.data, self.ix, opening)
@@ -297,7 +308,7 @@ class World:
 
     def door_angle(self) -> float:
         """Hinge angle (rad): for the task's success metric and the report, never for control."""
-        return float(self.data.qpos[self.ix.door_hinge_qpos])
+        return self._qpos.item(self._hinge)  # (the loop asks every physics step)
 
     def handle_angle(self) -> float:
         return float(self.data.qpos[self.ix.handle_qpos])

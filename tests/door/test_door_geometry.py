@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[2]
 CONTROL_MODULES = sorted(
     [ROOT / "examples/door/controllers.py", ROOT / "examples/door/perception.py",
      ROOT / "examples/door/motion.py", ROOT / "examples/door/base.py",
+     ROOT / "examples/door/devices.py", ROOT / "examples/door/safety.py",
      *(ROOT / "examples/door/control").glob("*.py")]
 )
 FORBIDDEN_MODULES = {"models.scene", "models.mjcf_gen"}

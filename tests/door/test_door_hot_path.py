@@ -1,13 +1,14 @@
 """The control-rate code paths made cheaper for the real-time factor compute what the
 plain code did: the redundancy resolution's twist saturation, the QP's fused solve (a
-new array each call, never a view of its buffers), the sensor sample."""
+new array each call, never a view of its buffers; a bad answer or bad arguments a counted
+failure), the sensor sample."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from examples.door.control.qp import RedundancyQP
+from examples.door.control.qp import ANSWER_TOLERANCE, RedundancyQP, answer_guard
 from examples.door.controllers import RedundancyResolution, _sat
 from examples.door.world import SensorSample
 
@@ -34,23 +35,53 @@ def test_each_solve_returns_its_own_array() -> None:
     assert not np.allclose(first, second)
 
 
-def test_an_out_of_bounds_or_nan_answer_is_a_counted_failure(monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize(
+    ("x", "failed"),
+    [
+        ([0.5, -0.5, 0.0], False),
+        ([1.0 + 5e-7, -1.0, 0.0], False),  # within the tolerance: clamped onto the bound
+        ([1.01, 0.0, 0.0], True),  # past its bound
+        ([np.nan, 0.0, 0.0], True),
+        ([0.0, np.inf, 0.0], True),
+        ([0.0, 0.0, -np.inf], True),
+    ],
+)
+def test_the_answer_guard_clamps_and_flags_a_bad_answer(x: list[float], failed: bool) -> None:
+    qd, err = (np.asarray(r, dtype=float).ravel() for r in answer_guard(3)(x, -np.ones(3), np.ones(3)))
+    assert (not float(err[0]) <= ANSWER_TOLERANCE) == failed
+    if not failed:
+        np.testing.assert_array_equal(qd, np.clip(x, -1.0, 1.0))
+
+
+def test_an_unwritten_or_out_of_bounds_answer_is_a_counted_failure(monkeypatch: pytest.MonkeyPatch) -> None:
     qp = RedundancyQP()
     q = np.zeros(9)
     evaluate = qp._fused.evaluate
 
-    def corrupt(value: float) -> None:
-        def bad(*args: np.ndarray) -> tuple[np.ndarray, ...]:
-            out = evaluate(*args)
-            qp._x[0] = value  # the plugin's answer, past its bound or not a number
-            return out
+    def unwritten(*args: np.ndarray) -> tuple[np.ndarray, ...]:
+        return qp._fused.results  # a compiled conic that failed returns before writing
 
+    def out_of_bounds(*args: np.ndarray) -> tuple[np.ndarray, ...]:
+        out = evaluate(*args)
+        qp._err[0] = 1e3  # what the guard reports for an answer past its bound
+        return out
+
+    assert not np.array_equal(qp.solve(q, np.ones(6)), np.zeros(9))
+    for bad in (unwritten, out_of_bounds):
         monkeypatch.setattr(qp._fused, "evaluate", bad)
-
-    for value in (np.nan, 1e3):
-        corrupt(value)
         assert np.array_equal(qp.solve(q, np.ones(6)), np.zeros(9))
     assert qp.stats.failures == 2
+
+
+@pytest.mark.parametrize("native", ["1", "0"], ids=["compiled", "virtual-machine"])
+def test_non_finite_arguments_fail_on_either_path(native: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("DCA_DOOR_NATIVE", native)
+    qp = RedundancyQP()
+    q = np.r_[0.0, 0.0, 0.0, 0.297, 0.969, -3.46, 0.367, 0.953, 1.351]
+    for bad_q, bad_v in ((np.full(9, np.nan), np.ones(6)), (q, np.r_[np.inf, 0, 0, 0, 0, 0])):
+        assert np.array_equal(qp.solve(bad_q, bad_v), np.zeros(9))
+    assert qp.stats.failures == 2
+    assert qp.solve(q, np.ones(6) * 0.1).any() and qp.stats.failures == 2
 
 
 def test_a_sensor_sample_is_immutable() -> None:

@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 import numpy.typing as npt
 
+from examples.door.control.native import compiled
 from examples.door.control.numeric import NumpyFunction
 
 FloatArray = npt.NDArray[np.float64]
@@ -112,7 +113,8 @@ class Admittance:
 
     def __init__(self, params: AdmittanceParams | None = None) -> None:
         self.params = params or AdmittanceParams()
-        self.fn = NumpyFunction(admittance_function(self.params))  # no DM conversion at 500 Hz
+        # Machine code (``control.native``), called without the DM conversion at 500 Hz.
+        self.fn = NumpyFunction(compiled(admittance_function(self.params)))
         self.v = np.zeros(6)
         self.w_ref = np.zeros(6)
 

@@ -19,6 +19,7 @@ toward the estimated radius, and the door's own rotation for the tool.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -80,7 +81,12 @@ class DoorBelief:
 
 @dataclass
 class DoorModel:
-    """Hinge estimate and pull law (see the module docs)."""
+    """Hinge estimate and pull law (see the module docs).
+
+    :meth:`observe` keeps the arc fit's normal equations as running sums over the samples
+    (O(1) a tick, where a batch least-squares fit over every sample grew with the pull);
+    :meth:`batch_fit` is that batch fit, for comparison. The sums are in the frame of
+    ``start_xy``, ``along`` and ``first``, which stay as :meth:`from_grasp` set them."""
 
     hinge: FloatArray  #: (x, y) of the vertical hinge axis, world
     radius: float
@@ -89,6 +95,11 @@ class DoorModel:
     along: FloatArray = field(default_factory=lambda: np.zeros(2))  #: unit (x, y) along the door to the hinge
     first: FloatArray = field(default_factory=lambda: np.zeros(2))  #: the first hinge estimate
     samples: list[FloatArray] = field(default_factory=list)
+    #: The fit's normal equations: sums of a a^T (aa, ab, bb) and of a e (ae, be) over the
+    #: samples, a = (d . along, d . across), d = sample - start_xy (see :meth:`observe`).
+    sums: list[float] = field(default_factory=lambda: [0.0] * 5)
+    #: (samples, max_shift, max_depth) of the latest refit: :meth:`observe` refits once each.
+    refitted: tuple[int, float, float] | None = field(default=None, repr=False)
 
     @staticmethod
     def from_grasp(p_tcp: FloatArray, belief: DoorBelief, spindle_to_hinge: float) -> DoorModel:
@@ -111,10 +122,48 @@ class DoorModel:
 
     def angle(self, p_tcp: FloatArray) -> float:
         """Door angle (rad) the model infers from the grasp point's position."""
-        a = self.start_xy - self.hinge
-        b = p_tcp[:2] - self.hinge
-        ang = np.arctan2(a[0] * b[1] - a[1] * b[0], float(a @ b))
-        return float(self.sign * ang)
+        # Plain floats: a handful of numpy calls on 2-vectors cost more than the arithmetic.
+        hx, hy = self.hinge.tolist()
+        sx, sy = self.start_xy.tolist()
+        ax, ay = sx - hx, sy - hy
+        bx, by = float(p_tcp[0]) - hx, float(p_tcp[1]) - hy
+        return self.sign * math.atan2(ax * by - ay * bx, ax * bx + ay * by)
+
+    def _add_sample(self, x: float, y: float) -> None:
+        """Append a sample and add its row to the normal equations' sums."""
+        self.samples.append(np.array([x, y]))
+        sx, sy = self.start_xy.tolist()
+        lx, ly = self.along.tolist()
+        fx, fy = self.first.tolist()
+        dx, dy = x - sx, y - sy
+        a, b = dx * lx + dy * ly, dx * -ly + dy * lx  # across = (-along_y, along_x)
+        # The fit's right-hand side (|p|^2 - |p0|^2) / 2 - d . first, as d . (p0 - first) +
+        # |d|^2 / 2: the same number without the cancellation of two squared positions.
+        e = dx * (sx - fx) + dy * (sy - fy) + 0.5 * (dx * dx + dy * dy)
+        s = self.sums
+        s[0] += a * a
+        s[1] += a * b
+        s[2] += b * b
+        s[3] += a * e
+        s[4] += b * e
+
+    def fit(self) -> tuple[float, float] | None:
+        """The arc fit (t along the door, u across it, from ``first``) from the running sums;
+        None when the samples do not determine it (all on one line through the start)."""
+        aa, ab, bb, ae, be = self.sums
+        det = aa * bb - ab * ab
+        if not det > 1e-12 * max(aa * bb, 1e-300):
+            return None
+        return (bb * ae - ab * be) / det, (aa * be - ab * ae) / det
+
+    def batch_fit(self) -> tuple[float, float]:
+        """The same fit by least squares over every sample (what :meth:`fit` keeps O(1))."""
+        d = np.array(self.samples) - self.start_xy
+        across = np.array([-self.along[1], self.along[0]])
+        a = np.column_stack((d @ self.along, d @ across))
+        e = 0.5 * ((np.array(self.samples) ** 2).sum(axis=1) - self.start_xy @ self.start_xy) - d @ self.first
+        (t, u), *_ = np.linalg.lstsq(a, e, rcond=None)
+        return float(t), float(u)
 
     def observe(
         self,
@@ -130,28 +179,47 @@ class DoorModel:
         frame's rebate, a few cm), and a centre held on the face line by a 2 cm error
         would bend a 0.25 rad arc's fit by 0.1-0.15 m along the door (the arc's first
         metres run along the door normal, which fixes the depth far better than the
-        distance)."""
-        if not self.samples or np.linalg.norm(p_tcp[:2] - self.samples[-1]) > 0.005:
-            self.samples.append(p_tcp[:2].copy())
+        distance). Each sample p satisfies ``c . (p - p0) = (|p|^2 - |p0|^2) / 2`` for
+        the centre ``c = first + t along + u across``: linear in (t, u), solved from the
+        normal equations' running sums (:meth:`fit`)."""
+        x, y = float(p_tcp[0]), float(p_tcp[1])
+        if not self.samples:
+            self._add_sample(x, y)
+        else:
+            lx, ly = self.samples[-1].tolist()
+            if math.hypot(x - lx, y - ly) > 0.005:
+                self._add_sample(x, y)
         if len(self.samples) < 8 or self.angle(p_tcp) < min_angle:
             return
-        d = np.array(self.samples) - self.start_xy
-        across = np.array([-self.along[1], self.along[0]])
-        a = np.column_stack((d @ self.along, d @ across))
-        e = 0.5 * ((np.array(self.samples) ** 2).sum(axis=1) - self.start_xy @ self.start_xy) - d @ self.first
-        (t, u), *_ = np.linalg.lstsq(a, e, rcond=None)
+        # Once per set of samples: a refit on the same samples and bounds would set the
+        # same hinge again (the grasp point adds one every 5 mm, ~12 ticks at 0.2 m/s).
+        key = (len(self.samples), max_shift, max_depth)
+        if key == self.refitted:
+            return
+        self.refitted = key
+        tu = self.fit()
+        if tu is None:
+            return
+        t, u = tu
         if abs(t) < max_shift and abs(u) < max_depth:
-            self.hinge = self.first + float(t) * self.along + float(u) * across
-            self.radius = float(np.linalg.norm(self.start_xy - self.hinge))
+            fx, fy = self.first.tolist()
+            lx, ly = self.along.tolist()
+            hx, hy = fx + t * lx - u * ly, fy + t * ly + u * lx
+            self.hinge = np.array([hx, hy])
+            sx, sy = self.start_xy.tolist()
+            self.radius = math.hypot(sx - hx, sy - hy)
 
     def pull_twist(self, p_tcp: FloatArray, rate: float, k_radial: float = 2.0) -> FloatArray:
         """World twist (linear; angular) of a door turning at ``rate`` rad/s about the hinge."""
-        rel = p_tcp[:2] - self.hinge
-        dist = float(np.linalg.norm(rel))
-        radial = rel / max(dist, 1e-6)
-        tangent = self.sign * np.array([-rel[1], rel[0]])
-        lin = rate * tangent + k_radial * (self.radius - dist) * radial
-        return np.array([lin[0], lin[1], 0.0, 0.0, 0.0, self.sign * rate])
+        hx, hy = self.hinge.tolist()
+        rx, ry = float(p_tcp[0]) - hx, float(p_tcp[1]) - hy
+        dist = math.hypot(rx, ry)
+        inv = 1.0 / max(dist, 1e-6)
+        radial = k_radial * (self.radius - dist) * inv
+        tangent = rate * self.sign
+        return np.array(
+            [-tangent * ry + radial * rx, tangent * rx + radial * ry, 0.0, 0.0, 0.0, self.sign * rate]
+        )
 
 
 @dataclass
@@ -173,17 +241,20 @@ class PullPace:
     window: float = 0.1  #: s
     gain: float = 3.0  #: 1/s
     boost: float = 0.0  #: m/s, added to the target
-    history: deque[tuple[float, FloatArray]] = field(default_factory=deque)
+    #: (time, x, y, z) of the grasp point over the last ``window`` (plain floats: cheaper
+    #: at 500 Hz than a copied array and a norm).
+    history: deque[tuple[float, float, float, float]] = field(default_factory=deque)
 
     def speed(self, now: float, p_tcp: FloatArray, target: float, dt: float) -> float:
         """The speed (m/s) to command for a ``target`` speed, given the grasp point now."""
-        self.history.append((now, p_tcp.copy()))
+        x, y, z = p_tcp.tolist()
+        self.history.append((now, x, y, z))
         while self.history and now - self.history[0][0] > self.window + 1e-9:
             self.history.popleft()
-        t0, p0 = self.history[0]
+        t0, x0, y0, z0 = self.history[0]
         if now - t0 < 0.5 * self.window:
             return min(target, self.cap)
-        measured = float(np.linalg.norm(p_tcp - p0)) / (now - t0)
+        measured = math.hypot(x - x0, y - y0, z - z0) / (now - t0)
         room = max(0.0, self.cap - target)
         self.boost = min(max(self.boost + self.gain * (target - measured) * dt, 0.0), room)
         return min(target + self.boost, self.cap)

@@ -16,20 +16,23 @@ on unconstrained problems) in ``tests/door/test_qp_solver_validation.py``; the t
 every plugin is ``python -m benchmarks.bench_qp_solvers``. On this problem class CasADi
 3.8.2's ``osqp``, ``qrqp`` and ``proxqp`` at default tolerances report success on answers
 that violate the KKT conditions by O(1); ``daqp`` and ``qpoases`` are exact to round-off.
-The default is ``daqp``.
+The default is ``daqp``. The hot path (:meth:`RedundancyQP.solve`) is one Function
+of matrices, solve and check, compiled to machine code (``control.native``) where the
+plugin has C code generation (daqp), with the same answers.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import casadi as ca
 import numpy as np
 import numpy.typing as npt
 
 from examples.door.control.kinematics import symbolic_chain
+from examples.door.control.native import compiled
 from examples.door.control.numeric import NumpyFunction
 from models.kinematics import build_model
 
@@ -38,6 +41,8 @@ FloatArray = npt.NDArray[np.float64]
 #: Conic plugins whose answers were checked on this problem class (see the module docs).
 VALIDATED_SOLVERS: tuple[str, ...] = ("daqp", "qpoases")
 DEFAULT_SOLVER = "daqp"
+#: Plugins CasADi generates C for (the others run on its virtual machine).
+CODEGEN_SOLVERS: tuple[str, ...] = ("daqp",)
 
 
 def solver_options(name: str) -> dict[str, Any]:
@@ -86,6 +91,31 @@ def box_qp_kkt_error(
     if at_hi.any():
         err = max(err, float(np.max(np.maximum(0.0, grad[at_hi]))))
     return err
+
+
+#: How far (per joint, rad/s or m/s) the plugin's answer may lie outside the bounds and
+#: still count as a solution (it is clamped onto them).
+ANSWER_TOLERANCE = 1e-6
+
+
+Sym = TypeVar("Sym", ca.SX, ca.MX)
+
+
+def non_finite(x: Sym) -> Sym:
+    """How many entries of the column ``x`` are NaN or infinite, as an expression (a NaN
+    fails every comparison; ``x - x`` would be simplified away to zero)."""
+    return x.numel() - ca.sum1(ca.le(ca.fabs(x), np.finfo(float).max))
+
+
+def answer_guard(n: int) -> ca.Function:
+    """``guard(x, lb, ub) -> (qd, err)``: the plugin's answer ``x`` clamped onto the bounds,
+    and how far it was outside them (the largest per-joint distance), plus one for each
+    entry of ``x`` that is not finite (C's ``fmax`` drops a NaN, so the clamp alone would
+    hide one). ``err <= ANSWER_TOLERANCE`` is a solution; anything else a failed solve."""
+    x, lb, ub = ca.SX.sym("x", n), ca.SX.sym("lb", n), ca.SX.sym("ub", n)
+    qd = ca.fmin(ca.fmax(x, lb), ub)
+    err = ca.mmax(ca.fabs(qd - x)) + non_finite(x)
+    return ca.Function("rr_guard", [x, lb, ub], [qd, err], ["x", "lb", "ub"], ["qd", "err"])
 
 
 @dataclass(frozen=True)
@@ -148,20 +178,26 @@ class RedundancyQP:
         self.solver = box_qp_solver(solver, self.nq)
         self.stats = QPStats()
         self._a = ca.DM(0, self.nq)
-        # The hot path: matrices and solve fused into one CasADi call (each call from
-        # Python costs tens of microseconds here, more than the arithmetic).
+        # The hot path: matrices, solve and the answer's check fused into one Function
+        # (each call from Python costs microseconds, more than the arithmetic), compiled
+        # to machine code (``control.native``: a solve's median in an episode 27 -> 12 us,
+        # the same numbers), called from numpy through ``control.numeric``.
         qm, vm, pm = ca.MX.sym("q", self.nq), ca.MX.sym("v", 6), ca.MX.sym("qd_pref", self.nq)
         hm, gm, lbm, ubm = self.matrices(qm, vm, pm)
         sol = self.solver(h=hm, g=gm, lbx=lbm, ubx=ubm, a=ca.MX(0, self.nq))
+        qd, err = answer_guard(self.nq)(sol["x"], lbm, ubm)
+        # Non-finite arguments are a failure whatever the plugin makes of them (in C, fmax
+        # drops a NaN from the bounds).
+        err = err + non_finite(ca.vertcat(qm, vm, pm))
         self.fused = ca.Function(
-            "rr_solve", [qm, vm, pm], [ca.vertcat(sol["x"], lbm, ubm)], ["q", "v", "qd_pref"], ["qd_lbx_ubx"]
+            "rr_solve", [qm, vm, pm], [ca.vertcat(qd, err)], ["q", "v", "qd_pref"], ["qd_err"]
         )
-        # Called from numpy without the DM conversion (~35 us an argument, four times the
-        # solve itself): see control.numeric. Views into its result buffer, resolved once.
-        self._fused = NumpyFunction(self.fused)
+        native = compiled(self.fused) if solver in CODEGEN_SOLVERS else self.fused
+        #: The hot path runs as machine code (else on CasADi's virtual machine).
+        self.native = native is not self.fused
+        self._fused = NumpyFunction(native)
         (out,) = self._fused.results
-        n = self.nq
-        self._x, self._lb, self._ub = out[:n], out[n : 2 * n], out[2 * n :]
+        self._qd, self._err = out[: self.nq], out[self.nq :]
         self._zeros = np.zeros(self.nq)
 
     def solve(self, q: FloatArray, v: FloatArray, qd_pref: FloatArray | None = None) -> FloatArray:
@@ -171,18 +207,19 @@ class RedundancyQP:
         On a solver failure the result is zero velocity (safe: the servos hold position),
         counted in ``stats.failures``."""
         t0 = time.perf_counter()
+        # A compiled conic that fails returns before the outputs are written: the NaN
+        # left here marks it (the virtual machine writes them, failed or not).
+        self._err[0] = np.nan
         self._fused.evaluate(q, v, self._zeros if qd_pref is None else qd_pref)
         self.stats.solve_times.append(time.perf_counter() - t0)
         self.stats.solves += 1
-        x = self._x
-        qd = np.minimum(np.maximum(x, self._lb), self._ub)  # np.clip, without its Python-side overhead
         # The fused call hides the plugin's success flag; a failed solve shows as a
-        # non-finite or out-of-bounds answer (NaN propagates through the clamp and fails
-        # the comparison; the bounds are finite), and is replaced by the safe zero.
-        if not float(np.abs(qd - x).max()) <= 1e-6:
+        # non-finite or out-of-bounds answer (:func:`answer_guard`) or an unwritten one,
+        # and is replaced by the safe zero. NaN fails the comparison.
+        if not self._err[0] <= ANSWER_TOLERANCE:
             self.stats.failures += 1
             return np.zeros(self.nq)
-        return qd
+        return self._qd.copy()
 
     def solve_checked(
         self, q: FloatArray, v: FloatArray, qd_pref: FloatArray | None = None
