@@ -5,7 +5,13 @@
  * object.__setattr__ of each field (a frozen dataclass's __init__ does exactly that); here
  * in C because an LTS has tens of thousands of annotations and a Python loop over them
  * cost more than the exploration. Running and fed sets are frozensets of the instances'
- * paths and the ports' names, one object per set id. */
+ * paths and the ports' names, one object per set id.
+ *
+ * None of these objects is in a cycle: a frozenset holds strings, a StateInfo a bool, a
+ * RootStatus and frozensets, and nothing they hold refers back. They are untracked by the
+ * cyclic collector (as module.c's records are): at tidy-up N = 10 they are 350,000 objects,
+ * and the first collection after the exploration (the young generation: all of them) cost
+ * 70 ms, 3-4 % of explore(), to find nothing. */
 #include <string.h>
 
 #include "explorer.h"
@@ -30,6 +36,8 @@ static PyObject *named_set(const uint8_t *bits, size_t width, PyObject *names, P
     if (!out) {
         Py_INCREF(empty);
         out = empty;
+    } else {
+        PyObject_GC_UnTrack(out); /* strings only: in no cycle (see above) */
     }
     return out;
 }
@@ -43,6 +51,7 @@ static PyObject *listed_set(const int32_t *ids, int32_t n, PyObject *names, PyOb
     PyObject *out = PyFrozenSet_New(NULL);
     for (int32_t i = 0; out && i < n; i++)
         if (PySet_Add(out, PyTuple_GET_ITEM(names, ids[i])) < 0) Py_CLEAR(out);
+    if (out) PyObject_GC_UnTrack(out); /* strings only: in no cycle (see above) */
     return out;
 }
 
@@ -58,6 +67,7 @@ static PyObject *state_info(PyTypeObject *cls, PyObject *const fields[6], PyObje
     PyObject *obj = PyBaseObject_Type.tp_new(cls, no_args, NULL);
     for (int i = 0; obj && i < 6; i++)
         if (PyObject_GenericSetAttr(obj, fields[i], values[i]) < 0) Py_CLEAR(obj);
+    if (obj) PyObject_GC_UnTrack(obj); /* its fields refer to nothing that refers back (see above) */
     return obj;
 }
 
@@ -85,6 +95,7 @@ PyObject *explorer_states(const Explorer *e, PyObject *objects) {
     PyObject **feds = PyMem_Calloc(e->feds.n + 1, sizeof(PyObject *));
     PyObject **infos = PyMem_Calloc(n_info + 1, sizeof(PyObject *));
     int ok = no_args && empty && runs && feds && infos;
+    if (empty) PyObject_GC_UnTrack(empty);
     for (int i = 0; ok && i < 6; i++) ok = (fields[i] = PyUnicode_InternFromString(FIELDS[i])) != NULL;
     if (!ok && !PyErr_Occurred()) PyErr_NoMemory();
     for (size_t k = 0; ok && k < n_info; k++) {
