@@ -114,9 +114,12 @@ def _pair(tls: bool = True) -> tuple[ZenohTransport, ZenohTransport, Echo, Calla
     hosts = {"": "hostA", "a": "hostA", "a.src": "hostA", "a.x": "hostA", "b": "hostB", "b.dst": "hostB"}
     parents = {"a": "", "a.src": "a", "a.x": "b", "b": "", "b.dst": "b"}
     sets = {"s": "b"}
-    a = ZenohTransport(sa, "bench/r1", "a", ca, local={"a", "a.src"},
+    # As node.py makes them: a node that binds only supervisors lets them react to events on
+    # Zenoh's threads (inline_events); a and b bind one supervisor each.
+    groups = {"a", "b"}
+    a = ZenohTransport(sa, "bench/r1", "a", ca, local={"a", "a.src"}, groups=groups, inline_events=True,
                        placement=Placement("hostA", "hostA", hosts, parents, sets))  # fmt: skip
-    b = ZenohTransport(sb, "bench/r1", "b", cb, local={"b", "b.dst"},
+    b = ZenohTransport(sb, "bench/r1", "b", cb, local={"b", "b.dst"}, groups=groups, inline_events=True,
                        placement=Placement("hostB", "hostA", hosts, parents, sets))  # fmt: skip
     for t in (a, b):
         t.declare_connection_set("s", [("a.src.Out", "b.dst.In")])
@@ -208,10 +211,11 @@ def hop_latency(n: int, tls: bool, warmup: int = 200) -> tuple[list[float], list
 
     raw: a publisher's put of a payload as long as an event's record, until the subscriber
     callback of the other session; hop: ``event()`` of a controller's ``done`` in node a
-    until the supervisor's ``on_report`` in node b (encode, put, the callback, decode, the
-    handoff to b's clock thread). The caller waits on an event that either sets: it
-    takes no CPU (a spinning waiter would compete with the threads it measures for the GIL).
-    The first ``warmup`` pairs are dropped."""
+    until the supervisor's ``on_report`` in node b (encode, put, the callback, decode, and
+    the reaction: on that callback's thread when b's clock is idle, as in a node of
+    supervisors, else after a handoff to b's clock thread). The caller waits on an event
+    that either sets: it takes no CPU (a spinning waiter would compete with the threads it
+    measures for the GIL). The first ``warmup`` pairs are dropped."""
     a, b, echo, close = _pair(tls)
     done = threading.Event()
     echo.on = done.set
@@ -262,11 +266,11 @@ def p99(xs: list[float]) -> float:
 
 #: the moments of an event hop that :func:`breakdown` stamps, in order: (stamp, what it is)
 STAMPS = (
-    ("encode", "event() has checked the parent and ticked the clock: encode starts"),
-    ("encoded", "encoded (wire.encode); the put starts"),
-    ("check", "b's subscriber callback has the payload's bytes and starts checking"),
-    ("decoded", "decoded (wire.decode); checked, it is posted to b's clock"),
-    ("clock thread", "b's clock thread runs it: delivery starts"),
+    ("encode", "event() has found the source's sender and ticked the clock: encode starts"),
+    ("encoded", "encoded (EventCodec.encode); the put starts"),
+    ("check", "b's subscriber callback has the payload's bytes and starts decoding"),
+    ("decoded", "decoded and checked (EventCodec.decode); handing over starts"),
+    ("handed over", "in WallClock.run_or_post (it runs the delivery at once when b's clock is idle)"),
     ("report", "the supervisor's on_report"),
 )
 
@@ -276,41 +280,38 @@ def breakdown(n: int, tls: bool, warmup: int = 200) -> None:
     after ``event()`` is called, over ``n`` hops (after ``warmup``), from probes wrapped
     around the functions the hop calls (so each reads a little later than it would without
     them)."""
-    from dcagen.dist import control
+    from dcagen.dist.wire import EventCodec
 
-    plane = control.ControlPlane
-    enc, dec, check, deliver = control.encode, control.decode, plane._check_event, plane.deliver_report
+    enc, dec, rop = EventCodec.encode, EventCodec.decode, WallClock.run_or_post
     st: dict[str, float] = {}
     pc = time.perf_counter
 
-    def p_enc(*a: Any, **k: Any) -> bytes:
+    def p_enc(self: EventCodec, msg: Report, lc: int) -> bytes:
         st["encode"] = pc()
-        out = enc(*a, **k)
+        out = enc(self, msg, lc)
         st["encoded"] = pc()
         return out
 
-    def p_dec(data: bytes) -> Any:
-        out = dec(data)
+    def p_dec(self: EventCodec, data: bytes) -> Any:
+        st["check"] = pc()
+        out = dec(self, data)
         st["decoded"] = pc()
         return out
 
-    def p_check(self: Any, *a: Any) -> Any:
-        st["check"] = pc()
-        return check(self, *a)
+    def p_rop(self: WallClock, fn: Callable[[], None]) -> None:
+        st["handed over"] = pc()
+        rop(self, fn)
 
-    def p_deliver(self: Any, target: str, msg: Report) -> None:
-        st["clock thread"] = pc()
-        deliver(self, target, msg)
-
-    probes = {"_check_event": p_check, "deliver_report": p_deliver}
-    control.encode, control.decode = p_enc, p_dec  # type: ignore[assignment]
-    for name, probe in probes.items():
-        setattr(plane, name, probe)
+    # The planes take these functions when they are made: probes first, then the pair.
+    EventCodec.encode, EventCodec.decode = p_enc, p_dec  # type: ignore[method-assign]
+    WallClock.run_or_post = p_rop  # type: ignore[method-assign]
     try:
-        a, _, echo, close = _pair(tls)
+        a, b, echo, close = _pair(tls)
         done = threading.Event()
         echo.on = done.set
         rows: list[dict[str, float]] = []
+        clock_b = b.clock
+        assert isinstance(clock_b, WallClock)
         for i in range(warmup + n):
             st.clear()
             done.clear()
@@ -319,13 +320,14 @@ def breakdown(n: int, tls: bool, warmup: int = 200) -> None:
             if done.wait(2):
                 rows.append({**st, "start": t0, "report": echo.reports[-1]})
             time.sleep(0.0002)
+        at_once = clock_b.ran_at_once
         close()
     finally:
-        control.encode, control.decode = enc, dec
-        for name, orig in (("_check_event", check), ("deliver_report", deliver)):
-            setattr(plane, name, orig)
+        EventCodec.encode, EventCodec.decode = enc, dec  # type: ignore[method-assign]
+        WallClock.run_or_post = rop  # type: ignore[method-assign]
     rows = rows[warmup:]
-    print(f"where an event hop's time goes ({'TLS + ACL' if tls else 'tcp'}, {len(rows)} hops, medians):\n")
+    print(f"where an event hop's time goes ({'TLS + ACL' if tls else 'tcp'}, {len(rows)} hops, medians;")
+    print(f"{at_once} of {warmup + n} events ran at once on the receiving thread, b's clock being idle):\n")
     print("| moment | µs after event() | µs after the one before |\n|---|---|---|")
     before = "start"
     for stamp, what in STAMPS:

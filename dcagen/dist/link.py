@@ -38,6 +38,8 @@ from dcagen.dist.acl import Placement
 from dcagen.dist.wire import key_chunk, path_of_chunk
 from dcagen.runtime.clock import Clock, Doorbell
 
+_time_ns = time.time_ns
+
 
 class Inbox:
     """What Zenoh's threads hand to the clock's thread: a FIFO of items that any thread puts
@@ -153,9 +155,17 @@ class Link:
         # A hybrid logical clock in microseconds: it respects causality (every message
         # carries it) and otherwise follows real time, so that concurrent labels of
         # different nodes keep the order in which they happened.
+        # Every event and reply ticks it on the hop's path, on a thread that has just woken:
+        # compares, not a call of max().
+        now = _time_ns() // 1000
         with self._lock:
-            self._lc = max(self._lc + 1, int(time.time() * 1e6), seen + 1)
-            return self._lc
+            lc = self._lc + 1
+            if now > lc:
+                lc = now
+            if seen >= lc:
+                lc = seen + 1
+            self._lc = lc
+        return lc
 
     # ------------------------------------------------------------ queries and the pump
     def call(self, key: str, payload: bytes, *, all_targets: bool = False) -> Call:

@@ -56,6 +56,7 @@ from dcagen.dist.deploy import NAME_RE, PATH_RE, DeployConfig, DeployError, load
 from dcagen.dist.lockstep import LockstepClock, TimeError, make_clock
 from dcagen.dist.zenoh_transport import ZenohTransport
 from dcagen.runtime import ConfigurationError, Deployment, Runtime
+from dcagen.runtime.clock import WallClock
 from dcagen.runtime.description import parameter_problems
 from dcagen.runtime.messages import Reply, Report, Request
 from dcagen.runtime.messages import Stop as StopMsg
@@ -89,23 +90,36 @@ def _cleaned(msg: Any, redact: Callable[[str], str]) -> Any:
     return dataclasses.replace(msg, **fields) if fields else msg
 
 
+def _cleaned_report(msg: Report, redact: Callable[[str], str]) -> Report:
+    """:func:`_cleaned` of a report (every event and group report of a node): its two
+    strings looked at directly, on the event hop's path."""
+    value, reason = msg.value, msg.reason
+    if not (isinstance(value, str) and isinstance(reason, str)):
+        return _cleaned(msg, redact)  # type: ignore[no-any-return]  # not a report the wire carries
+    v, r = redact(value), redact(reason)
+    if v == value and r == reason:
+        return msg
+    return dataclasses.replace(msg, value=v, reason=r)
+
+
 class _RedactedEndpoint:
     """One of the node's endpoints, whose replies leave with every secret's text redacted."""
 
     def __init__(self, inner: Endpoint, transport: RedactingTransport) -> None:
         self.inner = inner
         self.transport = transport
+        # What reaches the endpoint is not redacted: its own on_report, without a call
+        # through this wrapper on every event.
+        self.on_report: Callable[[Report], None] = inner.on_report
 
     def handle(self, msg: Request) -> Reply:
         return _cleaned(self.inner.handle(msg), self.transport.redact)  # type: ignore[no-any-return]
 
-    def on_report(self, msg: Report) -> None:
-        self.inner.on_report(msg)
-
 
 class RedactingTransport(ZenohTransport):
     """A node's transport: its labels, reports and replies leave with every secret's text
-    replaced (:meth:`redact_with`, given the node's :meth:`Runtime.redact` once it is built)."""
+    replaced (:meth:`redact_with`, given the node's :meth:`Runtime.redact` once it is built;
+    until then, or given ``_unchanged``, its events and reports go as they are)."""
 
     redact: Callable[[str], str] = staticmethod(_unchanged)
 
@@ -117,10 +131,13 @@ class RedactingTransport(ZenohTransport):
         super().bind(address, _RedactedEndpoint(endpoint, self))
 
     def report(self, target: str, msg: Report) -> None:
-        super().report(target, _cleaned(msg, self.redact))
+        redact = self.redact
+        super().report(target, msg if redact is _unchanged else _cleaned_report(msg, redact))
 
     def event(self, target: str, msg: Report) -> None:
-        super().event(target, _cleaned(msg, self.redact))
+        # A node given no secret (redact_with(_unchanged)) looks at nothing on the hop's path.
+        redact = self.redact
+        super().event(target, msg if redact is _unchanged else _cleaned_report(msg, redact))
 
 
 def problem_key(system: str, run: str, host: str, node: str) -> str:
@@ -337,6 +354,7 @@ def node_main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.write(f"node {args.node}: {e}\n")
         session.close()
         return EXIT_NO_TIME
+    groups = {i.path for i in dep.groups()}
     transport = RedactingTransport(
         session,
         f"{cfg.system}/{args.run}",
@@ -344,11 +362,15 @@ def node_main(argv: Sequence[str] | None = None) -> int:
         clock,
         local=instances,
         placement=cfg.placement_of(dep, args.host),
-        groups=[i.path for i in dep.groups()],
+        groups=groups,
         epoch=args.epoch,
+        # A node of supervisors only (every node, with the default placement) lets them
+        # react to events on Zenoh's threads: one thread wake-up less per event hop.
+        inline_events=all(p in groups for p in instances),
     )
     rt = Runtime(dep, classes, clock=clock, transport=transport, config=store, config_for=instances)
-    transport.redact_with(rt.redact)  # no secret's text leaves this node but on a port
+    # No secret's text leaves this node but on a port; a node handed none skips the look.
+    transport.redact_with(rt.redact if rt.has_secrets else _unchanged)
 
     def on_term(*_: object) -> None:
         # The stop() hooks get the grace period; then SIGALRM's default action ends the
@@ -390,6 +412,8 @@ def node_main(argv: Sequence[str] | None = None) -> int:
             "data_received": transport.data_received,
             "pulls_served": transport.pulls_served,
             "control_messages": transport.messages,
+            "inline_events": transport.inline_events,
+            "ran_at_once": clock.ran_at_once if isinstance(clock, WallClock) else 0,
             "orphaned": transport.orphaned,
         }
         sys.stderr.write("dca-node-stats " + json.dumps(stats) + "\n")

@@ -296,6 +296,7 @@ def run_distributed(
         groups=[i.path for i in dep.groups()],
         collect=True,
         epoch=epoch,
+        inline_events=any(i.path == dep.root for i in dep.groups()),  # it binds no controller
     )
     notes: list[str] = []
     problems: dict[str, str] = {}

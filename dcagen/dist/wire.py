@@ -26,6 +26,10 @@ Why not JSON (the format before): encoding a message took ~27 µs and decoding a
 type-checking it ~26 µs, a sixth of an event hop; this format takes a few µs each way and
 leaves nothing to type-check after decoding (a field's position gives its type).
 ``docs/distributed.md`` ("Latency and the wire format") shows a record.
+
+:class:`EventCodec` is the same format for the one message of an event hop (a report about
+one source, op :attr:`Op.NONE`), its constant parts prepared once: the same bytes out, the
+same records accepted, about half the time each way (the refused ones go to :func:`decode`).
 """
 
 from __future__ import annotations
@@ -52,6 +56,7 @@ FORMAT = 1
 TYPES: tuple[type[Any], ...] = (Init, Ready, Start, Started, Ended, Stop, Stopped, Report)
 
 _HEAD = struct.Struct("<BBBBQ")
+_HEAD_SIZE = _HEAD.size
 
 
 class WireError(ValueError):
@@ -82,6 +87,7 @@ class _Codec:
     n_ints: int
     fixed: struct.Struct  #: the head, the int fields and the string lengths
     names: tuple[str, ...]  #: the int fields' names, then the str fields'
+    size: int  #: ``fixed.size``: where the strings start
 
 
 def _codec(tag: int, cls: type[Any]) -> _Codec:
@@ -95,7 +101,7 @@ def _codec(tag: int, cls: type[Any]) -> _Codec:
     fixed = struct.Struct(_HEAD.format + "q" * len(ints) + "I" * len(strs))
     if hasattr(cls, "__slots__"):
         raise TypeError(f"{cls.__name__}: decode fills a message's __dict__, it must have one")
-    return _Codec(cls, tag, _getter(ints), _getter(strs), len(ints), fixed, (*ints, *strs))
+    return _Codec(cls, tag, _getter(ints), _getter(strs), len(ints), fixed, (*ints, *strs), fixed.size)
 
 
 def _getter(names: tuple[str, ...]) -> Callable[[Any], tuple[Any, ...]]:
@@ -142,40 +148,62 @@ def encode(msg: Message, lc: int, op: Op | str = Op.NONE) -> bytes:
 
 def decode(data: bytes) -> tuple[Message, int, Op]:
     """``(message, clock value, op)`` of a record, or :class:`WireError` (see the module docs)."""
-    if len(data) < _HEAD.size:
-        raise WireError(f"a record of {len(data)} bytes is shorter than its head")
+    # Every event and reply crosses this on the hop's path: a record that is well formed
+    # takes one test of its head, one unpack, one UTF-8 decode and one pass over its strings;
+    # any test that fails sends it to _refusal, which finds the first reason in the order the
+    # module docs give (and raises it).
+    n = len(data)
+    if n >= _HEAD_SIZE and data[0] == MAGIC and data[1] == FORMAT:
+        c = _BY_TAG.get(data[2])
+        op = _OPS.get(data[3])
+        if c is not None and op is not None and n >= c.size:
+            vals = c.fixed.unpack_from(data)
+            try:
+                text = data[c.size :].decode()
+            except UnicodeDecodeError as e:
+                raise WireError(f"{c.cls.__name__}: its strings are not UTF-8 ({e.reason})") from None
+            k = 5 + c.n_ints
+            slots = list(vals[5:k])
+            end = 0
+            for length in vals[k:]:
+                slots.append(text[end : end + length])
+                end += length
+            lc = vals[4]  # a u64: whole and not negative, the bound is left
+            if end == len(text) and lc <= time.time_ns() // 1000 + MAX_AHEAD_US:
+                # The fields have their types by construction: fill the frozen dataclass as
+                # pickle does, without its __init__ (a third of the decoding time).
+                msg = object.__new__(c.cls)
+                msg.__dict__.update(zip(c.names, slots, strict=False))
+                return msg, lc, op
+    raise _refusal(data)
+
+
+def _refusal(data: bytes) -> WireError:
+    """Why :func:`decode` refuses ``data`` (the first reason, in the module docs' order)."""
+    if len(data) < _HEAD_SIZE:
+        return WireError(f"a record of {len(data)} bytes is shorter than its head")
     magic, fmt, tag, op, lc = _HEAD.unpack_from(data)
     if magic != MAGIC or fmt != FORMAT:
         old = " (JSON: a toolkit from before the binary format?)" if data[:1] == b"{" else ""
-        raise WireError(f"not a message of wire format {FORMAT}: it starts {bytes(data[:2])!r}{old}")
+        return WireError(f"not a message of wire format {FORMAT}: it starts {bytes(data[:2])!r}{old}")
     c = _BY_TAG.get(tag)
     if c is None:
-        raise WireError(f"unknown message type {tag}")
+        return WireError(f"unknown message type {tag}")
     if op not in _OPS:
-        raise WireError(f"unknown op {op}")
-    size = c.fixed.size
-    if len(data) < size:
-        raise WireError(f"a {c.cls.__name__} of {len(data)} bytes is shorter than its fields")
-    vals = c.fixed.unpack_from(data)
+        return WireError(f"unknown op {op}")
+    if len(data) < c.size:
+        return WireError(f"a {c.cls.__name__} of {len(data)} bytes is shorter than its fields")
+    lengths = c.fixed.unpack_from(data)[5 + c.n_ints :]
+    text = data[c.size :].decode()  # decode has found it UTF-8
+    if sum(lengths) != len(text):
+        return WireError(
+            f"a {c.cls.__name__}'s string lengths add up to {sum(lengths)}, its text holds {len(text)}"
+        )
     try:
-        text = str(data[size:], "utf-8")
-    except UnicodeDecodeError as e:
-        raise WireError(f"{c.cls.__name__}: its strings are not UTF-8 ({e.reason})") from None
-    n = c.n_ints
-    slots = list(vals[5 : 5 + n])
-    end = 0
-    for length in vals[5 + n :]:
-        slots.append(text[end : end + length])
-        end += length
-    if end != len(text):
-        raise WireError(f"a {c.cls.__name__}'s string lengths add up to {end}, its text holds {len(text)}")
-    if lc > time.time_ns() // 1000 + MAX_AHEAD_US:  # a u64 is whole and not negative: the bound is left
-        check_lc(lc)  # raises, saying why
-    # The fields have their types by construction: fill the frozen dataclass as pickle does,
-    # without its __init__ (a third of the decoding time).
-    msg = object.__new__(c.cls)
-    msg.__dict__.update(zip(c.names, slots, strict=False))
-    return msg, lc, _OPS[op]
+        check_lc(lc)
+    except WireError as e:
+        return e
+    return WireError(f"a {c.cls.__name__} that decode refused for no reason it knows")  # pragma: no cover
 
 
 def key_chunk(path: str) -> str:
@@ -186,3 +214,95 @@ def key_chunk(path: str) -> str:
 
 def path_of_chunk(chunk: str) -> str:
     return "" if chunk == "_runtime" else chunk.replace("/", ".")
+
+
+class EventCodec:
+    """:func:`encode` and :func:`decode` of the events about one source: the records of
+    :class:`Report` with op :attr:`Op.NONE` and ``source`` = :attr:`source`, the one kind
+    of message that crosses an event hop, whose head and source never change.
+
+    :meth:`encode` gives the bytes :func:`encode` gives (``encode(msg, lc)`` of a report
+    about :attr:`source`), in one pack. :meth:`decode` gives ``(report, lc)`` for exactly the
+    records that :func:`decode` accepts as such an event, and ``None`` for every other input
+    (the caller then asks :func:`decode` why: this fast path refuses, it never explains).
+    Both run on every event hop: the constant head and the source's bytes are compared as
+    bytes, and nothing is looked up per record."""
+
+    def __init__(self, source: str) -> None:
+        c = _BY_TYPE[Report]
+        # The layout the codec reads and writes is Report's own: its int fields, then its str
+        # fields with source first (a reordered Report would need another codec).
+        assert c.names == ("activation", "ok", "walk", "source", "value", "reason"), c.names
+        self.source = source
+        self._src = source.encode()
+        self._n_src = len(source)
+        self._head = bytes((MAGIC, FORMAT, c.tag, _OP_BYTE[Op.NONE]))
+        fields = c.fixed.format.removeprefix("<BBBB")  # the clock, the ints, the lengths
+        #: the record's fixed part with the head as 4 bytes (packed) or skipped (unpacked)
+        self._pack = struct.Struct("<4s" + fields).pack
+        self._unpack = struct.Struct("<4x" + fields).unpack_from
+        assert struct.calcsize("<4s" + fields) == c.size
+        self._size = c.size
+        self._text_at = c.size + len(self._src)  #: where the value and the reason start
+        # The last strings each way, as a source's events mostly repeat them (``done`` with
+        # ``value = "null"``): what is sent, (value, reason, the bytes of the source, the
+        # value and the reason); what came, (those bytes, the value's length, the whole
+        # text's, value, reason). Each is one tuple, read and replaced whole: any thread may.
+        self._sent: tuple[str, str, bytes] = ("", "", self._src)
+        self._seen: tuple[bytes, int, int, str, str] = (b"", -1, -1, "", "")
+
+    def encode(self, msg: Report, lc: int) -> bytes:
+        """``encode(msg, lc)`` of a report about :attr:`source` (the caller picked the codec
+        by ``msg.source``); :class:`WireError` for what :func:`encode` refuses."""
+        v, r = msg.value, msg.reason
+        sent = self._sent
+        try:
+            if sent[0] is v and sent[1] is r:  # the very strings of the last record
+                tail = sent[2]
+            else:
+                tail = self._src + (v + r).encode()
+                if type(v) is str and type(r) is str:
+                    self._sent = (v, r, tail)
+            fixed = self._pack(self._head, lc, msg.activation, msg.ok, msg.walk, self._n_src, len(v), len(r))
+            return fixed + tail
+        except (struct.error, UnicodeEncodeError, TypeError) as e:
+            raise WireError(f"{msg!r} cannot be encoded: {e}") from None
+
+    def decode(self, data: bytes) -> tuple[Report, int] | None:
+        """``(report, clock value)`` of an event about :attr:`source`, or None (see the class)."""
+        # The source's characters are its bytes' (UTF-8 decodes a prefix on its own), so
+        # comparing bytes and the character count is comparing the decoded source.
+        if not data.startswith(self._head) or not data.startswith(self._src, self._size):
+            return None
+        lc, act, ok, walk, n_src, n_value, n_reason = self._unpack(data)
+        if n_src != self._n_src or lc > time.time_ns() // 1000 + MAX_AHEAD_US:
+            return None
+        seen = self._seen
+        tail = seen[0]
+        if (
+            n_value == seen[1]
+            and n_value + n_reason == seen[2]
+            and len(data) == self._text_at + len(tail)
+            and data.endswith(tail)
+        ):
+            value, reason = seen[3], seen[4]  # the same bytes as the last record's: its strings
+        else:
+            try:
+                text = data[self._text_at :].decode()
+            except UnicodeDecodeError:
+                return None
+            if len(text) != n_value + n_reason:
+                return None
+            value, reason = text[:n_value], text[n_value:]
+            self._seen = (data[self._text_at :], n_value, len(text), value, reason)
+        # Filled as decode fills a message, one key at a time in the order __init__ sets them
+        # (the instance dict then shares the class's keys: the cheapest way to make one).
+        msg = object.__new__(Report)
+        d = msg.__dict__
+        d["source"] = self.source
+        d["activation"] = act
+        d["ok"] = ok
+        d["value"] = value
+        d["reason"] = reason
+        d["walk"] = walk
+        return msg, lc

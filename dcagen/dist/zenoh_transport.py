@@ -14,18 +14,30 @@ The transport is the runtime's interface over five parts, each in its own module
   logical clock every message carries, and the query pump (a node waiting for a reply
   serves the queries that reach it, so reactions crossing nodes do not deadlock);
 * :mod:`dcagen.dist.control` — requests, group reports and controller events
-  (``P/ep/...``, ``P/ev/...``);
+  (``P/ep/...``, ``P/ev/...``); its events take the fast path of :mod:`dcagen.dist.events`
+  (the same checks, everything resolved once per source);
 * :mod:`dcagen.dist.data` — connection sets and port samples (``P/out/...``, ``P/set/...``);
 * :mod:`dcagen.dist.tracing` — stamped labels and the runner's merged trace (``P/trace/...``);
 * :mod:`dcagen.dist.liveness` — liveliness tokens, lost children and parents, shutdown
   (``P/alive/...``, ``P/ctl/shutdown``).
 
 Threads. Zenoh calls back on its own threads (a reply to a request on its network thread,
-the rest on Python threads of Zenoh's); those do no more than decode and check an event,
-put a query or a reply on the link's inbox, and post to the clock. Every supervisor and
-controller method runs on the thread that runs the clock, as in the embedded run: never on
-Zenoh's (a reaction may make a request and wait for its reply, and a controller may hold
-what only its own thread may use, such as a signal handler or a GL context).
+the rest on Python threads of Zenoh's, one per subscriber or queryable); those do no more
+than decode and check an event, put a query or a reply on the link's inbox, and post to the
+clock. Every controller method runs on the thread that runs the clock, as in the embedded
+run: never on Zenoh's (a controller may hold what only its own thread may use, such as a
+signal handler or a GL context). So does every supervisor method, but in a node made with
+``inline_events`` on the wall clock (:class:`~dcagen.dist.events.InlineEventsPlane`): there a supervisor whose
+clock is idle reacts to an event on the Zenoh thread that received it, in the clock's turn
+(never beside one of the clock's callbacks, never before one that is due:
+:meth:`WallClock.run_or_post <dcagen.runtime.clock.WallClock.run_or_post>`), which saves the
+event hop one wake-up of a thread. Such a node binds no controller (:meth:`ZenohTransport.bind`
+refuses one); with the default placement (one node per instance) every supervisor's node is
+one. The reaction may make requests and wait for their replies there: a reply comes on
+Zenoh's network thread and a query to this node on its queryable's own thread, which the
+waiting call serves (:meth:`Link.call <dcagen.dist.link.Link.call>`). Queries are never
+handled this way: a queryable's thread waiting for a reply would hold back a nested query
+to the same endpoint (a child reporting its end while its parent waits for its ``Started``).
 """
 
 from __future__ import annotations
@@ -38,15 +50,16 @@ import zenoh
 from dcagen.dist.acl import Placement
 from dcagen.dist.control import ControlPlane
 from dcagen.dist.data import DataPlane
+from dcagen.dist.events import EventPlane, InlineEventsPlane
 from dcagen.dist.link import Link
 from dcagen.dist.liveness import Liveness
 from dcagen.dist.tracing import StampedEvent, TracePlane
-from dcagen.runtime.clock import Clock
+from dcagen.runtime.clock import Clock, WallClock
 from dcagen.runtime.messages import Reply, Report, Request
 from dcagen.runtime.trace import EventKind, TraceEvent, TraceSink
 from dcagen.runtime.transport import Endpoint, Transport
 
-__all__ = ["StampedEvent", "ZenohTransport"]
+__all__ = ["InlineEventsPlane", "StampedEvent", "ZenohTransport"]
 
 
 class ZenohTransport(Transport):
@@ -58,7 +71,9 @@ class ZenohTransport(Transport):
     which is each one's parent: the node uses it to build and check keys, to turn a lost
     child into ``fail(child)`` and a lost parent into :attr:`orphaned`. ``collect`` makes the
     node keep every node's trace (the runner does). ``epoch`` is the wall-clock time trace
-    times count from.
+    times count from. ``inline_events`` lets supervisors react to events on Zenoh's threads
+    (see the module docs; ignored unless ``clock`` is a :class:`WallClock`): the node then
+    binds only the runtime (``""``) and supervisors, the instances named in ``groups``.
     """
 
     def __init__(
@@ -75,6 +90,7 @@ class ZenohTransport(Transport):
         collect: bool = False,
         epoch: float | None = None,
         request_timeout: float = 10.0,
+        inline_events: bool = False,
     ) -> None:
         self.session = session
         self.system = system
@@ -88,7 +104,14 @@ class ZenohTransport(Transport):
         self.tracing = TracePlane(
             self.link, sinks=sinks, collect=collect, epoch=time.time() if epoch is None else epoch
         )
-        self.control = ControlPlane(self.link, parents=up, groups=frozenset(groups), trace=self.tracing.trace)
+        self.groups = frozenset(groups)
+        self.inline_events = inline_events and isinstance(clock, WallClock)
+        trace = self.tracing.trace
+        self.control: ControlPlane
+        if isinstance(clock, WallClock) and inline_events:
+            self.control = InlineEventsPlane(self.link, clock, parents=up, groups=self.groups, trace=trace)
+        else:
+            self.control = EventPlane(self.link, parents=up, groups=self.groups, trace=trace)
         self.liveness = Liveness(self.link, self.control, up)
         self.liveness.announce_node()
 
@@ -101,6 +124,12 @@ class ZenohTransport(Transport):
     def bind(self, address: str, endpoint: Endpoint) -> None:
         if address not in self.local:
             return  # it lives in another node
+        if self.inline_events and address and address not in self.groups:
+            raise ValueError(
+                f"node {self.node}: {address} is no supervisor, and this node lets supervisors "
+                "react on Zenoh's threads (inline_events), where no controller may run: "
+                "make its transport without inline_events"
+            )
         self.control.bind(address, endpoint)
         self.liveness.announce(address)
 

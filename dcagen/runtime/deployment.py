@@ -280,6 +280,12 @@ class Runtime:
         for sink in self._sinks:
             sink(ev)
 
+    @property
+    def has_secrets(self) -> bool:
+        """Whether a controller here was handed a secret (all are resolved when the runtime is
+        built; without one, :meth:`redact` changes nothing and need not be called)."""
+        return bool(self._secrets)
+
     def redact(self, text: str) -> str:
         """``text`` with every secret handed to a controller replaced by ``***`` (what
         :meth:`_emit` does to each trace event; a distributed node applies it to what it sends)."""

@@ -61,6 +61,8 @@ def test_no_data_message_passes_through_a_supervisor(tmp_path: Path) -> None:
     for n, s in by_node.items():
         if n not in ("main.pipe.src", "main.pipe.sink"):
             assert s["data_received"] == 0 and s["data_sent"] == 0, n
+    # the supervisor's node let it react to events on Zenoh's threads; no controller's did
+    assert {n for n, s in by_node.items() if s["inline_events"]} == {"main.pipe"}
 
 
 def test_nodes_die_with_the_launcher_process(tmp_path: Path) -> None:
