@@ -62,7 +62,7 @@ from semantics.printer import show_term
 from semantics.span import Span
 from semantics.syntax import RunsForever, Termination
 
-__all__ = ["check_nontermination"]
+__all__ = ["check_nontermination", "recurrence_note"]
 
 _ALL = lambda _ti: True  # noqa: E731
 
@@ -103,6 +103,7 @@ def _explained_by(model: Model, lts: Lts, states: Iterable[int], declared: froze
     groups, controllers = _throughout(model, lts, states, declared)
     if not groups or _uncovered(controllers, groups):
         return []
+
     def innermost(c: str) -> str:
         return max((g for g in groups if c.startswith(g + ".")), key=lambda g: g.count("."))
 
@@ -148,15 +149,20 @@ def _describe_running(model: Model, lts: Lts, states: Iterable[int]) -> str:
 
 
 def _recurrence_note(model: Model, lts: Lts, comp: Iterable[int]) -> tuple[str, list[Span | None]]:
-    groups = set.intersection(*(set(lts.states[s].running) for s in comp))
+    return recurrence_note(model, set.intersection(*(set(lts.states[s].running) for s in comp)))
+
+
+def recurrence_note(model: Model, groups: Iterable[str]) -> tuple[str, list[Span | None]]:
+    """The note on the ``:;`` s that restart in a component throughout which ``groups`` run
+    (each group's ``:;`` nodes, in pre-order), and their places (the compositional engine
+    words its findings with it too)."""
     notes: list[str] = []
     spans: list[Span | None] = []
     for g in sorted(groups):
         if model.instances[g].kind is not Kind.GROUP:
             continue
         for rec in recurrences(model.term_of(g)):
-            text = show_term(rec)
-            notes.append(f"`{text}` in `{g}` starts again each time its right side ends")
+            notes.append(f"`{show_term(rec)}` in `{g}` starts again each time its right side ends")
             spans.append(pos_span(model, rec.pos))
     return ("; ".join(notes), spans)
 

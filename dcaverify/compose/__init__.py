@@ -5,7 +5,8 @@ operands (following nested ``,`` groups down to their leaves, :mod:`.nest`) and 
 their sub-models, :mod:`.clusters` says which operands interact, :mod:`.local` turns
 local runs into flat runs, :mod:`.context` holds what the checks share, :mod:`.engine`
 decides the checks (and says which it leaves to the flat engine), with :mod:`.deadlock`,
-:mod:`.nonterm`, :mod:`.dis` (the root's ``#``, or a part's), :mod:`.seq` (a root ``;``,
+:mod:`.nonterm` (with :mod:`.fate`: what a part's ends lead to, and :mod:`.loop`: the
+cycle through both parts of a ``:;``), :mod:`.dis` (the root's ``#``, or a part's), :mod:`.seq` (a root ``;``,
 ``:`` or ``:;``),
 :mod:`.conflict` and :mod:`.conflict_count` (resource conflicts, counted at scale) and
 :mod:`.props` (user properties); :mod:`.interface` minimises an operand at its

@@ -51,7 +51,9 @@ from .conflict import overlaps
 from .context import Ctx, make_result
 from .deadlock import compose_deadlock
 from .dis import root_preemption
+from .fate import ROOT, Fate
 from .local import Component, Local, first_chain, renamer
+from .loop import loop_fates, through_both
 from .nonterm import compose_nontermination
 from .props import compose_part_properties, compose_properties
 from .seq import end_run, ends, follow_up, merge, started_leaves
@@ -243,14 +245,15 @@ def _unreached_composites(
 
 
 def _decide(
-    ctx: Ctx, name: CheckName, max_states: int, covered: set[str], doomed_after: bool = False
+    ctx: Ctx, name: CheckName, max_states: int, covered: set[str], fate: Fate = ROOT
 ) -> list[CheckResult] | str | None:
-    """One check of one decomposed term (a root's, or a part of a root `;`): its verdicts,
-    ``None`` (left to the flat engine), or why it is left to the flat engine."""
+    """One check of one decomposed term (a root's, or a part of a root `;`, with what its
+    ends lead to: ``fate``): its verdicts, ``None`` (left to the flat engine), or why it is
+    left to the flat engine."""
     if name is CheckName.DEADLOCK:
         return compose_deadlock(ctx)
     if name is CheckName.NON_TERMINATION:
-        return compose_nontermination(ctx, doomed_after)
+        return compose_nontermination(ctx, fate)
     if name is CheckName.PREEMPTION:
         return _preemption(ctx, covered)
     if name is CheckName.CONCURRENT_USE:
@@ -317,7 +320,7 @@ def _compose_sequence(
     (:mod:`dcaverify.compose.seq`): each reachable part decided with the end runs (✓-end
     runs) of the parts before it as its witnesses' prefix. ``P :; Q`` is ``P : Q`` whose Q
     ends into P's first chain again (round one holds every shortest witness); its
-    non-termination is left to the flat engine (its cycles run through both parts)."""
+    non-termination adds the component through both parts (:mod:`dcaverify.compose.loop`)."""
     joint = ":;" if dec.loop else ":" if dec.cond else ";"
     ctxs: list[Ctx] = []
     locals_: list[Local] = []
@@ -351,13 +354,14 @@ def _compose_sequence(
     results: dict[CheckName, list[CheckResult] | None] = {}
     fallback: dict[str, str] = {}
     has_props = any(p.group in covered and not isinstance(p.decl.prop, RunsForever) for p in model.properties)
-    doomed: list[bool] | str
+    fates: list[Fate]
     if dec.loop:
-        doomed = f"the term of `{dec.group}` is a `:;` (it loops back into its first part: cycles span both)"
+        fates = loop_fates(ctxs)
     elif dec.cond:
-        doomed = _doomed_after(dec, ctxs)
+        fates = _cond_fates(dec, ctxs)
     else:
-        doomed = [stuck and i < len(ctxs) - 1 for i in range(len(ctxs))]
+        # a part after which some part never ends: nothing in it can end the root
+        fates = [Fate(False, False) if stuck and i < len(ctxs) - 1 else ROOT for i in range(len(ctxs))]
     for name in CheckName:
         if only is not None and name not in only:
             continue
@@ -366,10 +370,6 @@ def _compose_sequence(
             results[name] = None if isinstance(got_p, str) else got_p
             if isinstance(got_p, str):
                 fallback[name.value] = got_p
-            continue
-        if name is CheckName.NON_TERMINATION and isinstance(doomed, str):
-            results[name] = None
-            fallback[name.value] = doomed
             continue
         if name is CheckName.DEAD_CODE:
             started = set().union(*(_started(x) for x in ctxs))
@@ -394,7 +394,7 @@ def _compose_sequence(
         for i, x in enumerate(ctxs):
             # the groups that no part runs are reported once, with the first part
             seen = covered if i == 0 else everything
-            got_r = _decide(x, name, max_states, seen, doomed_after=not isinstance(doomed, str) and doomed[i])
+            got_r = _decide(x, name, max_states, seen, fates[i])
             if not isinstance(got_r, list):
                 parts = []
                 results[name] = None
@@ -403,6 +403,8 @@ def _compose_sequence(
         else:
             if extra:
                 parts.append(extra)
+            if name is CheckName.NON_TERMINATION and dec.loop:
+                parts.append(through_both(ctxs))
             merged = merge(name, dec.root, parts)
             if name is CheckName.PREEMPTION:
                 begun = started_leaves(ctxs)
@@ -428,11 +430,12 @@ def _own_composites(group: str, part: Decomposition) -> list[Bin]:
     return [n for n in own if isinstance(n, Bin) and n.op is Op.DIS]
 
 
-def _doomed_after(dec: Decomposition, ctxs: list[Ctx]) -> list[bool] | str:
-    """For a root ``P1 : … : Pm`` (the reached parts ``ctxs``): per part, whether every state
-    of it is doomed because the parts after a ✓ end can never end the root; or why
-    non-termination is left to the flat engine (a state of a part would then be doomed iff
-    it cannot end the part ✗, which the per-part check does not ask)."""
+def _cond_fates(dec: Decomposition, ctxs: list[Ctx]) -> list[Fate]:
+    """For a root ``P1 : … : Pm`` (the reached parts ``ctxs``): per part, what its ends lead
+    to. A ✗ end ends the root; a ✓ end goes on into the next part, from whose start the root
+    can end iff that part can end ✗, or end ✓ and the root can end from the start of the
+    one after (the last part: any end). The last reached part of a shorter list cannot end
+    ✓ (the next never starts)."""
     kinds = [ends(x) for x in ctxs]
     n = len(ctxs)
     can_end = [False] * n  # from the part's start, some run ends the root
@@ -442,18 +445,9 @@ def _doomed_after(dec: Decomposition, ctxs: list[Ctx]) -> list[bool] | str:
             can_end[i] = (ok or fail) if n == len(dec.phases) else fail
         else:
             can_end[i] = fail or (ok and can_end[i + 1])
-    out: list[bool] = []
-    for i in range(n):
-        if i == n - 1 or can_end[i + 1]:
-            out.append(False)
-        elif kinds[i][1]:
-            return (
-                f"part {i + 1} of `:` can end ✗ but no run after its ✓ end ends the root: a state of it"
-                " is doomed iff it cannot end ✗"
-            )
-        else:
-            out.append(True)
-    return out
+    fates = [Fate(ok_ends=can_end[i + 1]) for i in range(n - 1)]
+    fates.append(ROOT if n == len(dec.phases) else Fate(ok_ends=False))
+    return fates
 
 
 def _capped_product(sizes: Iterable[int], cap: int = 10**18) -> int:

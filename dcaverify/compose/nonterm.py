@@ -28,25 +28,39 @@ whose part is a reaction or unstable goes last), and the lasso's cycle is the pa
 cycles one after the other. The entry of a non-trivial part is its nearest *stable* state,
 so a witness can be a step or two longer than the flat engine's when the flat one enters
 the cycle mid-reaction.
+
+For a part of a root ``;``, ``:`` or ``:;``, "doomed" and "a component of its own" depend on
+what the part's ends lead to: the part's :class:`~dcaverify.compose.fate.Fate`, which the
+programme reads off per-side flags (every operand can end ✓, every operand can end, some
+operand can end ✗: :class:`~dcaverify.compose.fate.State`) instead of "some operand is
+doomed"; the component through both parts of a ``:;`` is :mod:`dcaverify.compose.loop`'s.
 """
 
 from __future__ import annotations
 
 import enum
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
-from dcaverify.checks.nontermination import _any_cycle, _declaration_spans, _recurrence_note, why_running
+from dcaverify.checks.nontermination import (
+    _any_cycle,
+    _declaration_spans,
+    recurrence_note,
+    why_running,
+)
 from dcaverify.graph.fairness import fair_cycle, fair_events, unfair_obligations
 from dcaverify.graph.reaction import is_divergent
 from dcaverify.graph.scc import sccs
+from dcaverify.graph.search import backward_closure
 from dcaverify.verdict import CheckName, CheckResult, Status, WitnessStep
+from semantics.lts import RootStatus
 from semantics.model import Kind
 from semantics.span import Span
 
 from .context import Ctx
-from .local import Component, Local, renamer
+from .fate import ROOT, Fate, State, advance, start_state
+from .local import Component, Local
 
 __all__ = ["compose_nontermination"]
 
@@ -67,7 +81,8 @@ class _Part:
     states: frozenset[int]
     entry: int  # where the witness enters it (a stable state unless a reaction or unstable dead end)
     dist: int
-    doomed: bool
+    can_ok: bool  # a ✓ end of the operand is reachable (the same for every state of a component)
+    can_fail: bool  # a ✗ end is
     dead: bool  # a state without successors
     stable: bool
     ended: bool
@@ -82,14 +97,15 @@ class _Part:
 class _Tables:
     """The parts of one representative operand (computed once per shape)."""
 
-    def __init__(self, local: Local, root: str, doomed_after: bool = False) -> None:
+    def __init__(self, local: Local, root: str) -> None:
         self.local, self.root = local, root
         model, lts = local.model, local.lts
         self.fair = fair_events(model, root)
         self.declared = frozenset(g for g in model.runs_forever if g not in local.chain)
-        # doomed_after: a later part of a root `;` can never end, so nothing here can end it
-        every = frozenset(range(lts.n_states))
-        self.doomed = every if doomed_after else every - local.an.may_end
+        # the local LTS is complete: the states that reach a ✓ end, and a ✗ end, of the operand
+        final = local.an.final
+        self.ok = backward_closure(lts, (s for s in final if lts.states[s].root is RootStatus.DONE), None)
+        self.fail = backward_closure(lts, (s for s in final if lts.states[s].root is RootStatus.FAILED), None)
 
     @cached_property
     def parts(self) -> list[_Part]:
@@ -135,7 +151,8 @@ class _Tables:
             states,
             entry,
             self.local.dist(entry),
-            entry in self.doomed,
+            entry in self.ok,
+            entry in self.fail,
             dead,
             info.stable,
             info.root.ended,
@@ -149,28 +166,6 @@ class _Tables:
 
 
 @dataclass(frozen=True)
-class _State:
-    """The accumulated flags of a combination, per side of the root's ``#`` (one side for a
-    plain ``,``): some operand doomed, every operand ended; and over all operands: a
-    declared group, a loose controller, how many special parts (0, 1, 2 = more)."""
-
-    doomed: tuple[bool, bool]
-    ended: tuple[bool, bool]
-    grouped: bool = False
-    loose: bool = False
-    special: int = 0
-
-    @property
-    def root_doomed(self) -> bool:
-        # the root can end iff some side can: every operand of it can
-        return self.doomed[0] and self.doomed[1]
-
-    @property
-    def final(self) -> bool:
-        return self.ended[0] or self.ended[1]
-
-
-@dataclass(frozen=True)
 class _Combo:
     """One way the product can hold a finding: which parts an operand may contribute (and
     which of them are *special*: a non-trivial part, or the one unstable part) and how many
@@ -181,8 +176,14 @@ class _Combo:
     count: Callable[[int], bool]
     cyclic: bool
 
-    def accept(self, st: _State, form_a: bool) -> bool:
-        return not st.final and st.root_doomed == form_a and self.count(st.special)
+    def accept(self, st: State, form_a: bool, fate: Fate) -> bool:
+        # a component through both parts of a `:;` is not a product of local components
+        return (
+            not st.final
+            and st.doomed(fate) == form_a
+            and self.count(st.special)
+            and not (self.cyclic and st.merged(fate))
+        )
 
 
 def _combos(form_a: bool) -> list[_Combo]:
@@ -210,12 +211,13 @@ def _combos(form_a: bool) -> list[_Combo]:
     ]  # fmt: skip
 
 
-def _step(st: _State, side: int, p: _Part, special: bool) -> _State:
-    doomed = (
-        (st.doomed[0] or p.doomed, st.doomed[1]) if side == 0 else (st.doomed[0], st.doomed[1] or p.doomed)
+def _step(st: State, side: int, p: _Part, special: bool) -> State:
+    return replace(
+        advance(st, side, p.can_ok, p.can_fail, p.ended),
+        grouped=st.grouped or p.grouped,
+        loose=st.loose or p.loose,
+        special=min(2, st.special + special),
     )
-    ended = (st.ended[0] and p.ended, st.ended[1]) if side == 0 else (st.ended[0], st.ended[1] and p.ended)
-    return _State(doomed, ended, st.grouped or p.grouped, st.loose or p.loose, min(2, st.special + special))
 
 
 def _nearest(
@@ -223,28 +225,26 @@ def _nearest(
     sides: Sequence[int],
     combo: _Combo,
     form_a: bool,
-    explained: Callable[[_State], bool],
+    explained: Callable[[State], bool],
+    fate: Fate,
 ) -> dict[bool, tuple[int, list[_Part]]]:
     """Per explained-ness, the nearest combination of parts that ``combo`` accepts."""
     # per representative: its allowed parts, the nearest per (flags, special)
     menus: dict[int, list[tuple[_Part, bool]]] = {}
-    layers: list[dict[_State, tuple[int, _State, _Part]]] = []
-    # an empty side is never doomed-free nor ended (a plain `,` has one side)
-    has = [any(s == side for s in sides) for side in (0, 1)]
-    start = _State((not has[0], not has[1]), (has[0], has[1]))
-    frontier: dict[_State, int] = {start: 0}
+    layers: list[dict[State, tuple[int, State, _Part]]] = []
+    frontier: dict[State, int] = {start_state(sides): 0}
     for t, side in zip(tables, sides, strict=True):
         menu = menus.get(id(t))
         if menu is None:
             best: dict[tuple[object, ...], _Part] = {}
             for p in t.parts:
                 if combo.allowed(p):
-                    key = (p.doomed, p.grouped, p.loose, combo.special(p), p.ended)
+                    key = (p.can_ok, p.can_fail, p.grouped, p.loose, combo.special(p), p.ended)
                     if key not in best or (p.dist, p.entry) < (best[key].dist, best[key].entry):
                         best[key] = p
-            menu = [(p, bool(k[3])) for k, p in best.items()]
+            menu = [(p, combo.special(p)) for p in best.values()]
             menus[id(t)] = menu
-        layer: dict[_State, tuple[int, _State, _Part]] = {}
+        layer: dict[State, tuple[int, State, _Part]] = {}
         for st, d in frontier.items():
             for p, sp in menu:
                 nxt = _step(st, side, p, sp)
@@ -259,7 +259,7 @@ def _nearest(
             return {}
     out: dict[bool, tuple[int, list[_Part]]] = {}
     for st, d in frontier.items():
-        if not combo.accept(st, form_a):
+        if not combo.accept(st, form_a, fate):
             continue
         why = explained(st)
         if why in out and out[why][0] <= d:
@@ -274,25 +274,25 @@ def _nearest(
     return out
 
 
-def compose_nontermination(ctx: Ctx, doomed_after: bool = False) -> list[CheckResult]:
-    """Both forms for ``ctx``'s root (see the module docstring); ``doomed_after``: ``ctx`` is
-    a part of a root `;` after which some part can never end."""
+def compose_nontermination(ctx: Ctx, fate: Fate = ROOT) -> list[CheckResult]:
+    """Both forms for ``ctx``'s root (see the module docstring); ``fate``: what an end of
+    ``ctx``'s term leads to, for a part of a root ``;``, ``:`` or ``:;``."""
     root, model = ctx.root, ctx.model
     cache: dict[int, _Tables] = {}
-    tables = [cache.setdefault(id(c.local), _Tables(c.local, root, doomed_after)) for c in ctx.comps]
+    tables = [cache.setdefault(id(c.local), _Tables(c.local, root)) for c in ctx.comps]
     root_declared = any(g in model.runs_forever for g in ctx.dec.chain)
-    explained: Callable[[_State], bool] = lambda st: root_declared or (st.grouped and not st.loose)  # noqa: E731
+    explained: Callable[[State], bool] = lambda st: root_declared or (st.grouped and not st.loose)  # noqa: E731
     out: list[CheckResult] = []
     for form_a in (True, False):
         found: dict[bool, tuple[int, list[_Part], _Combo]] = {}
         for combo in _combos(form_a):
-            for key, (d, parts) in _nearest(tables, ctx.sides, combo, form_a, explained).items():
+            for key, (d, parts) in _nearest(tables, ctx.sides, combo, form_a, explained, fate).items():
                 if key not in found or d < found[key][0]:
                     found[key] = (d, parts, combo)
         for intended in (False, True):
             if intended in found:
                 _d, parts, combo = found[intended]
-                out.append(_finding(ctx, tables, parts, combo.cyclic, form_a, intended, root_declared))
+                out.append(_finding(ctx, tables, parts, combo.cyclic, form_a, intended, root_declared, fate))
     if not out:
         out.append(
             CheckResult(
@@ -313,33 +313,14 @@ def _finding(
     form_a: bool,
     intended: bool,
     root_declared: bool,
+    fate: Fate,
 ) -> CheckResult:
     root, model = ctx.root, ctx.model
     # unstable parts (a reaction, an unstable dead end) last: nothing else moves after them
     order = sorted(range(len(parts)), key=lambda k: (not parts[k].stable, k))
-    segments: list[list[WitnessStep]] = []
-    # the step at which the root's fate is sealed: the first at which some operand of each
-    # side is doomed
-    seal: list[int | None] = [0 if t.local.lts.initial in t.doomed else None for t in tables]
-    hits: list[int | None] = []
-    for k in order:
-        comp, part, t = ctx.comps[k], parts[k], tables[k]
-        path = comp.local.an.path_to(part.entry)
-        segments.append(comp.segment(path))
-        hits.append(
-            next((i for i, ti in enumerate(path) if comp.local.lts.transitions[ti].dst in t.doomed), None)
-        )
-    segments = ctx.arrange(segments)
-    at = len(ctx.head)
-    for k, seg, hit in zip(order, segments, hits, strict=True):
-        if hit is not None and seal[k] is None:
-            seal[k] = ctx.flat_index(k, hit, at)
-        at += len(seg)
-    per_side = [
-        min((v for v, sd in zip(seal, ctx.sides, strict=True) if sd == side and v is not None), default=None)
-        for side in sorted(set(ctx.sides))
-    ]
-    sealed = max((v for v in per_side if v is not None), default=0)
+    paths = {k: ctx.comps[k].local.an.path_to(parts[k].entry) for k in order}
+    segments = ctx.arrange([ctx.comps[k].segment(paths[k]) for k in order])
+    sealed = _sealed(ctx, tables, fate, order, paths, [len(seg) for seg in segments])
     steps = [*ctx.head, *(st for seg in segments for st in seg)]  # already arranged
     cycle: list[WitnessStep] = []
     if cyclic:
@@ -356,18 +337,21 @@ def _finding(
             cycle.extend(comp.steps(loop))
     running = _running(ctx.comps, parts)
     spans: list[Span | None] = []
+    note = ""
+    if cyclic:
+        # the groups running throughout the product: each part's (the chain's in all), read
+        # in the whole model, whose terms hold what the operands' sub-models cut away
+        throughout: set[str] = set()
+        for comp, p in zip(ctx.comps, parts, strict=True):
+            states = comp.local.lts.states
+            throughout.update(
+                comp.ren.path(g) for g in frozenset.intersection(*(states[s].running for s in p.states))
+            )
+        note, spans = recurrence_note(model, throughout)
     if form_a:
         when = "on any run" if not sealed else f"after step {sealed} of the witness"
         msg = f"`{root}` can never end {when}"
         if cyclic:
-            notes = []
-            for k, p in enumerate(parts):
-                if p.kind is not _Kind.STATE:
-                    note, sp = _recurrence_note(ctx.comps[k].local.model, ctx.comps[k].local.lts, p.states)
-                    if note:
-                        notes.append(renamer(ctx.comps[k])(note))
-                    spans.extend(sp)
-            note = "; ".join(notes)
             if any(p.kind is _Kind.REACTION for p in parts):
                 msg += (
                     ": the supervisors livelock, repeating a reaction for ever with no controller event "
@@ -383,6 +367,7 @@ def _finding(
             msg += f"; {running}"
     elif cyclic:
         msg = f"`{root}` may never end: a weakly fair run repeats the cycle of this witness for ever"
+        msg += f" ({note})" if note else ""
     else:
         msg = (
             f"`{root}` may never end: in the last configuration of this witness no controller that "
@@ -419,6 +404,38 @@ def _finding(
         intended=intended,
         cycle_start=len(steps) if cycle else None,
     )
+
+
+def _sealed(
+    ctx: Ctx,
+    tables: Sequence[_Tables],
+    fate: Fate,
+    order: Sequence[int],
+    paths: dict[int, list[int]],
+    lengths: Sequence[int],
+) -> int:
+    """The step of the witness after which the root can no longer end (0: on any run): the
+    operands moved along their paths in ``order`` (their arranged segments ``lengths`` long),
+    the combination judged after each step as the product judges it."""
+    cur = [c.first_stable for c in ctx.comps]
+
+    def doomed() -> bool:
+        st = start_state(ctx.sides)
+        for k, s in enumerate(cur):
+            st = advance(st, ctx.sides[k], s in tables[k].ok, s in tables[k].fail, False)
+        return st.doomed(fate)
+
+    if doomed():
+        return 0
+    at = len(ctx.head)
+    for k, n in zip(order, lengths, strict=True):
+        local = ctx.comps[k].local
+        for i in range(local.init, len(paths[k])):
+            cur[k] = local.lts.transitions[paths[k][i]].dst
+            if doomed():
+                return ctx.flat_index(k, i, at)
+        at += n
+    return 0
 
 
 def _running(comps: Sequence[Component], parts: list[_Part]) -> str:

@@ -66,20 +66,16 @@ def test_auto_keeps_small_specs_on_the_flat_engine_and_says_why() -> None:
 
 
 def test_a_root_that_is_not_a_comma_falls_back_and_says_so() -> None:
-    # `;` and `:` of single operands are composed part by part; `:;` too, but for its
-    # non-termination, which it leaves to the flat engine and says so
-    for joint in (";", ":"):
-        rep = run_checks(load(_placing(3, joint)), engine=Engine.COMPOSITIONAL)
+    # `;`, `:` and `:;` of single operands are composed part by part
+    loop = _placing(1).replace("f0 : p0", "f0 :; p0")
+    for text in (_placing(3, ";"), _placing(3, ":"), loop):
+        rep = run_checks(load(text), engine=Engine.COMPOSITIONAL)
         assert set(rep.engines["main"].decided_by.values()) == {"compositional"}
-        flat = run_checks(load(_placing(3, joint)), engine=Engine.FLAT)
+        flat = run_checks(load(text), engine=Engine.FLAT)
         verdicts = [
             {(r.check, r.status, r.subject, len(r.trace)) for r in x.all_results} for x in (rep, flat)
         ]
         assert verdicts[0] == verdicts[1]
-    rep = run_checks(load(_placing(1).replace("f0 : p0", "f0 :; p0")), engine=Engine.COMPOSITIONAL)
-    info = rep.engines["main"]
-    assert "non-termination" in info.note and "`:;`" in info.note
-    assert {c for c, e in info.decided_by.items() if e == "flat"} == {"non-termination"}
 
 
 def test_the_memory_limit_ends_a_flat_exploration_with_a_clear_message(

@@ -1,8 +1,9 @@
 """`P :; Q` at the root decided part by part (docs/compositional.md, "`:;` at the root"):
 deadlock, concurrent use, resource conflict, dead code and preemption are the union over
 the two parts, with round one's witnesses (a witness of Q's decision going on into P's
-restart); non-termination stays with the flat engine and the note says why. Every verdict
-the flat engine's, every witness a flat run as short; two deliberate bugs — the loop taken
+restart); non-termination from the parts' fates and the component through both
+(test_compose_loop_nonterm.py has its own tests). Every verdict the flat engine's, every
+witness a flat run as short; two deliberate bugs — the loop taken
 for a `:` (Q's end ending the root), and P's ✗ end taken to go on into Q — are caught."""
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from dcaverify.verdict import CheckName
 from dcaverify.verify import Engine, run_checks
 from semantics.model import Model
 from tests.compose.compose_support import LOOP_SHAPES, specs
-from tests.compose.test_compose_watchdog import compare, watchdog
+from tests.compose.test_compose_watchdog import caught_in, compare, watchdog
 from tests.verifier.verifier_support import load
 
 _TERMS = (
@@ -33,16 +34,13 @@ _TERMS = (
 @pytest.mark.parametrize("term", _TERMS)
 @pytest.mark.parametrize("timeout", ["T", "TF", "R", "N"])
 @pytest.mark.parametrize("init", ["T", "F", "M"])
-def test_a_loop_at_the_root_is_decided_part_by_part_but_for_non_termination(
-    term: str, timeout: str, init: str
-) -> None:
+def test_a_loop_at_the_root_is_decided_part_by_part(term: str, timeout: str, init: str) -> None:
     text = watchdog(2, term, timeout, init=init)
     dec = decompose(load(text), "main")
     assert isinstance(dec, Decomposition) and dec.loop and len(dec.phases) == 2
     assert compare(text)
     info = run_checks(load(text), engine=Engine.COMPOSITIONAL).engines["main"]
-    assert {c for c, e in info.decided_by.items() if e == "flat"} == {"non-termination"}
-    assert "is a `:;`" in info.note
+    assert set(info.decided_by.values()) == {"compositional"}, info.note
 
 
 def test_a_loop_whose_first_part_never_ends_well_never_starts_the_second() -> None:
@@ -90,10 +88,4 @@ def test_a_deliberate_bug_in_the_loop_logic_is_caught(
     )
     assert all(compare(t) for t in texts)  # the comparison passes without the bug
     monkeypatch.setattr(verify, "decompose", _as(**bug))
-    caught = 0
-    for t in texts:
-        try:
-            compare(t)
-        except AssertionError:
-            caught += 1
-    assert caught, f"the bug {bug} went unnoticed"
+    assert caught_in(texts), f"the bug {bug} went unnoticed"

@@ -51,13 +51,11 @@ def test_the_parts_after_one_that_never_ends_never_start() -> None:
     assert {"main.find1", "main.cleanup"} <= dead
 
 
-def test_a_loops_non_termination_goes_to_the_flat_engine_and_preempting_parts_do_not() -> None:
-    # a `:;`: only non-termination (tests/compose/test_compose_loop.py has the rest)
+def test_a_loop_and_preempting_parts_are_decided_part_by_part() -> None:
+    # a `:;`, non-termination included (tests/compose/test_compose_loop.py and
+    # test_compose_loop_nonterm.py have the rest)
     text = tidy_seq(1).replace("init ; (find1 : place1) ; cleanup", "init :; cleanup")
-    rep = run_checks(load(text), engine=Engine.COMPOSITIONAL)
-    info = rep.engines["main"]
-    assert "is a `:;`" in info.note
-    assert {c for c, e in info.decided_by.items() if e == "flat"} == {"non-termination"}
+    same_as_flat(load(text), lambda r: r.check is CheckName.DEADLOCK)
     # a `#` part (tests/compose/test_compose_watchdog.py has the rest)
     for term in ("init ; (cleanup # find1)", "init : (cleanup # find1)"):
         model = load(tidy_seq(1).replace("init ; (find1 : place1) ; cleanup", term))
@@ -97,16 +95,14 @@ def test_a_condition_at_the_root_is_decided_part_by_part_with_the_flat_verdicts(
                 assert len(r.trace) == lengths[(r.check, r.subject)], r
 
 
-def test_a_condition_that_may_fail_before_a_part_that_never_ends_leaves_non_termination_flat() -> None:
-    # probe ✗ ends the root; probe ✓ starts `cleanup`, which runs for ever
+def test_a_condition_that_may_fail_before_a_part_that_never_ends_is_decided_too() -> None:
+    # probe ✗ ends the root; probe ✓ starts `cleanup`, which runs for ever: a state of the
+    # probe can end the root iff it can end it ✗ (test_compose_loop_nonterm.py has the rest)
     text = _DECLS + (
         "process main() { instantiated_processes { probe instof Find(); cleanup instof R(); }"
         " internal_event_actions { probe : cleanup } }\n"
     )
-    rep = run_checks(load(text), engine=Engine.COMPOSITIONAL)
-    info = rep.engines["main"]
-    assert info.decided_by["non-termination"] == "flat" and info.decided_by["deadlock"] == "compositional"
-    assert "part 1 of `:` can end ✗" in info.note
+    same_as_flat(load(text), lambda r: r.check is CheckName.DEADLOCK)
 
 
 def test_a_hundred_branches_after_a_probe_are_one_exploration() -> None:

@@ -96,9 +96,8 @@ def compare(text: str) -> bool:
     info = comp.engines[root]
     for check, by_engine in info.decided_by.items():
         if by_engine == "flat":
-            # what is documented to stay flat: properties of a root `;`/`:`, and
-            # non-termination of a `:` whose part can end ✗ before parts that never end
-            assert check in ("property", "non-termination") and check in info.note, (check, info.note, text)
+            # what is documented to stay flat: properties of a root `;`/`:`/`:;`
+            assert check == "property" and check in info.note, (check, info.note, text)
     return True
 
 
@@ -200,6 +199,17 @@ def _wrong_side_ends(ctx: Ctx) -> tuple[bool, bool]:
     return ok, all(k for k in kinds) and any(RootStatus.FAILED in k for k in kinds)
 
 
+def caught_in(texts: list[str]) -> int:
+    """How many of ``texts`` :func:`compare` fails on (a deliberate bug patched in)."""
+    caught = 0
+    for t in texts:
+        try:
+            compare(t)
+        except AssertionError:
+            caught += 1
+    return caught
+
+
 def _longer_decision(ctx: Ctx, ok_only: bool = False) -> list[WitnessStep] | None:
     # the bug: the next part's prefix through the farther decision of a `#` part
     runs = []
@@ -236,10 +246,4 @@ def test_a_deliberate_bug_in_the_part_logic_is_caught(bug: str, monkeypatch: pyt
     texts += [watchdog(2, t, "T", cleanup="N") for t in _TERMS if "cleanup" in t and "init2" not in t]
     assert all(compare(t) for t in texts)  # the comparison passes without the bug
     monkeypatch.setattr(engine, name, fake)
-    caught = 0
-    for t in texts:
-        try:
-            compare(t)
-        except AssertionError:
-            caught += 1
-    assert caught, f"the {bug} bug went unnoticed"
+    assert caught_in(texts), f"the {bug} bug went unnoticed"
