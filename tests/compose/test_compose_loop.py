@@ -22,7 +22,7 @@ from tests.compose.compose_support import LOOP_SHAPES, specs
 from tests.compose.test_compose_watchdog import caught_in, compare, watchdog
 from tests.verifier.verifier_support import load
 
-_TERMS = (
+LOOP_TERMS = (
     "init :; (BR)",
     "(BR) :; cleanup",
     "init :; (timeout # (BR))",
@@ -31,7 +31,7 @@ _TERMS = (
 )
 
 
-@pytest.mark.parametrize("term", _TERMS)
+@pytest.mark.parametrize("term", LOOP_TERMS)
 @pytest.mark.parametrize("timeout", ["T", "TF", "R", "N"])
 @pytest.mark.parametrize("init", ["T", "F", "M"])
 def test_a_loop_at_the_root_is_decided_part_by_part(term: str, timeout: str, init: str) -> None:
@@ -81,7 +81,7 @@ def _as(**changes: bool) -> object:
 def test_a_deliberate_bug_in_the_loop_logic_is_caught(
     bug: dict[str, bool], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    texts = [watchdog(2, t, to, init=i) for t in _TERMS for to in ("T", "TF") for i in ("T", "F")]
+    texts = [watchdog(2, t, to, init=i) for t in LOOP_TERMS for to in ("T", "TF") for i in ("T", "F")]
     texts.append(
         "controller Fails() { runs forever; may fail; }\n"
         + watchdog(1, "init :; (BR)").replace("T();", "Fails();", 1)

@@ -20,15 +20,12 @@ from dcaverify.compose.fate import ROOT, Fate
 from dcaverify.verdict import CheckName, CheckResult
 from dcaverify.verify import Engine, run_checks
 from tests.compose.compose_support import LOOP_SHAPES, specs
+from tests.compose.test_compose_loop import LOOP_TERMS
 from tests.compose.test_compose_watchdog import caught_in, compare, watchdog
 from tests.verifier.verifier_support import load
 
 _TERMS = (
-    "init :; (BR)",
-    "(BR) :; cleanup",
-    "init :; (timeout # (BR))",
-    "(timeout # (BR)) :; cleanup",
-    "(init , cleanup) :; (BR)",
+    *LOOP_TERMS,
     "init : (BR) : cleanup",
     "(timeout # (BR)) : cleanup",
     # `timeout` may end ✗, `init` (M) need not end: a quiescent state that can only end ✓

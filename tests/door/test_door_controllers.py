@@ -10,6 +10,7 @@ import pytest
 
 from dcagen.build import deployment_of
 from dcagen.runtime import Controller, Input, InstanceDecl, Output, Runtime, SimClock
+from examples.door.base import FloatArray
 from examples.door.control.compliant import Admittance, AdmittanceParams
 from examples.door.control.door_model import DoorBelief, DoorModel
 from examples.door.controllers import (
@@ -189,6 +190,20 @@ def test_door_model_pulls_tangentially_towards_the_robot(side: float) -> None:
     assert m.angle(p) == pytest.approx(0.0)
 
 
+def swing(
+    m: DoorModel, hinge: FloatArray, rel0: FloatArray, side: float, angles: FloatArray,
+    noise: float, rng: np.random.Generator,
+) -> FloatArray:
+    """Feed ``m`` the grasp point turned about ``hinge`` (``rel0`` from it at 0 rad) through
+    ``angles`` on the ``side``'s sense, with ``noise`` m of Gaussian noise; the last point."""
+    xy = hinge + rel0
+    for a in angles:
+        c, s = np.cos(side * a), np.sin(side * a)
+        xy = hinge + np.array([c * rel0[0] - s * rel0[1], s * rel0[0] + c * rel0[1]])
+        m.observe(np.r_[xy + noise * rng.standard_normal(2), 1.0])
+    return xy
+
+
 @pytest.mark.parametrize("side", [1.0, -1.0], ids=["right", "left"])
 @pytest.mark.parametrize("true_distance", [0.72, 0.83, 0.94])
 def test_the_arc_corrects_the_hinge_distance_prior(side: float, true_distance: float) -> None:
@@ -198,11 +213,7 @@ def test_the_arc_corrects_the_hinge_distance_prior(side: float, true_distance: f
     m = DoorModel.from_grasp(p0, _belief(side), 0.83)
     hinge = np.array([1.5, 0.08 - side * true_distance])
     rel0 = p0[:2] - hinge
-    rng = np.random.default_rng(1)
-    for a in np.linspace(0.0, 0.6, 60):
-        c, s = np.cos(side * a), np.sin(side * a)
-        xy = hinge + np.array([c * rel0[0] - s * rel0[1], s * rel0[0] + c * rel0[1]])
-        m.observe(np.r_[xy + 0.001 * rng.standard_normal(2), 1.0])
+    xy = swing(m, hinge, rel0, side, np.linspace(0.0, 0.6, 60), 0.001, np.random.default_rng(1))
     assert np.linalg.norm(m.hinge - hinge) < 0.02
     assert m.angle(np.r_[xy, 1.0]) == pytest.approx(0.6, abs=0.02)
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from examples.door.control.door_model import DoorModel, PullPace
-from tests.door.test_door_controllers import _belief
+from tests.door.test_door_controllers import _belief, swing
 
 
 @pytest.mark.parametrize("side", [1.0, -1.0], ids=["right", "left"])
@@ -20,11 +20,7 @@ def test_the_arc_finds_a_hinge_pin_behind_the_face(side: float, true_distance: f
     m = DoorModel.from_grasp(p0, _belief(side), 0.83)
     hinge = np.array([1.5 + depth, 0.08 - side * true_distance])
     rel0 = p0[:2] - hinge
-    rng = np.random.default_rng(2)
-    for a in np.linspace(0.0, 0.5, 50):
-        c, s = np.cos(side * a), np.sin(side * a)
-        xy = hinge + np.array([c * rel0[0] - s * rel0[1], s * rel0[0] + c * rel0[1]])
-        m.observe(np.r_[xy + 0.0005 * rng.standard_normal(2), 1.0])
+    xy = swing(m, hinge, rel0, side, np.linspace(0.0, 0.5, 50), 0.0005, np.random.default_rng(2))
     assert np.linalg.norm(m.hinge - hinge) < 0.015
     assert m.radius == pytest.approx(float(np.linalg.norm(rel0)), abs=0.015)
     assert m.angle(np.r_[xy, 1.0]) == pytest.approx(0.5, abs=0.015)
