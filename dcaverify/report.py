@@ -135,7 +135,7 @@ def render_report(report: VerifyReport, model: Model, color: bool = False) -> st
             flat = [c for c, e in info.decided_by.items() if e == "flat"]
             line = (
                 f"{root}: decided compositionally: {comp['operands']:,} independent operands of "
-                f"{'`,`' if comp.get('sides', 1) == 1 else '`#` and `,`'} "
+                f"{info.split} "
                 f"({comp['distinct']:,} distinct, {comp['states']:,} states explored)"
             )
             if flat:

@@ -100,6 +100,8 @@ class EngineInfo:
     flat: Mapping[str, int] = field(default_factory=dict)
     product: int = 0
     stubborn: Mapping[str, int] = field(default_factory=dict)
+    #: for a decomposed root, the operators its term was split along (e.g. "`;`, `#` and `,`")
+    split: str = ""
 
     def to_json(self) -> dict[str, object]:
         out: dict[str, object] = {"decided_by": dict(self.decided_by)}
@@ -107,6 +109,7 @@ class EngineInfo:
             out["note"] = self.note
         if self.compositional:
             out["compositional"] = dict(self.compositional)
+            out["split"] = self.split
         if self.flat:
             out["flat"] = dict(self.flat)
         if self.stubborn:
@@ -270,6 +273,7 @@ def run_checks(
             flat_size,
             0 if composed is None else composed.product,
             por_size,
+            "" if composed is None else composed.split,
         )
     return VerifyReport(results, sizes, ltss, engines, limits, stopped)
 

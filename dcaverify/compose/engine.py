@@ -73,6 +73,8 @@ class Composed:
     states: int
     transitions: int
     sides: int = 1  # 2 for a root `L # R`
+    #: the operators the root's term was split along, as the report names them
+    split: str = "`,`"
     #: the product of the operands' LTS sizes (at most 10**18): what the flat LTS would be
     product: int = 0
     #: check -> why the engine left it to the flat engine (where that is not plain)
@@ -304,6 +306,7 @@ def compose_root(
         states=sum(loc.lts.n_states for loc in locals_),
         transitions=sum(len(loc.lts.transitions) for loc in locals_),
         sides=1 if dec.dis is None else 2,
+        split="`,`" if dec.dis is None else "`#` and `,`",
         product=_capped_product(c.local.lts.n_states for c in comps),
         fallback=fallback,
     )
@@ -416,6 +419,7 @@ def _compose_sequence(
         distinct=len(locals_),
         states=sum(loc.lts.n_states for loc in locals_),
         transitions=sum(len(loc.lts.transitions) for loc in locals_),
+        split=f"`{joint}`{', `#`' if any(p.dis is not None for p in dec.phases) else ''} and `,`",
         product=size,
         fallback=fallback,
     )
