@@ -87,6 +87,9 @@ class ExecuterClient:
             f"{self.cfg.prefix}/exec/{host}", payload=payload, timeout=t,
             target=zenoh.QueryTarget.ALL, consolidation=zenoh.ConsolidationMode.NONE,
         ))  # fmt: skip
+        # Every reply is looked at, also past the authentic one: the order in which replies
+        # arrive is the network's, and each fake is recorded wherever it came.
+        first: dict[str, Any] | None = None
         for r in replies:
             if r.ok is None:
                 self.ignored.append(f"{host}: an error reply (executers sign every reply)")
@@ -98,9 +101,12 @@ class ExecuterClient:
             except AuthError as e:
                 self.ignored.append(f"{host}: {e}")
                 continue
-            if not rep["ok"]:
-                raise ExecuterError(f"executer {host}: {rep['reason']}")
-            answer: dict[str, Any] = rep["answer"]
+            if first is None:
+                first = rep
+        if first is not None:
+            if not first["ok"]:
+                raise ExecuterError(f"executer {host}: {first['reason']}")
+            answer: dict[str, Any] = first["answer"]
             return answer
         fakes = f" ({len(replies)} unauthenticated replies ignored)" if replies else ""
         raise ExecuterError(
