@@ -25,6 +25,12 @@ from dcagen.runtime.messages import Ready, Report, Started, Stop
 
 I64 = st.integers(-(2**63), 2**63 - 1)
 NOW_US = int(time.time() * 1e6)
+
+
+def _far_ahead() -> int:
+    """A clock value past the bound now (not at import: CI collects minutes before it runs)."""
+    return time.time_ns() // 1000 + 2 * MAX_AHEAD_US
+
 SOURCES = st.sampled_from(["a.x", "a.xy", "a", "é.ü", ""])
 REPORTS = st.builds(Report, SOURCES, I64, I64, st.text(), st.text(), I64)
 
@@ -65,7 +71,7 @@ def test_the_codec_writes_the_bytes_encode_writes(msg: Report, lc: int) -> None:
 def test_the_codec_accepts_exactly_what_decode_accepts_as_an_event(
     child: str, msg: Report, op: Op, data: st.DataObject
 ) -> None:
-    lc = data.draw(st.one_of(st.integers(0, NOW_US), st.just(NOW_US + 2 * MAX_AHEAD_US)))
+    lc = data.draw(st.one_of(st.integers(0, NOW_US), st.builds(_far_ahead)))
     for rec in (encode(msg, lc, op), _damaged(data, encode(msg, lc, op)), data.draw(st.binary(max_size=80))):
         assert EventCodec(child).decode(rec) == _general(child, rec)
 
@@ -251,7 +257,7 @@ def test_the_callback_delivers_exactly_what_the_control_plane_accepts(data: byte
 def test_a_refused_event_is_logged_with_its_reason(caplog: pytest.LogCaptureFixture) -> None:
     plane, clock, _, got = _plane("hostB")
     cb = plane._event_callback("a.x")
-    ahead = NOW_US + 2 * MAX_AHEAD_US
+    ahead = _far_ahead()
     bad = [b"{}", encode(Report("a.y", 1, 1), NOW_US), encode(Report("a.x", 1, 1), NOW_US, Op.REP),
            encode(Started("a.x"), NOW_US), encode(Report("a.x", 1, 1), ahead)]  # fmt: skip
     with caplog.at_level(logging.WARNING, logger="dca.dist"):
