@@ -21,6 +21,10 @@ Specs, generated here:
   (a ``#`` as a part of the root's ``;``: a watchdog around a concurrent phase),
   N = 2, 4, 8, 100, 1,000.
 
+* **watchdogs** K×N: the robots, each with a watchdog of its own around its branches,
+  ``timeout # (find1 : place1 , … , findN : placeN)`` (a ``#`` inside a nest group: the
+  engine opens the robots up where one robot alone is too large), K×N = 2×2 … 10×100.
+
 ``--only tidy-up,watchdog`` runs those families alone.
 
 Each of our runs is a fresh interpreter (``--one``): *s* is load + all checks, *MiB* that
@@ -65,12 +69,16 @@ def fleet_spec(k: int) -> str:
     )
 
 
-def robots_spec(k: int, n: int, one_arm: bool = False) -> str:
+def robots_spec(k: int, n: int, one_arm: bool = False, watchdog: bool = False) -> str:
     """``k`` robots, each running the ``n`` branches ``find_i : place_i`` of tidy-up with an
     arm of its own (robot j's placing actions use ``armj``: they conflict within a robot),
-    or with ``one_arm`` one arm shared by all (every two placing actions conflict)."""
+    or with ``one_arm`` one arm shared by all (every two placing actions conflict); with
+    ``watchdog`` each robot runs ``timeout # (branches)``."""
     insts = " ".join(f"find{i} instof Find(); place{i} instof Place(); " for i in range(1, n + 1))
     branches = " , ".join(f"find{i} : place{i}" for i in range(1, n + 1))
+    if watchdog:
+        insts += "timeout instof Find(); "
+        branches = f"timeout # ({branches})"
     decls = "controller Find() { terminates; may fail; }\n"
     for j in range(1, k + 1):
         mine = insts.replace("Place()", f"Place{j}()")
@@ -202,6 +210,9 @@ def main(argv: list[str] | None = None) -> int:
     cases += [("watchdog", n, watchdog_spec(n), n <= args.flat_tidy) for n in seq]
     cases += [("robots", f"{k}x{n}", robots_spec(k, n), k * n <= args.flat_robots) for k, n in grid]
     cases += [("one arm", f"{k}x{n}", robots_spec(k, n, True), k * n <= args.flat_robots) for k, n in grid]
+    dogs = [(2, 2), (2, 4)] if args.quick else [(2, 2), (2, 4), (3, 4), (2, 20), (10, 10), (10, 100)]
+    for k, n in dogs:
+        cases.append(("watchdogs", f"{k}x{n}", robots_spec(k, n, watchdog=True), k * n <= args.flat_robots))
     if args.only:
         wanted = set(args.only.split(","))
         cases = [c for c in cases if c[0] in wanted]
@@ -211,7 +222,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     print("|---|---:|---:|---:|---|---|---:|---:|---:|---|---:|---:|---:|---:|---|")
     spin_on = {
-        name: not args.no_spin for name in ("tidy-up", "fleet", "sequence", "watchdog", "robots", "one arm")
+        name: not args.no_spin
+        for name in ("tidy-up", "fleet", "sequence", "watchdog", "robots", "one arm", "watchdogs")
     }
     with tempfile.TemporaryDirectory() as tmp:
         for f in DOOR.glob("*.dca"):

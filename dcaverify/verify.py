@@ -49,13 +49,14 @@ from dcaverify.checks.resource_conflict import check_resource_conflict
 from dcaverify.compose.engine import Composed, compose_root
 from dcaverify.compose.por import PorDeadlock, por_deadlock
 from dcaverify.compose.por_preemption import PorPreemption, por_preemption
-from dcaverify.compose.structure import Decomposition, decompose
+from dcaverify.compose.structure import Decomposition, NotDecomposable, decompose
 from dcaverify.limits import MemoryLimit, describe_stop, held_states, memory_guard
 from dcaverify.verdict import CheckName, CheckResult, Status
 from semantics.explore import explore
 from semantics.gcpause import gc_paused
 from semantics.lts import Lts
 from semantics.model import Model
+from semantics.syntax import RunsForever
 
 __all__ = [
     "AUTO_PRODUCT",
@@ -404,6 +405,11 @@ def _undecided(check: CheckName, root: str, why: str) -> CheckResult:
     return CheckResult(check, Status.WARN, root, f"not decided: {why}", partial=True)
 
 
+#: the state limit for a nest group running a `#` explored as one operand, where following
+#: it down to its leaves is the alternative (a larger one is followed down)
+NESTED_PROBE = 50_000
+
+
 def _composed(
     model: Model,
     root: str,
@@ -418,10 +424,26 @@ def _composed(
     dec = decompose(model, root)
     if not isinstance(dec, Decomposition):
         return None, f"not decomposed: {dec.reason}"
+    # a nest group running a `#` is one operand (explored once per type); where one is too
+    # large for that, it is followed down to its leaves (docs/compositional.md, "A `#`
+    # inside a nest group") — tried first with a smaller limit when that is possible, so
+    # that the too large group costs little
+    deeper = decompose(model, root, nested_dis=True)
+    alt = deeper if isinstance(deeper, Decomposition) and len(deeper.operands) > len(dec.operands) else None
     try:
         with memory_guard(max_memory):
             floor = AUTO_PRODUCT if engine is Engine.AUTO else 0
-            got = compose_root(model, dec, None if only is None else frozenset(only), max_states, floor)
+            checks = None if only is None else frozenset(only)
+            # user properties are decided per operand: such a root keeps its whole groups
+            # where it can (the probe limit would also bound their explorations)
+            below = set(model.descendants(root))
+            props = any(
+                p.group in below and not isinstance(p.decl.prop, RunsForever) for p in model.properties
+            )
+            probe = max_states if alt is None or props else min(max_states, NESTED_PROBE)
+            got = compose_root(model, dec, checks, probe, floor)
+            if alt is not None and isinstance(got, NotDecomposable) and got.too_large:
+                got = compose_root(model, alt, checks, max_states, floor)
     except MemoryLimit as e:
         held = held_states(e)
         after = f" after {held:,} states of an operand" if held is not None else ""

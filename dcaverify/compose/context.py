@@ -5,6 +5,7 @@ witness prefix (``start(root)`` and every operand's first chain, left to right).
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import cached_property
 
 from dcaverify.checks.term_walk import leaves
 from dcaverify.verdict import CheckName, CheckResult, Status, WitnessStep
@@ -14,6 +15,7 @@ from semantics.model import Kind, Model, TermNode
 
 from .local import Component
 from .structure import Decomposition
+from .tree import End, Unit, ends, nest_tree
 
 __all__ = ["Ctx", "make_result"]
 
@@ -58,12 +60,15 @@ class Ctx:
         self.part = False  # a part of a root `;`, `:` or `:;` (set by the caller): its end may go on
         self.head_pos: list[list[int]] = []
         started: dict[str, int] = {}
-        self.leaves_under: dict[str, int] = {}  # nest group -> its operands
+        self.tree = nest_tree(model, dec)
+        # an instance of an operand's subtree -> the operand (to tell whose a segment is)
+        self.op_of: dict[str, int] = {
+            d: k for k, op in enumerate(dec.operands) for ch in op.children for d in model.descendants(ch)
+        }
         for c in comps:
             steps = c.first_steps()
             pos = list(range(self.w))
             for j, g in enumerate(c.nest):
-                self.leaves_under[g] = self.leaves_under.get(g, 0) + 1
                 if g not in started:
                     started[g] = len(self.head)
                     self.head.append(steps[self.w + j])
@@ -103,33 +108,90 @@ class Ctx:
             )
         elif settle and end.ended and len(self.comps) == 1:
             steps.extend(self.then)  # a part of a root `;` ends: the next one starts in the chain
-        if end.ended and self.dec.dis is not None and self.sides.count(self.sides[k]) == 1:
-            # the operand is its side of the root's `#`: its end decides it
+        if end.ended and self.dec.dis is not None and self._alone_ends_side(k):
+            # the operand's end ends its side of the root's `#` (the others where their
+            # first chain left them): it decides it
             steps.extend(self.decision(self.sides[k], end is RootStatus.DONE))
         return steps
 
+    def cost(self, k: int, s: int) -> int:
+        """The flat steps that operand ``k``'s segment to its local state ``s`` adds: its local
+        distance, less the ends of its nest groups and of the chain that its local run shows
+        when it ends (the flat run has them once, where they happen: :meth:`arrange`)."""
+        c = self.comps[k]
+        d = c.local.dist(s)
+        return d - len(self.dec.chain) - len(c.nest) if c.local.lts.states[s].root.ended else d
+
+    def stop_count(self, group: str, side: int) -> int:
+        """How many ``stop`` s a decision of nest group ``group``'s ``#`` against ``side``
+        makes when that side's parts are where their first chains left them."""
+        return sum(self._running_in(u) for u in self.tree.side_units(group, side))
+
+    def _running_in(self, u: Unit) -> int:
+        if isinstance(u, str):
+            return 1 + sum(self._running_in(p) for p in self.tree.parts[u])
+        c = self.comps[u]
+        outer = {*self.dec.chain, *c.nest}
+        return sum(1 for x in c.local.lts.states[c.first_stable].running if c.ren.path(x) not in outer)
+
+    def _alone_ends_side(self, k: int) -> bool:
+        """Whether operand ``k``'s end, the others not ended, ends its root side."""
+        ups = ends(self.tree, {}, k, True)
+        top: Unit = ups[-1].group if ups else k
+        if top in self.tree.parent:
+            return False
+        return sum(1 for u in self.tree.top if self.tree.side[u] == self.tree.side[top]) == 1
+
     def arrange(self, parts: list[list[WitnessStep]]) -> list[list[WitnessStep]]:
-        """Local segments placed one after the other: a nest group's ``done``/``fail`` (which
-        each of its operands' local runs shows when it ends) is kept only where its last
-        operand ends, ``done`` iff every one of them ended ``done`` (§4.2, ``P , Q``)."""
-        if not self.leaves_under:
+        """Local segments placed one after the other, with the nest groups' ends as the flat
+        run has them (:mod:`dcaverify.compose.tree`): each operand's local run ends every
+        nest group above it when it ends; only the ends that really follow are kept — a
+        ``,`` group's where its last part ends, ✓ iff every part ended ✓ (§4.2, ``P , Q``); a
+        ``#`` group's where every part of one side has ended, after the ``stop`` s of what
+        runs of the other side."""
+        tree = self.tree
+        if not tree.parts:
             return parts
-        ended: dict[str, int] = {}
-        ok: dict[str, bool] = {}
+        running = set(self._head_running)
+        ended: dict[Unit, bool] = {}
         out: list[list[WitnessStep]] = []
         for part in parts:
             seg: list[WitnessStep] = []
+            k: int | None = None
+            done_nest = False
+            local_ends = {_split_label(st.label)[1]: st for st in part}
             for st in part:
-                kind, _, inst = st.label.partition("(")
-                inst = inst[:-1]
-                if kind not in ("done", "fail") or inst not in self.leaves_under:
-                    seg.append(st)
+                kind, inst = _split_label(st.label)
+                if inst in tree.parts and kind in ("done", "fail"):
+                    if not done_nest and k is not None:
+                        done_nest = True  # the rest of this chain's nest ends are local
+                        for e in ends(tree, ended, k, kind == "done"):
+                            seg.extend(self._group_end(e, running, local_ends.get(e.group, st)))
                     continue
-                ended[inst] = ended.get(inst, 0) + 1
-                ok[inst] = ok.get(inst, True) and kind == "done"
-                if ended[inst] == self.leaves_under[inst]:
-                    seg.append(replace(st, label=f"{'done' if ok[inst] else 'fail'}({inst})"))
+                if k is None:
+                    k = self.op_of.get(inst)
+                seg.append(st)
+                _track(running, kind, inst)
             out.append(seg)
+        return out
+
+    @cached_property
+    def _head_running(self) -> frozenset[str]:
+        """What runs at the end of the head (each witness's segments start there)."""
+        running: set[str] = set()
+        for st in self.head:
+            _track(running, *_split_label(st.label))
+        return frozenset(running)
+
+    def _group_end(self, e: End, running: set[str], like: WitnessStep) -> list[WitnessStep]:
+        """The flat steps of nest group ``e.group``'s end: a ``#`` group's ``stop`` s of the
+        losing side (post-order, the abort rule), then its ``done``/``fail``."""
+        out: list[WitnessStep] = []
+        if e.winner is not None:
+            node = self.tree.dis[e.group]
+            self._stops(e.group, node.right if e.winner == 0 else node.left, running, out)
+        out.append(replace(like, label=f"{'done' if e.ok else 'fail'}({e.group})"))
+        running.discard(e.group)
         return out
 
     def decision(self, side: int, ok: bool) -> list[WitnessStep]:
@@ -196,3 +258,16 @@ class Ctx:
         for p in self.arrange(parts):
             out.extend(p)
         return out
+
+
+def _split_label(label: str) -> tuple[str, str]:
+    """``kind(instance)`` -> (kind, instance); a τ or world label: (label, "")."""
+    kind, paren, inst = label.partition("(")
+    return (kind, inst[:-1]) if paren else (label, "")
+
+
+def _track(running: set[str], kind: str, inst: str) -> None:
+    if kind == "start":
+        running.add(inst)
+    elif kind in ("done", "fail", "stop"):
+        running.discard(inst)

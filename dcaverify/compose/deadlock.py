@@ -19,6 +19,7 @@ from semantics.model import Kind
 
 from .context import Ctx, make_result
 from .local import Component, Local
+from .tree import Unit
 
 __all__ = ["MAX_COMBINATIONS", "compose_deadlock"]
 
@@ -48,35 +49,137 @@ def _quiescent(local: Local) -> dict[tuple[frozenset[str], bool], int]:
     return out
 
 
-# (blocked so far, every operand of side 0 ended so far, of side 1)
+# (blocked so far, every unit of side 0 ended so far, of side 1)
 _Key = tuple[frozenset[str], bool, bool]
+#: an operand's local state, or (``#`` group, its option's key): what a layer chose
+_Choice = int | tuple[str, tuple[frozenset[str], bool]]
+_STOPPED = -1  # a losing side's operand: stopped where its first chain left it
+
+
+_Options = dict[tuple[frozenset[str], bool], tuple[int, _Choice]]
+_Cache = dict[int, dict[tuple[frozenset[str], bool], int]]
+
+
+class _Fold:
+    """The nearest quiescent combinations of a sequence of units (a dynamic programme, one
+    layer per unit, see the module docstring), and how to read a combination back."""
+
+    def __init__(
+        self, ctx: Ctx, units: list[tuple[Unit, int]], has: tuple[bool, bool], cache: _Cache
+    ) -> None:
+        self.ctx, self.units, self.cache = ctx, units, cache
+        self.groups: dict[str, _Group] = {}
+        self.opts: list[_Options] = []
+        self.layers: list[dict[_Key, tuple[int, _Key, _Choice]]] = []
+        self.frontier: dict[_Key, int] = {(frozenset(), has[0], has[1]): 0}
+        self.failed = False  # more than MAX_COMBINATIONS combinations somewhere
+        for u, side in units:
+            opts = self._options(u)
+            if opts is None:
+                self.failed = True
+                return
+            self.opts.append(opts)
+            layer: dict[_Key, tuple[int, _Key, _Choice]] = {}
+            for key, d in self.frontier.items():
+                for (blocked, ended), (od, choice) in opts.items():
+                    b = key[0] | blocked if blocked else key[0]
+                    nxt = (b, key[1] and (ended or side != 0), key[2] and (ended or side != 1))
+                    nd = d + od
+                    if nxt not in layer or nd < layer[nxt][0]:
+                        layer[nxt] = (nd, key, choice)
+            if len(layer) > MAX_COMBINATIONS:
+                self.failed = True
+                return
+            self.layers.append(layer)
+            self.frontier = {key: v[0] for key, v in layer.items()}
+
+    def _options(self, u: Unit) -> _Options | None:
+        """Per (blocked set, ended), the nearest quiescent state of unit ``u``."""
+        if isinstance(u, int):
+            c = self.ctx.comps[u]
+            q = self.cache.setdefault(id(c.local), _quiescent(c.local))
+            return {
+                (frozenset(c.ren.path(x) for x in blocked), ended): (self.ctx.cost(u, s), s)
+                for (blocked, ended), s in q.items()
+            }
+        g = _Group(self.ctx, u, self.cache)
+        if g.options is None:
+            return None
+        self.groups[u] = g
+        return {key: (d, (u, key)) for key, d in g.options.items()}
+
+    def read(self, choice: _Choice, out: dict[int, int], u: Unit) -> None:
+        if isinstance(choice, int):
+            assert isinstance(u, int)
+            out[u] = choice
+        else:
+            self.groups[choice[0]].targets(choice[1], out)
+
+    def targets(self, key: _Key, out: dict[int, int]) -> None:
+        """Each operand's local state in the combination ``key`` of the last layer."""
+        cur = key
+        for (u, _side), layer in zip(reversed(self.units), reversed(self.layers), strict=True):
+            _nd, prev, choice = layer[cur]
+            self.read(choice, out, u)
+            cur = prev
+
+
+class _Group:
+    """A nest group's quiescent options. A ``,`` group: every part quiescent, ended iff all
+    have (its end one step more). A ``#`` group: not ended — every part quiescent, no side's
+    parts all ended, what they block together — or ended: every part of the nearer side
+    ended, the other side stopped where its first chain left it (nothing of it blocks any
+    more; its ``stop`` s and the group's end are steps of the witness too)."""
+
+    def __init__(self, ctx: Ctx, group: str, cache: _Cache) -> None:
+        tree = ctx.tree
+        self.tree, self.dis = tree, group in tree.dis
+        units = [(u, tree.side[u] if self.dis else 0) for u in tree.parts[group]]
+        self.fold = _Fold(ctx, units, (True, self.dis), cache)
+        self.options: dict[tuple[frozenset[str], bool], int] | None = None
+        self.winner = 0
+        if self.fold.failed:
+            return
+        if not self.dis:
+            self.options = {(key[0], key[1]): d + key[1] for key, d in self.fold.frontier.items()}
+            return
+        opts = {(key[0], False): d for key, d in self.fold.frontier.items() if not key[1] and not key[2]}
+        best: tuple[int, int] | None = None  # (steps, side)
+        ended = (frozenset[str](), True)
+        for side in (0, 1):
+            mine = [o for (_u, s), o in zip(self.fold.units, self.fold.opts, strict=True) if s == side]
+            if all(ended in o for o in mine):
+                d = sum(o[ended][0] for o in mine) + ctx.stop_count(group, 1 - side) + 1
+                if best is None or d < best[0]:
+                    best = (d, side)
+        if best is not None:
+            opts[ended] = best[0]
+            self.winner = best[1]
+        self.options = opts
+
+    def targets(self, key: tuple[frozenset[str], bool], out: dict[int, int]) -> None:
+        if not self.dis:
+            self.fold.targets((key[0], key[1], False), out)
+        elif not key[1]:
+            self.fold.targets((key[0], False, False), out)
+        else:
+            for (u, side), o in zip(self.fold.units, self.fold.opts, strict=True):
+                if side == self.winner:
+                    self.fold.read(o[key][1], out, u)
+                else:
+                    for k in self.tree.leaves(u):
+                        out[k] = _STOPPED
 
 
 def compose_deadlock(ctx: Ctx) -> list[CheckResult] | None:
     """The deadlock verdicts of ``ctx``'s root (see the module docstring)."""
-    cache: dict[int, dict[tuple[frozenset[str], bool], int]] = {}
-    has_side = [any(s == side for s in ctx.sides) for side in (0, 1)]
-    layers: list[dict[_Key, tuple[int, _Key, int]]] = []
-    frontier: dict[_Key, int] = {(frozenset(), has_side[0], has_side[1]): 0}
-    for k, c in enumerate(ctx.comps):
-        q = cache.setdefault(id(c.local), _quiescent(c.local))
-        side = ctx.sides[k]
-        layer: dict[_Key, tuple[int, _Key, int]] = {}
-        for key, d in frontier.items():
-            for (blocked, ended), s in q.items():
-                b = key[0] | frozenset(c.ren.path(x) for x in blocked) if blocked else key[0]
-                nxt = (b, key[1] and (ended or side != 0), key[2] and (ended or side != 1))
-                nd = d + c.local.dist(s)
-                if nxt not in layer or nd < layer[nxt][0]:
-                    layer[nxt] = (nd, key, s)
-        if not layer:
-            return [make_result(CheckName.DEADLOCK, Status.PASS, ctx.root, "no deadlock")]
-        if len(layer) > MAX_COMBINATIONS:
-            return None
-        layers.append(layer)
-        frontier = {key: v[0] for key, v in layer.items()}
+    tree = ctx.tree
+    has_side = (any(s == 0 for s in ctx.sides), any(s == 1 for s in ctx.sides))
+    fold = _Fold(ctx, [(u, tree.side[u]) for u in tree.top], has_side, {})
+    if fold.failed:
+        return None
     best: dict[frozenset[str], tuple[int, _Key]] = {}
-    for key, d in frontier.items():
+    for key, d in fold.frontier.items():
         if key[0] and not key[1] and not key[2] and (key[0] not in best or d < best[key[0]][0]):
             best[key[0]] = (d, key)
     if not best:
@@ -84,13 +187,11 @@ def compose_deadlock(ctx: Ctx) -> list[CheckResult] | None:
     found = sorted(best.items(), key=lambda kv: (kv[1][0], sorted(kv[0])))
     out: list[CheckResult] = []
     for n_shown, (blocked, (_d, key)) in enumerate(found[:MAX_FINDINGS]):
-        states: list[int] = []
-        cur = key
-        for layer in reversed(layers):
-            _nd, prev, s = layer[cur]
-            states.append(s)
-            cur = prev
-        at = list(zip(ctx.comps, reversed(states), strict=True))
+        targets: dict[int, int] = {}
+        fold.targets(key, targets)
+        at = [
+            (ctx.comps[k], targets[k]) for k in range(len(ctx.comps)) if targets.get(k, _STOPPED) != _STOPPED
+        ]
         out.append(_deadlock_result(ctx, blocked, at, len(found) if n_shown == MAX_FINDINGS - 1 else 0))
     return out
 

@@ -21,16 +21,20 @@ neither side wins, the parts after it never start, a ``fail`` as in the flat che
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 from dcaverify.checks.preemption import can_end, sequenced_after
 from dcaverify.verdict import CheckName, CheckResult, Status, WitnessStep
 from dcaverify.witness import pos_span
 from semantics.lts import RootStatus
+from semantics.model import Bin
 from semantics.printer import show_term
 from semantics.span import Span
 
 from .context import Ctx, make_result
+from .tree import Unit, ends
 
-__all__ = ["root_preemption"]
+__all__ = ["nested_preemption", "root_preemption"]
 
 
 def _nearest_end(ctx: Ctx, k: int) -> int | None:
@@ -39,31 +43,108 @@ def _nearest_end(ctx: Ctx, k: int) -> int | None:
     return min(ends, key=lambda s: (local.dist(s), s)) if ends else None
 
 
+def _unit_end(ctx: Ctx, unit: Unit) -> tuple[dict[int, int], int] | None:
+    """Per operand, its local end state on the shortest run that ends ``unit`` (the others
+    where their first chain left them), and that run's flat steps (:meth:`Ctx.cost`, the
+    groups' ends and a decision's ``stop`` s): an operand's nearest end; a ``,`` group's
+    parts' ends; a ``#`` group's nearer side's (``None``: it never ends)."""
+    tree = ctx.tree
+    if isinstance(unit, int):
+        e = _nearest_end(ctx, unit)
+        return None if e is None else ({unit: e}, ctx.cost(unit, e))
+    if unit not in tree.dis:
+        got = _all_end(ctx, tree.parts[unit])
+        return None if got is None else (got[0], got[1] + 1)
+    best: tuple[dict[int, int], int] | None = None
+    for side in (0, 1):
+        got = _all_end(ctx, tree.side_units(unit, side))
+        if got is None:
+            continue
+        steps = got[1] + ctx.stop_count(unit, 1 - side) + 1
+        if best is None or steps < best[1]:
+            best = (got[0], steps)
+    return best
+
+
+def _all_end(ctx: Ctx, units: Iterable[Unit]) -> tuple[dict[int, int], int] | None:
+    out: dict[int, int] = {}
+    steps = 0
+    for u in units:
+        got = _unit_end(ctx, u)
+        if got is None:
+            return None
+        out.update(got[0])
+        steps += got[1]
+    return out, steps
+
+
+def _ended(ctx: Ctx, targets: dict[int, int]) -> dict[Unit, bool]:
+    """What has ended, and how, once the operands of ``targets`` reached their end states
+    in operand order (:func:`dcaverify.compose.tree.ends`)."""
+    ended: dict[Unit, bool] = {}
+    for k in sorted(targets):
+        lts = ctx.comps[k].local.lts
+        ends(ctx.tree, ended, k, lts.states[targets[k]].root is RootStatus.DONE)
+    return ended
+
+
 def _win(ctx: Ctx, side: int) -> list[WitnessStep] | None:
-    """The shortest flat run on which ``side`` wins (``None``: it never does)."""
-    ks = [k for k, s in enumerate(ctx.sides) if s == side]
-    ends = [_nearest_end(ctx, k) for k in ks]
-    if any(e is None for e in ends):
+    """The shortest flat run on which ``side`` of the root's ``#`` wins (``None``: it never
+    does)."""
+    units = [u for u in ctx.tree.top if ctx.tree.side[u] == side]
+    got = _all_end(ctx, units)
+    if got is None:
         return None
-    segments = [ctx.comps[k].to_state(e) for k, e in zip(ks, ends, strict=True) if e is not None]
-    steps = ctx.witness(segments)
-    ok = all(
-        ctx.comps[k].local.lts.states[e].root is RootStatus.DONE
-        for k, e in zip(ks, ends, strict=True)
-        if e is not None
-    )
-    steps.extend(ctx.decision(side, ok))
+    targets = got[0]
+    steps = ctx.witness([ctx.comps[k].to_state(s) for k, s in sorted(targets.items())])
+    ended = _ended(ctx, targets)
+    steps.extend(ctx.decision(side, all(ended[u] for u in units)))
+    return steps
+
+
+def _win_nested(ctx: Ctx, group: str, side: int) -> list[WitnessStep] | None:
+    """The shortest flat run on which ``side`` of nest group ``group``'s ``#`` wins; the
+    decision's chain as :meth:`~dcaverify.compose.context.Ctx.arrange` gives it, and the
+    root's ``#`` decided too where the group's end ends its root side."""
+    tree = ctx.tree
+    got = _all_end(ctx, tree.side_units(group, side))
+    if got is None:
+        return None
+    targets = got[0]
+    steps = ctx.witness([ctx.comps[k].to_state(s) for k, s in sorted(targets.items())])
+    ended = _ended(ctx, targets)
+    top = [u for u in tree.top if u in ended]
+    if ctx.dec.dis is not None and top:
+        mine = [u for u in tree.top if tree.side[u] == tree.side[top[0]]]
+        if mine == top:
+            steps.extend(ctx.decision(tree.side[top[0]], all(ended[u] for u in mine)))
     return steps
 
 
 def root_preemption(ctx: Ctx) -> list[CheckResult]:
     """The verdicts of the root's ``#`` (see the module docstring)."""
-    model, g, node = ctx.model, ctx.group, ctx.dec.dis
+    node = ctx.dec.dis
     assert node is not None, "only for a term that is a `#` (the root's, or a part of its `;`/`:`)"
+    wins = {name: _win(ctx, k) for k, name in enumerate(("left", "right"))}
+    return _verdicts(ctx, ctx.group, node, wins)
+
+
+def nested_preemption(ctx: Ctx) -> list[CheckResult]:
+    """The verdicts of each nest group's own ``#`` (docs/compositional.md, "A `#` inside a
+    nest group"), in the flat check's words."""
+    out: list[CheckResult] = []
+    for g, node in ctx.tree.dis.items():
+        wins = {name: _win_nested(ctx, g, k) for k, name in enumerate(("left", "right"))}
+        out.extend(_verdicts(ctx, g, node, wins))
+    return out
+
+
+def _verdicts(ctx: Ctx, g: str, node: Bin, wins: dict[str, list[WitnessStep] | None]) -> list[CheckResult]:
+    """The verdicts of ``g``'s ``#`` ``node`` from its sides' shortest winning runs."""
+    model = ctx.model
     subject = f"{g}: {show_term(node)}"
     spans: tuple[Span, ...] = tuple(s for s in (pos_span(model, node.pos),) if s is not None)
     sides = {"left": node.left, "right": node.right}
-    wins = {name: _win(ctx, k) for k, name in enumerate(sides)}
     if all(w is not None for w in wins.values()):
         msg = (
             f"either side can win (left `{show_term(node.left)}`, right `{show_term(node.right)}`); "

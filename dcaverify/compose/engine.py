@@ -50,7 +50,7 @@ from semantics.syntax import RunsForever
 from .conflict import overlaps
 from .context import Ctx, make_result
 from .deadlock import compose_deadlock
-from .dis import root_preemption
+from .dis import nested_preemption, root_preemption
 from .fate import ROOT, Fate
 from .local import Component, Local, first_chain, renamer
 from .loop import loop_fates, through_both
@@ -99,7 +99,7 @@ def _components(
             sub = operand_model(model, dec, op)
             lts = explore(sub, dec.root, max_states=max_states)
             if not lts.complete:
-                return NotDecomposable(f"operand {k + 1} alone exceeds the state limit")
+                return NotDecomposable(f"operand {k + 1} alone exceeds the state limit", too_large=True)
             init = first_chain(lts)
             if init is None:
                 return NotDecomposable(f"operand {k + 1} ends or diverges in its first reaction")
@@ -199,6 +199,8 @@ def _started(ctx: Ctx) -> set[str]:
 
 
 _NO_DIS = "no `#` composite in the spec"
+#: why properties go flat where a nest group's `#` was followed
+NESTED_DIS_FLAT = "a `#` inside a nest group: not decomposed for properties"
 
 
 def _preemption(ctx: Ctx, covered: set[str]) -> list[CheckResult]:
@@ -208,9 +210,11 @@ def _preemption(ctx: Ctx, covered: set[str]) -> list[CheckResult]:
     unreached = _unreached_composites(ctx, covered)
     if unreached:
         local = [*(r for r in local if not (r.status is Status.PASS and r.message == _NO_DIS)), *unreached]
-    if ctx.dec.dis is None:
+    mine = nested_preemption(ctx)
+    if ctx.dec.dis is not None:
+        mine = root_preemption(ctx) + mine
+    if not mine:
         return local
-    mine = root_preemption(ctx)
     return mine + [r for r in local if not (r.status is Status.PASS and r.message == _NO_DIS)]
 
 
@@ -265,7 +269,8 @@ def _decide(
     if name is CheckName.DEAD_CODE:
         return dead_code_results(ctx.model, ctx.root, _started(ctx), True)
     if name is CheckName.PROPERTY:
-        return compose_properties(ctx, max_states)
+        got = compose_properties(ctx, max_states)
+        return NESTED_DIS_FLAT if got and ctx.tree.has_dis else got
     assert_never(name)
 
 
@@ -306,7 +311,7 @@ def compose_root(
         states=sum(loc.lts.n_states for loc in locals_),
         transitions=sum(len(loc.lts.transitions) for loc in locals_),
         sides=1 if dec.dis is None else 2,
-        split="`,`" if dec.dis is None else "`#` and `,`",
+        split=("`,`" if dec.dis is None else "`#` and `,`") + (", nested `#`" if ctx.tree.has_dis else ""),
         product=_capped_product(c.local.lts.n_states for c in comps),
         fallback=fallback,
     )

@@ -14,7 +14,7 @@ root", and which lead back through the other part of a ``:;`` (:meth:`State.merg
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 __all__ = ["ROOT", "Fate", "State", "advance", "start_state"]
 
@@ -80,19 +80,29 @@ class State:
         return self.ended[0] or self.ended[1]
 
 
-def _set(pair: tuple[bool, bool], side: int, value: bool) -> tuple[bool, bool]:
-    return (value, pair[1]) if side == 0 else (pair[0], value)
-
-
-def advance(st: State, side: int, can_ok: bool, can_fail: bool, ended: bool) -> State:
-    """``st`` with one more operand of ``side``: whether it can end ✓, ✗, and has ended."""
-    return replace(
-        st,
-        ok=_set(st.ok, side, st.ok[side] and can_ok),
-        end=_set(st.end, side, st.end[side] and (can_ok or can_fail)),
-        fail=_set(st.fail, side, st.fail[side] or can_fail),
-        ended=_set(st.ended, side, st.ended[side] and ended),
-    )
+def advance(
+    st: State,
+    side: int,
+    can_ok: bool,
+    can_fail: bool,
+    ended: bool,
+    grouped: bool = False,
+    loose: bool = False,
+    special: int = 0,
+) -> State:
+    """``st`` with one more operand of ``side``: whether it can end ✓, ✗, and has ended (and
+    whether a declared group or a loose controller runs throughout it, how many special
+    parts it brings)."""
+    ok, end, fail, done = st.ok, st.end, st.fail, st.ended
+    can_end = can_ok or can_fail
+    # built directly, not by `replace`: the product's programme calls this per combination
+    if side == 0:
+        ok, end = (ok[0] and can_ok, ok[1]), (end[0] and can_end, end[1])
+        fail, done = (fail[0] or can_fail, fail[1]), (done[0] and ended, done[1])
+    else:
+        ok, end = (ok[0], ok[1] and can_ok), (end[0], end[1] and can_end)
+        fail, done = (fail[0], fail[1] or can_fail), (done[0], done[1] and ended)
+    return State(ok, end, fail, done, st.grouped or grouped, st.loose or loose, min(2, st.special + special))
 
 
 def start_state(sides: Sequence[int]) -> State:

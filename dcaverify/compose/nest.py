@@ -10,23 +10,32 @@ the leaves of that tree, left to right, each with its parent group, the groups b
 split group and it (``nest``, outermost first) and the leaf nodes naming them (``frame``).
 An operand that does not expand into at least two leaves is returned as it is.
 
+With ``dis=True`` a group whose term is ``L # R``, ``L`` and ``R`` ``,`` chains of parts
+that do not interact, is followed too (:func:`dcaverify.compose.clusters.term_operands`):
+each leaf then also says on which side of each nest group's ``#`` it lies (``sides``, one
+entry per nest group: ``-1`` for a ``,`` group, ``0`` left, ``1`` right).
+
 Why this is exact (docs/compositional.md, "Nesting"): ``g``'s ``,`` reacts its parts left
 to right and a stable part emits nothing, exactly as the split group's ``,`` does, so the
 flat runs are still interleavings of the leaves' local runs; ``g`` only adds its
 ``start(g)`` (in the first chain, before its first leaf's) and its ``done(g)``/``fail(g)``
-(when its last leaf ends: ✓ iff every leaf of ``g`` ended ✓, §4.2 ``P , Q``).
+(when its last leaf ends: ✓ iff every leaf of ``g`` ended ✓, §4.2 ``P , Q``). For a
+``#`` group the runs before its decision are still those interleavings (``#`` reacts its
+left side, then its right, and its sides' parts do not interact); its decision — every
+part of one side ended — stops what runs of the other side and ends ``g`` with the winner's
+result (docs/compositional.md, "A `#` inside a nest group").
 """
 
 from __future__ import annotations
 
 from semantics.model import Kind, Leaf, Model, TermNode
 
-from .clusters import interacting_clusters, par_operands
+from .clusters import interacting_clusters, term_operands
 
 __all__ = ["Nested", "expand"]
 
-#: (parent group, term, nest groups, their leaves)
-Nested = tuple[str, TermNode, tuple[str, ...], tuple[Leaf, ...]]
+#: (parent group, term, nest groups, their leaves, the side in each nest group)
+Nested = tuple[str, TermNode, tuple[str, ...], tuple[Leaf, ...], tuple[int, ...]]
 
 
 def _splittable(model: Model, g: str) -> bool:
@@ -50,7 +59,13 @@ def _splittable(model: Model, g: str) -> bool:
 
 
 def expand(
-    model: Model, parent: str, part: TermNode, nest: tuple[str, ...], frame: tuple[Leaf, ...]
+    model: Model,
+    parent: str,
+    part: TermNode,
+    nest: tuple[str, ...],
+    frame: tuple[Leaf, ...],
+    sides: tuple[int, ...] = (),
+    dis: bool = False,
 ) -> list[Nested]:
     """The leaves of ``part`` (an operand of ``parent``'s term), see the module docstring."""
     if isinstance(part, Leaf) and not part.labels:
@@ -58,9 +73,12 @@ def expand(
         if model.instances[g].kind is Kind.GROUP and _splittable(model, g):
             term = model.term_of(g)
             assert term is not None
-            out: list[Nested] = []
-            for sub in par_operands(term):
-                out.extend(expand(model, g, sub, (*nest, g), (*frame, part)))
-            if len(out) >= 2:
-                return out
-    return [(parent, part, nest, frame)]
+            subs, split = term_operands(term)
+            if split is None or dis:
+                out: list[Nested] = []
+                for i, sub in enumerate(subs):
+                    side = -1 if split is None else int(i >= split)
+                    out.extend(expand(model, g, sub, (*nest, g), (*frame, part), (*sides, side), dis))
+                if len(out) >= 2:
+                    return out
+    return [(parent, part, nest, frame, sides)]

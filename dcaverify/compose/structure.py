@@ -53,6 +53,7 @@ class NotDecomposable:
     """Why a root is left to the flat engine."""
 
     reason: str
+    too_large: bool = False  # an operand alone exceeds the state limit
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,8 @@ class Operand:
     shape: tuple[object, ...]
     nest: tuple[str, ...] = ()  # the groups between the split group and ``term`` (outermost first)
     frame: tuple[Leaf, ...] = ()  # the leaf naming each of them in its parent's term
+    #: per nest group, the side of its ``#`` the operand lies in (``-1``: a ``,`` group)
+    sides: tuple[int, ...] = ()
 
     def parent(self, group: str) -> str:
         """The group whose term holds :attr:`term` (``group``: the split group)."""
@@ -192,9 +195,10 @@ def _wrapped(model: Model, root: str) -> tuple[str, ...] | NotDecomposable:
         chain.append(child)
 
 
-def decompose(model: Model, root: str) -> Decomposition | NotDecomposable:
+def decompose(model: Model, root: str, nested_dis: bool = False) -> Decomposition | NotDecomposable:
     """The independent operands of ``root``'s term, or of the term of the group it runs alone
-    (see the module docstring)."""
+    (see the module docstring); ``nested_dis``: nest groups whose term is a ``#`` are
+    followed too (not in the parts of a ``;``, ``:`` or ``:;``)."""
     chain = _wrapped(model, root)
     if isinstance(chain, NotDecomposable):
         return chain
@@ -208,7 +212,7 @@ def decompose(model: Model, root: str) -> Decomposition | NotDecomposable:
         # `P :; Q` = `P : (Q ; (P :; Q))`: P's ✓ end goes on into Q, Q's end starts P again
         steps, joint = [term.left, term.right], ":;"
     if len(steps) < 2:
-        return split_term(model, root, chain, term)
+        return split_term(model, root, chain, term, nested_dis=nested_dis)
     # `P1 ; … ; Pm` (or `P1 : … : Pm`): each phase on its own (its instances its own: they
     # never run together)
     seen: dict[str, int] = {}
@@ -232,10 +236,16 @@ def _seq_operands(term: TermNode, op: Op) -> list[TermNode]:
 
 
 def split_term(
-    model: Model, root: str, chain: tuple[str, ...], term: TermNode, single: bool = False
+    model: Model,
+    root: str,
+    chain: tuple[str, ...],
+    term: TermNode,
+    single: bool = False,
+    nested_dis: bool = False,
 ) -> Decomposition | NotDecomposable:
     """The independent operands of ``term`` (the term of ``chain[-1]``, or a part of it);
-    ``single``: a term that is one operand is one too."""
+    ``single``: a term that is one operand is one too; ``nested_dis``: nest groups whose
+    term is a ``#`` are followed too (:func:`~dcaverify.compose.nest.expand`)."""
     group = chain[-1]
     # `L # R`: the operands of both sides' `,` chains (a side may be one operand)
     parts, split = term_operands(term)
@@ -273,7 +283,7 @@ def split_term(
     for k, part in enumerate(parts):
         if k == cut:
             split = len(ops)  # the left side's leaves
-        for parent, term_k, nest, frame in expand(model, group, part, (), ()):
+        for parent, term_k, nest, frame, at in expand(model, group, part, (), (), (), nested_dis):
             own = frozenset(owned) if parent == group else _owned(model, parent)
             shape = _shape(model, parent, term_k, own)
             if nest:
@@ -281,7 +291,7 @@ def split_term(
                 # of its type only `runs forever` reaches the leaf's checks
                 shape = (tuple(g in model.runs_forever for g in nest), *shape)
             children = tuple(sorted({f"{parent}.{lf.child}" for lf in leaves(term_k)}))
-            ops.append(Operand(term_k, children, shape, nest, frame))
+            ops.append(Operand(term_k, children, shape, nest, frame, at))
     return Decomposition(root, tuple(ops), split, dis, chain)
 
 

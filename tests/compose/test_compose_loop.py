@@ -63,8 +63,8 @@ def test_random_loop_specs_get_the_flat_engines_verdicts(text: str) -> None:
 def _as(**changes: bool) -> object:
     real = decompose
 
-    def fake(model: Model, root: str) -> Decomposition | NotDecomposable:
-        got = real(model, root)
+    def fake(model: Model, root: str, nested_dis: bool = False) -> Decomposition | NotDecomposable:
+        got = real(model, root, nested_dis)
         return replace(got, **changes) if isinstance(got, Decomposition) and got.loop else got
 
     return fake

@@ -1,0 +1,239 @@
+"""The nearest combination of local parts of each kind, over the nest tree
+(:mod:`dcaverify.compose.nonterm`; docs/compositional.md, "Non-termination" and "A `#`
+inside a nest group").
+
+A dynamic programme over the operands keeps, per accumulated :class:`~dcaverify.compose.fate.State`,
+the nearest choice of one local part per operand (the distance of a combination is the sum
+of its parts' distances). A ``,`` nest group needs no layer of its own: it can end ✓ iff
+all its parts can, and so on — its parts join its parent's side. A ``#`` nest group is one
+layer whose options summarise its parts: **undecided** — a part per operand, no side's
+parts all ended (such a combination is not reachable: the group would have decided) — with
+the group's flags (it can end ✓ iff every part of some side can, ...); or **decided** —
+every part of one side ended (✓ for a ✓ end, one ✗ at least for a ✗ end), the other side
+stopped where its first chain left it (its operands contribute nothing: ``None``). A
+decision is irreversible, so a component of the flat LTS never contains one: the
+undecided options are products of local components, the decided ones trivial dead states.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+
+from .context import Ctx
+from .fate import Fate, State, advance, start_state
+from .nonterm_parts import Combo, Part, Tables
+from .tree import NestTree, Unit
+
+__all__ = ["Pick", "leaf_flags", "nearest"]
+
+#: an operand's part in a combination (``None``: stopped, on a decided ``#`` group's losing side)
+Pick = Part | None
+
+
+@dataclass(frozen=True)
+class _Option:
+    """One way a unit can take part in a combination, with the flags the product needs."""
+
+    can_ok: bool
+    can_fail: bool
+    ended: bool
+    grouped: bool
+    loose: bool
+    special: int
+    dist: int
+    picks: tuple[tuple[int, Pick], ...]
+
+    @property
+    def key(self) -> tuple[bool, bool, bool, bool, bool, int]:
+        return (self.can_ok, self.can_fail, self.ended, self.grouped, self.loose, self.special)
+
+
+def _units(tree: NestTree, units: Iterable[Unit], side: int | None) -> list[tuple[Unit, int]]:
+    """``units`` with each ``,`` group replaced by its parts (recursively), each with its side
+    (``side`` when given: a ``,`` group's parts lie on its side)."""
+    out: list[tuple[Unit, int]] = []
+    for u in units:
+        s = tree.side[u] if side is None else side
+        if isinstance(u, str) and u not in tree.dis:
+            out.extend(_units(tree, tree.parts[u], s))
+        else:
+            out.append((u, s))
+    return out
+
+
+def _advance(st: State, side: int, o: _Option) -> State:
+    return advance(st, side, o.can_ok, o.can_fail, o.ended, o.grouped, o.loose, o.special)
+
+
+class _Fold:
+    """The programme over one level's units for one kind of combination."""
+
+    def __init__(self, ctx: Ctx, tables: Sequence[Tables], combo: Combo) -> None:
+        self.ctx, self.tables, self.combo = ctx, tables, combo
+        self.menus: dict[int, list[Part]] = {}
+
+    def leaf(self, k: int) -> list[_Option]:
+        """Operand ``k``'s allowed parts, the nearest per flags (per representative, once)."""
+        t = self.tables[k]
+        menu = self.menus.get(id(t))
+        if menu is None:
+            best: dict[tuple[object, ...], Part] = {}
+            for p in t.parts:
+                if self.combo.allowed(p):
+                    key = (p.can_ok, p.can_fail, p.grouped, p.loose, self.combo.special(p), p.ended)
+                    if key not in best or (p.dist, p.entry) < (best[key].dist, best[key].entry):
+                        best[key] = p
+            menu = list(best.values())
+            self.menus[id(t)] = menu
+        return [
+            _Option(
+                p.can_ok,
+                p.can_fail,
+                p.ended,
+                p.grouped,
+                p.loose,
+                int(self.combo.special(p)),
+                p.dist,
+                ((k, p),),
+            )
+            for p in menu
+        ]
+
+    def options(self, u: Unit) -> list[_Option]:
+        return self.leaf(u) if isinstance(u, int) else self.group(u)
+
+    def run(
+        self, units: list[tuple[Unit, int]], start: State, want: Callable[[State], bool]
+    ) -> list[tuple[State, int, tuple[tuple[int, Pick], ...]]]:
+        """Per accumulated state that ``want`` keeps, the nearest combination of ``units``'
+        options (read back only for those)."""
+        layers: list[dict[State, tuple[int, State, _Option]]] = []
+        frontier: dict[State, int] = {start: 0}
+        for u, side in units:
+            layer: dict[State, tuple[int, State, _Option]] = {}
+            opts = self.options(u)
+            for st, d in frontier.items():
+                for o in opts:
+                    nxt = _advance(st, side, o)
+                    if nxt.special > 1 and not self.combo.cyclic:
+                        continue
+                    nd = d + o.dist
+                    if nxt not in layer or nd < layer[nxt][0]:
+                        layer[nxt] = (nd, st, o)
+            layers.append(layer)
+            frontier = {st: v[0] for st, v in layer.items()}
+            if not frontier:
+                return []
+        out = []
+        for st, d in frontier.items():
+            if not want(st):
+                continue
+            picks: list[tuple[int, Pick]] = []
+            cur = st
+            for layer in reversed(layers):
+                _d, prev, o = layer[cur]
+                picks.extend(reversed(o.picks))
+                cur = prev
+            out.append((st, d, tuple(reversed(picks))))
+        return out
+
+    def group(self, g: str) -> list[_Option]:
+        """A ``#`` group's options (see the module docstring)."""
+        tree = self.ctx.tree
+        units = _units(tree, tree.parts[g], None)
+        best: dict[tuple[bool, bool, bool, bool, bool, int], _Option] = {}
+
+        def keep(o: _Option) -> None:
+            if o.key not in best or o.dist < best[o.key].dist:
+                best[o.key] = o
+
+        for st, d, picks in self.run(units, start_state([s for _u, s in units]), lambda st: not st.final):
+            if not st.final:
+                keep(_Option(st.can_ok, st.can_fail, False, st.grouped, st.loose, st.special, d, picks))
+        for side in (0, 1):
+            mine = [u for u, s in units if s == side]
+            losers = tuple((k, None) for u, s in units if s != side for k in tree.leaves(u))
+            steps = self.ctx.stop_count(g, 1 - side) + 1
+            for ok in (True, False):
+                got = _all_end([[o for o in self.options(u) if o.ended] for u in mine], ok)
+                if got is not None:
+                    keep(_Option(ok, not ok, True, False, False, 0, got[0] + steps, got[1] + losers))
+        return list(best.values())
+
+
+def _all_end(menus: list[list[_Option]], ok: bool) -> tuple[int, tuple[tuple[int, Pick], ...]] | None:
+    """The nearest ended option of every unit: all ✓ (``ok``), or with one ✗ at least."""
+    oks = [min((o for o in m if o.can_ok), key=lambda o: o.dist, default=None) for m in menus]
+    fails = [min((o for o in m if o.can_fail), key=lambda o: o.dist, default=None) for m in menus]
+    if ok:
+        if any(o is None for o in oks):
+            return None
+        chosen = [o for o in oks if o is not None]
+    else:
+        chosen = []
+        for a, b in zip(oks, fails, strict=True):
+            pick = a if b is None or (a is not None and a.dist <= b.dist) else b
+            if pick is None:
+                return None
+            chosen.append(pick)
+        if not any(o.can_fail for o in chosen):
+            # one unit must end ✗: the cheapest switch
+            switch = [
+                (b.dist - a.dist, i) for i, (a, b) in enumerate(zip(oks, fails, strict=True)) if a and b
+            ]
+            if not switch:
+                return None
+            i = min(switch)[1]
+            b = fails[i]
+            assert b is not None
+            chosen[i] = b
+    return sum(o.dist for o in chosen), tuple(p for o in chosen for p in o.picks)
+
+
+def nearest(
+    ctx: Ctx,
+    tables: Sequence[Tables],
+    combo: Combo,
+    form_a: bool,
+    explained: Callable[[State], bool],
+    fate: Fate,
+) -> dict[bool, tuple[int, list[Pick]]]:
+    """Per explained-ness, the nearest combination that ``combo`` accepts: each operand's
+    part (``None``: stopped by a decided ``#`` nest group)."""
+    fold = _Fold(ctx, tables, combo)
+    units = _units(ctx.tree, ctx.tree.top, None)
+    out: dict[bool, tuple[int, list[Pick]]] = {}
+    for st, d, picks in fold.run(units, start_state(ctx.sides), lambda st: combo.accept(st, form_a, fate)):
+        why = explained(st)
+        if why in out and out[why][0] <= d:
+            continue
+        chosen: list[Pick] = [None] * len(ctx.comps)
+        for k, p in picks:
+            chosen[k] = p
+        out[why] = (d, chosen)
+    return out
+
+
+def leaf_flags(ctx: Ctx, tables: Sequence[Tables], cur: Sequence[int]) -> State:
+    """The flags of the whole when each operand ``k`` is in local state ``cur[k]`` (a ``#``
+    nest group with one side's operands all ended has decided, with their result)."""
+    tree = ctx.tree
+
+    def flags(u: Unit) -> tuple[bool, bool, bool]:
+        if isinstance(u, int):
+            s, t = cur[u], tables[u]
+            return s in t.ok, s in t.fail, ctx.comps[u].local.lts.states[s].root.ended
+        units = _units(tree, tree.parts[u], None)
+        st = fold_flags(units, start_state([s for _u, s in units]))
+        for side in (0, 1):
+            if st.ended[side]:
+                return st.ok[side], not st.ok[side], True
+        return st.can_ok, st.can_fail, False
+
+    def fold_flags(units: list[tuple[Unit, int]], st: State) -> State:
+        for u, side in units:
+            st = advance(st, side, *flags(u))
+        return st
+
+    return fold_flags(_units(tree, tree.top, None), start_state(ctx.sides))

@@ -1,0 +1,113 @@
+"""The nest tree of a decomposition: which parts each nest group runs, and how an operand's
+end travels up through them.
+
+An operand (a leaf, :class:`~dcaverify.compose.structure.Operand`) is a *unit*; so is each
+nest group. A nest group's parts are the units directly below it, left to right, each with
+its side when the group's term is a ``#`` (``-1`` for a ``,`` group). The split group's own
+parts are :attr:`NestTree.top`.
+
+How ends travel (§4.2; docs/compositional.md, "Nesting" and "A `#` inside a nest group"):
+a ``,`` group ends when every part has ended, ✓ iff every part ended ✓; a ``#`` group ends
+when every part of one side has ended — that side wins, what runs of the other side is
+stopped, and the group ends with the winner's result (✓ iff every part of that side ended
+✓). :func:`ends` follows one unit's end up; the split group's own end is the caller's.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, MutableMapping, Sequence
+from dataclasses import dataclass
+
+from semantics.model import Bin, Model
+from semantics.operators import Op
+
+from .structure import Decomposition
+
+__all__ = ["End", "NestTree", "Unit", "ends", "nest_tree"]
+
+#: an operand (its index) or a nest group (its path)
+Unit = int | str
+
+
+@dataclass(frozen=True)
+class End:
+    """A nest group that ends: its result, and the side that won (``None``: a ``,`` group)."""
+
+    group: str
+    ok: bool
+    winner: int | None
+
+
+@dataclass(frozen=True)
+class NestTree:
+    """Parts of each nest group and of the split group (see the module docstring)."""
+
+    top: tuple[Unit, ...]
+    parts: Mapping[str, tuple[Unit, ...]]
+    parent: Mapping[Unit, str]  # a unit -> the nest group it is a part of (not for top units)
+    side: Mapping[Unit, int]  # a unit -> its side in its parent's `#` (-1: a `,`; top: the root's)
+    dis: Mapping[str, Bin]  # a nest group whose term is a `#` -> that `#`
+
+    @property
+    def has_dis(self) -> bool:
+        return bool(self.dis)
+
+    def side_units(self, group: str, side: int) -> tuple[Unit, ...]:
+        return tuple(u for u in self.parts[group] if self.side[u] == side)
+
+    def leaves(self, unit: Unit) -> list[int]:
+        """The operands below ``unit`` (itself for an operand), left to right."""
+        if isinstance(unit, int):
+            return [unit]
+        return [k for u in self.parts[unit] for k in self.leaves(u)]
+
+
+def nest_tree(model: Model, dec: Decomposition) -> NestTree:
+    """The nest tree of ``dec`` (a ``,`` chain or a ``#`` of them: its :attr:`operands`)."""
+    top: list[Unit] = []
+    parts: dict[str, list[Unit]] = {}
+    parent: dict[Unit, str] = {}
+    side: dict[Unit, int] = {}
+    for k, op in enumerate(dec.operands):
+        chain: list[Unit] = [*op.nest, k]
+        if chain[0] not in side:
+            top.append(chain[0])
+            side[chain[0]] = dec.side(k)
+        for j, g in enumerate(op.nest):
+            below = chain[j + 1]
+            if below in parent:
+                continue
+            parent[below] = g
+            side[below] = op.sides[j] if j < len(op.sides) else -1
+            parts.setdefault(g, []).append(below)
+    dis: dict[str, Bin] = {}
+    for g in parts:
+        term = model.term_of(g)
+        if isinstance(term, Bin) and term.op is Op.DIS and any(side[u] >= 0 for u in parts[g]):
+            dis[g] = term
+    return NestTree(tuple(top), {g: tuple(p) for g, p in parts.items()}, parent, side, dis)
+
+
+def ends(tree: NestTree, ended: MutableMapping[Unit, bool], unit: Unit, ok: bool) -> list[End]:
+    """Record that ``unit`` ended (``ok``: ✓) in ``ended`` and return the nest groups that end
+    with it, innermost first (each also recorded); see the module docstring."""
+    out: list[End] = []
+    ended[unit] = ok
+    while unit in tree.parent:
+        g = tree.parent[unit]
+        if g in ended:
+            break  # decided before (a loser's part cannot end after its group)
+        if g in tree.dis:
+            s = tree.side[unit]
+            mine: Sequence[Unit] = tree.side_units(g, s)
+            if not all(u in ended for u in mine):
+                break
+            end = End(g, all(ended[u] for u in mine), s)
+        else:
+            if not all(u in ended for u in tree.parts[g]):
+                break
+            end = End(g, all(ended[u] for u in tree.parts[g]), None)
+        ended[g] = end.ok
+        out.append(end)
+        unit = g
+    return out
