@@ -10,12 +10,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
+from dcaverify.checks.nontermination import _throughout
 from dcaverify.graph.fairness import fair_events, unfair_obligations
 from dcaverify.graph.reaction import is_divergent
 from dcaverify.graph.scc import sccs
 from dcaverify.graph.search import backward_closure
 from semantics.lts import RootStatus
-from semantics.model import Kind
 
 from .fate import Fate, State
 from .local import Local
@@ -98,14 +98,8 @@ class Tables:
         self, kind: PartKind, states: frozenset[int], entry: int, quiet: bool, trivial: bool, dead: bool
     ) -> Part:
         lts, model = self.local.lts, self.local.model
-        groups: set[str] = set(self.declared)
-        ctrl: set[str] | None = None
-        for s in states:
-            running = lts.states[s].running
-            groups &= running
-            here = {p for p in running if model.instances[p].kind is Kind.CONTROLLER}
-            ctrl = here if ctrl is None else ctrl & here
-        controllers = frozenset(ctrl or ())
+        groups, ctrl = _throughout(model, lts, states, self.declared)
+        controllers = frozenset(ctrl)
         loose = any(not any(c.startswith(g + ".") for g in groups) for c in controllers)
         info = lts.states[entry]
         return Part(

@@ -34,8 +34,10 @@ __all__ = [
     "TYPES",
     "WATCHDOG_SHAPES",
     "preemption_as_near",
+    "process_body",
     "same_as_flat",
     "specs",
+    "type_decls",
     "verdict_keys",
 ]
 
@@ -101,6 +103,24 @@ TYPES = {
     "SE": "outputs Out; terminates;",
 }
 _OPS = [",", ";", "#", ":", ":;"]
+
+
+def type_decls() -> str:
+    """The declarations of :data:`TYPES`."""
+    return "".join(f"controller {n}() {{ {body} }}\n" for n, body in TYPES.items())
+
+
+def process_body(insts: list[str], conns: list[str], term: str, props: str) -> str:
+    """A process's body (after its name): its instances, connection sets, term and properties."""
+    return (
+        " {\n instantiated_processes { "
+        + " ".join(insts)
+        + " }\n "
+        + " ".join(conns)
+        + f"\n internal_event_actions {{ {term} }}\n"
+        + props
+        + "}\n"
+    )
 
 
 @st.composite
@@ -304,18 +324,8 @@ def specs(draw: st.DrawFn, shapes: tuple[str, ...] = SHAPES) -> str:
         root_term = f"({left}) # ({right})"
         if shape == "dis-right" and cut == 1:
             root_term = f"{operands[0]} # ({right})"
-    decls = "".join(f"controller {n}() {{ {body} }}\n" for n, body in TYPES.items())
-    body = (
-        " {\n instantiated_processes { "
-        + " ".join(insts)
-        + " }\n "
-        + " ".join(conns)
-        + "\n internal_event_actions { "
-        + root_term
-        + " }\n"
-        + props
-        + "}\n"
-    )
+    decls = type_decls()
+    body = process_body(insts, conns, root_term, props)
     # the operands may sit one or two groups below the root (`main` runs `team` alone)
     wrap = draw(st.sampled_from([0, 0, 1, 2]))
     if wrap == 0:

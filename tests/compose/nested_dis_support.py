@@ -35,7 +35,7 @@ from hypothesis import strategies as st
 from dcaverify.compose.structure import Decomposition, decompose
 from semantics.model import Bin, Model
 from semantics.operators import Op
-from tests.compose.compose_support import TYPES
+from tests.compose.compose_support import TYPES, process_body, type_decls
 
 __all__ = ["BUDGET", "expands_nested_dis", "nested_dis_specs"]
 
@@ -239,16 +239,8 @@ def nested_dis_specs(draw: st.DrawFn) -> str:
     if len(operands) >= 2 and draw(st.integers(0, 3)) == 0:
         cut = draw(st.integers(1, len(operands) - 1))
         root_term = f"({' , '.join(operands[:cut])}) # ({' , '.join(operands[cut:])})"
-    decls = "".join(f"controller {n}() {{ {body} }}\n" for n, body in TYPES.items())
-    body = (
-        " {\n instantiated_processes { "
-        + " ".join(insts)
-        + " }\n "
-        + " ".join(conns)
-        + f"\n internal_event_actions {{ {root_term} }}\n"
-        + props
-        + "}\n"
-    )
+    decls = type_decls()
+    body = process_body(insts, conns, root_term, props)
     groups = e_text + c_text + d_text
     if draw(st.integers(0, 3)) == 0:
         # the operands one group below the root (`main` runs `team` alone)

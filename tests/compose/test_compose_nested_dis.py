@@ -256,51 +256,32 @@ _SIDES = (
 )
 
 
-def _last_chain(rep: VerifyReport, check: CheckName) -> tuple[str, ...]:
-    (r,) = [r for r in rep.all_results if r.check is check and r.trace]
-    return r.trace[-4:]
+def _ends_as(text: str, check: CheckName, chain: tuple[str, ...]) -> None:
+    """Both engines' witness of ``check`` on ``text`` (one each) ends with ``chain``."""
+    for rep in compare(text):
+        (r,) = [r for r in rep.all_results if r.check is check and r.trace]
+        assert r.trace[-len(chain) :] == chain, r.trace
+
+
+def _main(insts: str, term: str) -> str:
+    return f"process main() {{ instantiated_processes {{ {insts} }} internal_event_actions {{ {term} }} }}\n"
 
 
 def test_a_deadlock_beside_a_nested_dis_takes_the_side_with_fewer_steps_and_stops() -> None:
     """Both sides of ``g`` end after three local steps, but the left side's win stops three
     instances and the right side's one: the nearest deadlock (``n`` waits) takes the right."""
-    text = (
-        _DECLS
-        + _SIDES
-        + (
-            "process main() { instantiated_processes { g instof G(); n instof N(); }"
-            " internal_event_actions { g , n } }\n"
-        )
+    text = _DECLS + _SIDES + _main("g instof G(); n instof N();", "g , n")
+    _ends_as(
+        text, CheckName.DEADLOCK, ("done(main.g.r1)", "done(main.g.r2)", "stop(main.g.a)", "done(main.g)")
     )
-    flat, comp = compare(text)
-    for rep in (flat, comp):
-        assert _last_chain(rep, CheckName.DEADLOCK) == (
-            "done(main.g.r1)",
-            "done(main.g.r2)",
-            "stop(main.g.a)",
-            "done(main.g)",
-        )
 
 
 def test_the_witness_of_a_root_side_that_never_wins_takes_the_nearest_nested_decision() -> None:
     """``(g) # (x)``, ``x`` runs for ever: the witness of "the right side never wins" ends
     ``g``, whose right side ``r0 , r1`` decides one step sooner than ``a ; b``."""
-    text = (
-        _DECLS
-        + _SIDES.replace(" r2 instof T();", "").replace(" , r2", "")
-        + (
-            "process main() { instantiated_processes { g instof G(); x instof R(); }"
-            " internal_event_actions { (g) # (x) } }\n"
-        )
-    )
-    flat, comp = compare(text)
-    for rep in (flat, comp):
-        assert _last_chain(rep, CheckName.PREEMPTION) == (
-            "stop(main.g.a)",
-            "done(main.g)",
-            "stop(main.x)",
-            "done(main)",
-        )
+    sides = _SIDES.replace(" r2 instof T();", "").replace(" , r2", "")
+    text = _DECLS + sides + _main("g instof G(); x instof R();", "(g) # (x)")
+    _ends_as(text, CheckName.PREEMPTION, ("stop(main.g.a)", "done(main.g)", "stop(main.x)", "done(main)"))
 
 
 def test_a_deadlock_takes_a_parts_failure_when_it_is_nearer_than_its_next_step() -> None:
@@ -310,12 +291,12 @@ def test_a_deadlock_takes_a_parts_failure_when_it_is_nearer_than_its_next_step()
         "controller TF() { terminates; may fail; }\n"
         "process G() { instantiated_processes { w instof R(); a instof TF(); b instof R(); v instof N(); }"
         " internal_event_actions { (w , (a : b)) # (v) } }\n"
-        "process main() { instantiated_processes { g instof G(); x instof T(); }"
-        " internal_event_actions { g , x } }\n"
     )
-    flat, comp = compare(text)
-    for rep in (flat, comp):
-        assert _last_chain(rep, CheckName.DEADLOCK)[-2:] == ("fail(main.g.a)", "done(main.x)")
+    _ends_as(
+        text + _main("g instof G(); x instof T();", "g , x"),
+        CheckName.DEADLOCK,
+        ("fail(main.g.a)", "done(main.x)"),
+    )
 
 
 # at a size the flat engine cannot hold -------------------------------------------------
