@@ -56,7 +56,6 @@ from semantics.explore import explore
 from semantics.gcpause import gc_paused
 from semantics.lts import Lts
 from semantics.model import Model
-from semantics.syntax import RunsForever
 
 __all__ = [
     "AUTO_PRODUCT",
@@ -434,13 +433,7 @@ def _composed(
         with memory_guard(max_memory):
             floor = AUTO_PRODUCT if engine is Engine.AUTO else 0
             checks = None if only is None else frozenset(only)
-            # user properties are decided per operand: such a root keeps its whole groups
-            # where it can (the probe limit would also bound their explorations)
-            below = set(model.descendants(root))
-            props = any(
-                p.group in below and not isinstance(p.decl.prop, RunsForever) for p in model.properties
-            )
-            probe = max_states if alt is None or props else min(max_states, NESTED_PROBE)
+            probe = max_states if alt is None else min(max_states, NESTED_PROBE)
             got = compose_root(model, dec, checks, probe, floor)
             if alt is not None and isinstance(got, NotDecomposable) and got.too_large:
                 got = compose_root(model, alt, checks, max_states, floor)

@@ -134,6 +134,10 @@ class Ctx:
         outer = {*self.dec.chain, *c.nest}
         return sum(1 for x in c.local.lts.states[c.first_stable].running if c.ren.path(x) not in outer)
 
+    def stoppable(self, k: int) -> bool:
+        """Whether operand ``k`` lies below a nest group's ``#`` (whose decision may stop it)."""
+        return any(g in self.tree.dis for g in self.comps[k].nest)
+
     def _alone_ends_side(self, k: int) -> bool:
         """Whether operand ``k``'s end, the others not ended, ends its root side."""
         ups = ends(self.tree, {}, k, True)

@@ -199,8 +199,6 @@ def _started(ctx: Ctx) -> set[str]:
 
 
 _NO_DIS = "no `#` composite in the spec"
-#: why properties go flat where a nest group's `#` was followed
-NESTED_DIS_FLAT = "a `#` inside a nest group: not decomposed for properties"
 
 
 def _preemption(ctx: Ctx, covered: set[str]) -> list[CheckResult]:
@@ -269,8 +267,7 @@ def _decide(
     if name is CheckName.DEAD_CODE:
         return dead_code_results(ctx.model, ctx.root, _started(ctx), True)
     if name is CheckName.PROPERTY:
-        got = compose_properties(ctx, max_states)
-        return NESTED_DIS_FLAT if got and ctx.tree.has_dis else got
+        return compose_properties(ctx, max_states)
     assert_never(name)
 
 

@@ -138,7 +138,7 @@ def _across(ctx: Ctx, p: PropertyDecl, paths: set[str], max_states: int) -> Chec
             if val not in best or (local.dist(s), s) < (local.dist(best[val]), best[val]):
                 best[val] = s
         nearest.append(best)
-        ended.append(done)
+        ended.append(done or ctx.stoppable(k))  # stopped: nothing of it runs either
     sizes = [len(b) + 1 for b in nearest]
     total = 1
     for n in sizes:
@@ -151,8 +151,8 @@ def _across(ctx: Ctx, p: PropertyDecl, paths: set[str], max_states: int) -> Chec
             continue
         if any(c is None for c in combo):
             if all(e for c, e in zip(combo, ended, strict=True) if c is None):
-                # the violating tuple has operands that ended (nothing of them runs): whether
-                # the root still runs there depends on the others
+                # the violating tuple has operands that ended or were stopped (nothing of them
+                # runs): whether the root still runs there depends on the others
                 return "it would be decided where an operand has ended while the others run"
             continue  # an operand that never ends is always in one of its running states
         states = [c[1] for c in combo if c is not None]
@@ -179,6 +179,9 @@ def _one(ctx: Ctx, p: PropertyDecl, max_states: int, only: set[str] | None = Non
     if isinstance(prop, (ast.Never, ast.Always)):
         paths = _paths(prop.formula, p.group) if only is None else only
     elif isinstance(prop, ast.Precedence):
+        if ctx.tree.has_dis and any(e.kind is ast.EventKind.STOP for e in (prop.event, prop.after)):
+            # a nest group's decision stops its losing side's instances: stops no local run has
+            return "a `stop` event where a nest group's `#` decides (its stops are not its operands')"
         paths = {pat.event_label(e, p.group).instance for e in (prop.event, prop.after)}
     elif isinstance(prop, ast.Response):
         return "whether a run may stop or cycle without the response depends on every operand"
@@ -201,6 +204,8 @@ def _one(ctx: Ctx, p: PropertyDecl, max_states: int, only: set[str] | None = Non
         bad = holds if isinstance(prop, ast.Never) else (lambda st: not holds(st))
         if any(lts.states[s].root.ended and bad(lts.states[s]) for s in range(lts.n_states)):
             return "it would be decided where its operand has ended while the others run"
+        if ctx.stoppable(k) and bad(StateInfo(True, RootStatus.RUNNING, frozenset())):
+            return "it would be decided where a nest group's `#` has stopped its operand"
     local = Local(sub, lts, init, ctx.dec.chain)
     comp = Component(local, Renaming({}, {}), model, ctx.comps[k].nest)
     (r,) = check_properties(sub, lts)
