@@ -18,10 +18,9 @@ compositional engine's path for millions of pairs), which give the same finding.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
-from itertools import combinations
 from typing import NamedTuple
 
 from dcaverify.checks.outcome import PARTIAL
@@ -170,7 +169,14 @@ def _steps_to(model: Model, lts: Lts, s: int) -> tuple[WitnessStep, ...]:
 
 
 def check_resource_conflict(model: Model, lts: Lts) -> list[CheckResult]:
-    """Pairs of running controllers that use the same resource; see the module docstring."""
+    """Pairs of running controllers that use the same resource; see the module docstring.
+
+    A pair's witness state is the one nearest the initial state where both run (ties: the
+    lowest state number). The states are visited in that ``(dist, state)`` order, so a pair's
+    first sighting is its witness and it is not looked at again: each state costs a few set
+    operations per resource and running user that still lacks a partner, instead of one step
+    per running pair (60 users running together are 1,770 pairs, in each of 100,000 states),
+    and the scan ends once every pair of every resource has been seen."""
     users: dict[str, set[str]] = {}
     for c in model.descendants(lts.root):
         if model.instances[c].kind is not Kind.CONTROLLER:
@@ -180,22 +186,69 @@ def check_resource_conflict(model: Model, lts: Lts) -> list[CheckResult]:
     shared = {r: frozenset(u) for r, u in users.items() if len(u) > 1}
     if not shared:
         return conflict_results(model, lts.root, (), lts.complete)
-    an = analysis(lts)
-    dist, _ = an.bfs
-    first: dict[tuple[str, str, str], int] = {}
-    for s, info in enumerate(lts.states):
-        if dist[s] < 0:
-            continue
-        for r, u in shared.items():
-            both = u & info.running
-            if len(both) < 2:
-                continue
-            for a, b in combinations(sorted(both), 2):
-                key = (r, a, b)
-                old = first.get(key)
-                if old is None or (dist[s], s) < (dist[old], old):
-                    first[key] = s
+    dist, _ = analysis(lts).bfs
+    first = _first_overlaps(lts, dist, shared)
     overlaps = [
-        Overlap(r, a, b, dist[s], partial(_steps_to, model, lts, s)) for (r, a, b), s in first.items()
+        Overlap(r, a, b, dist[s], partial(_steps_to, model, lts, s)) for (r, a, b), s in sorted(first.items())
     ]
     return conflict_results(model, lts.root, overlaps, lts.complete)
+
+
+def _first_overlaps(
+    lts: Lts, dist: Sequence[int], shared: Mapping[str, frozenset[str]]
+) -> dict[tuple[str, str, str], int]:
+    """``(resource, a, b)`` with ``a < b`` -> the reachable state of least ``(dist, state)``
+    where both run, for every pair of ``shared[resource]`` that runs together somewhere."""
+    # Per resource r: met[a], the users seen running beside a (only pairs seen are stored:
+    # 10,000 users of one arm are 50 million pairs, few of which may run); left, the users
+    # with a partner not yet met, so a new pair has both members among the running ones of
+    # left; cover, users that meet every pair not yet met (a vertex cover), so a new pair has
+    # a member there too. A user leaves the cover once the partners it has not met are all
+    # in it, and a state that runs none of the cover is passed over (users in a `;` after
+    # the others never meet them: without the cover each state would look at every running
+    # user again).
+    met: dict[str, dict[str, set[str]]] = {r: {} for r in shared}
+    left = {r: set(u) for r, u in shared.items()}
+    cover = {r: set(u) for r, u in shared.items()}
+    first: dict[tuple[str, str, str], int] = {}
+    states = lts.states
+    # a stable sort: equally near states stay in state order
+    for s in sorted((s for s in range(lts.n_states) if dist[s] >= 0), key=dist.__getitem__):
+        running = states[s].running
+        for r in tuple(left):
+            keys = cover[r]
+            some = keys & running
+            if not some:
+                continue
+            todo, seen, partners = left[r], met[r], len(shared[r]) - 1
+            here = todo & running
+            touched: set[str] = set()
+            for a in some:
+                mine = seen.setdefault(a, set())
+                new = here - mine
+                new.discard(a)
+                if not new:
+                    continue
+                for b in new:
+                    first[(r, a, b) if a < b else (r, b, a)] = s
+                    theirs = seen.setdefault(b, set())
+                    theirs.add(a)
+                    if len(theirs) == partners:
+                        todo.discard(b)
+                mine |= new
+                if len(mine) == partners:
+                    todo.discard(a)
+                touched |= new
+                touched.add(a)
+            if not todo:
+                del left[r]
+                continue
+            # the touched users all ran here, so they have met each other: one leaving the
+            # cover changes nothing for the next
+            outside = todo - keys
+            for a in touched & keys:
+                if outside <= seen[a]:
+                    keys.discard(a)
+        if not left:
+            break
+    return first
