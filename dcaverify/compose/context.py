@@ -96,7 +96,7 @@ class Ctx:
         if (
             settle
             and end.ended
-            and len(self.comps) == 1
+            and self._alone_ends_part(k)
             and (self.last or (self.cond and end is RootStatus.FAILED))
         ):
             # the last part of a root `;` ends (or a part of a root `:` ends ✗): so does the
@@ -106,7 +106,7 @@ class Ctx:
                 WitnessStep(f"{kind}({g})", None, None, self.model.instances[g].span)
                 for g in reversed(self.dec.chain)
             )
-        elif settle and end.ended and len(self.comps) == 1:
+        elif settle and end.ended and self._alone_ends_part(k):
             steps.extend(self.then)  # a part of a root `;` ends: the next one starts in the chain
         if end.ended and self.dec.dis is not None and self._alone_ends_side(k):
             # the operand's end ends its side of the root's `#` (the others where their
@@ -137,6 +137,12 @@ class Ctx:
     def stoppable(self, k: int) -> bool:
         """Whether operand ``k`` lies below a nest group's ``#`` (whose decision may stop it)."""
         return any(g in self.tree.dis for g in self.comps[k].nest)
+
+    def _alone_ends_part(self, k: int) -> bool:
+        """Whether operand ``k``'s end, the others not ended, ends the whole (``,``) term."""
+        ups = ends(self.tree, {}, k, True)
+        top: Unit = ups[-1].group if ups else k
+        return top not in self.tree.parent and len(self.tree.top) == 1
 
     def _alone_ends_side(self, k: int) -> bool:
         """Whether operand ``k``'s end, the others not ended, ends its root side."""

@@ -21,8 +21,6 @@ neither side wins, the parts after it never start, a ``fail`` as in the flat che
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-
 from dcaverify.checks.preemption import can_end, sequenced_after
 from dcaverify.verdict import CheckName, CheckResult, Status, WitnessStep
 from dcaverify.witness import pos_span
@@ -32,50 +30,10 @@ from semantics.printer import show_term
 from semantics.span import Span
 
 from .context import Ctx, make_result
+from .ending import all_end
 from .tree import Unit, ends
 
 __all__ = ["nested_preemption", "root_preemption"]
-
-
-def _nearest_end(ctx: Ctx, k: int) -> int | None:
-    local = ctx.comps[k].local
-    ends = [s for s in local.an.final if local.dist(s) >= 0]
-    return min(ends, key=lambda s: (local.dist(s), s)) if ends else None
-
-
-def _unit_end(ctx: Ctx, unit: Unit) -> tuple[dict[int, int], int] | None:
-    """Per operand, its local end state on the shortest run that ends ``unit`` (the others
-    where their first chain left them), and that run's flat steps (:meth:`Ctx.cost`, the
-    groups' ends and a decision's ``stop`` s): an operand's nearest end; a ``,`` group's
-    parts' ends; a ``#`` group's nearer side's (``None``: it never ends)."""
-    tree = ctx.tree
-    if isinstance(unit, int):
-        e = _nearest_end(ctx, unit)
-        return None if e is None else ({unit: e}, ctx.cost(unit, e))
-    if unit not in tree.dis:
-        got = _all_end(ctx, tree.parts[unit])
-        return None if got is None else (got[0], got[1] + 1)
-    best: tuple[dict[int, int], int] | None = None
-    for side in (0, 1):
-        got = _all_end(ctx, tree.side_units(unit, side))
-        if got is None:
-            continue
-        steps = got[1] + ctx.stop_count(unit, 1 - side) + 1
-        if best is None or steps < best[1]:
-            best = (got[0], steps)
-    return best
-
-
-def _all_end(ctx: Ctx, units: Iterable[Unit]) -> tuple[dict[int, int], int] | None:
-    out: dict[int, int] = {}
-    steps = 0
-    for u in units:
-        got = _unit_end(ctx, u)
-        if got is None:
-            return None
-        out.update(got[0])
-        steps += got[1]
-    return out, steps
 
 
 def _ended(ctx: Ctx, targets: dict[int, int]) -> dict[Unit, bool]:
@@ -92,7 +50,7 @@ def _win(ctx: Ctx, side: int) -> list[WitnessStep] | None:
     """The shortest flat run on which ``side`` of the root's ``#`` wins (``None``: it never
     does)."""
     units = [u for u in ctx.tree.top if ctx.tree.side[u] == side]
-    got = _all_end(ctx, units)
+    got = all_end(ctx, units)
     if got is None:
         return None
     targets = got[0]
@@ -107,7 +65,7 @@ def _win_nested(ctx: Ctx, group: str, side: int) -> list[WitnessStep] | None:
     decision's chain as :meth:`~dcaverify.compose.context.Ctx.arrange` gives it, and the
     root's ``#`` decided too where the group's end ends its root side."""
     tree = ctx.tree
-    got = _all_end(ctx, tree.side_units(group, side))
+    got = all_end(ctx, tree.side_units(group, side))
     if got is None:
         return None
     targets = got[0]

@@ -421,7 +421,8 @@ def _compose_sequence(
         distinct=len(locals_),
         states=sum(loc.lts.n_states for loc in locals_),
         transitions=sum(len(loc.lts.transitions) for loc in locals_),
-        split=f"`{joint}`{', `#`' if any(p.dis is not None for p in dec.phases) else ''} and `,`",
+        split=f"`{joint}`{', `#`' if any(p.dis is not None for p in dec.phases) else ''} and `,`"
+        + (", nested `#`" if any(x.tree.has_dis for x in ctxs) else ""),
         product=size,
         fallback=fallback,
     )

@@ -37,68 +37,47 @@ from dcaverify.checks.deadlock import MAX_FINDINGS
 from dcaverify.checks.preemption import sequenced_after
 from dcaverify.checks.term_walk import leaves, nodes
 from dcaverify.verdict import CheckName, CheckResult, Status, WitnessStep
-from semantics.lts import LabelKind, RootStatus
+from semantics.lts import LabelKind
 from semantics.model import Bin, Model
 from semantics.operators import Op
 from semantics.printer import show_term
 
 from .context import Ctx, make_result
-from .local import Component
+from .ending import all_end, end_kinds
 
 __all__ = ["end_run", "ends", "follow_up", "merge", "started_leaves"]
 
 
-def _nearest_end(c: Component, ok_only: bool) -> int | None:
-    """Operand ``c``'s nearest reachable end (``ok_only``: ✓ end), as a local state."""
-    lts = c.local.lts
-    finals = [
-        s
-        for s in c.local.an.final
-        if c.local.dist(s) >= 0 and (not ok_only or lts.states[s].root is RootStatus.DONE)
-    ]
-    return min(finals, key=lambda s: (c.local.dist(s), s)) if finals else None
-
-
 def end_run(ctx: Ctx, ok_only: bool = False) -> list[WitnessStep] | None:
     """The shortest flat run that ends ``ctx``'s part (``ok_only``: ends it ✓; ``None``: it
-    never ends so). A ``,`` part: each operand driven to its nearest end. A ``#`` part: its
-    nearest *decision* — per side, each of its operands driven to its nearest end (its ✓
-    end for ``ok_only``: the ``#`` is ✓ iff its winner is), then the abort of the other
-    side (:meth:`Ctx.stops`); the shorter of the two sides' runs."""
+    never ends so). A ``,`` part: each operand driven to its nearest end (each nest group
+    ended as it ends: :mod:`dcaverify.compose.ending`). A ``#`` part: its nearest *decision*
+    — per side, each of its units driven to its nearest end (its ✓ end for ``ok_only``:
+    the ``#`` is ✓ iff its winner is), then the abort of the other side
+    (:meth:`Ctx.stops`); the shorter of the two sides' runs."""
     sides = (0,) if ctx.dec.dis is None else (0, 1)
     best: list[WitnessStep] | None = None
     for side in sides:
-        segments = []
-        for k, c in enumerate(ctx.comps):
-            if ctx.sides[k] != side:
-                continue
-            s = _nearest_end(c, ok_only)
-            if s is None:
-                break
-            segments.append(c.to_state(s))
-        else:
-            run = ctx.witness(segments)
-            if ctx.dec.dis is not None:
-                run.extend(ctx.stops(side))
-            if best is None or len(run) < len(best):
-                best = run
+        got = all_end(ctx, [u for u in ctx.tree.top if ctx.tree.side[u] == side], ok_only)
+        if got is None:
+            continue
+        run = ctx.witness([ctx.comps[k].to_state(s) for k, s in sorted(got[0].items())])
+        if ctx.dec.dis is not None:
+            run.extend(ctx.stops(side))
+        if best is None or len(run) < len(best):
+            best = run
     return best
 
 
 def ends(ctx: Ctx) -> tuple[bool, bool]:
     """Whether ``ctx``'s part can end ✓, and whether it can end ✗, from its start. A ``,``
-    chain: every operand ends ✓; every operand ends and one of them ✗ (``P , Q`` is ✓ iff
-    both are). A ``#``: either side so (the winner's result is the ``#``'s, and each side can
-    win while the other stays where its first chain left it)."""
+    chain: every unit ends ✓; every unit ends and one of them ✗ (``P , Q`` is ✓ iff both
+    are). A ``#``: either side so (the winner's result is the ``#``'s, and each side can win
+    while the other stays where its first chain left it)."""
     ok = fail = False
     for side in (0,) if ctx.dec.dis is None else (0, 1):
-        kinds = []
-        for k, c in enumerate(ctx.comps):
-            if ctx.sides[k] == side:
-                lts = c.local.lts
-                kinds.append({lts.states[s].root for s in c.local.an.final if c.local.dist(s) >= 0})
-        ok = ok or all(RootStatus.DONE in k for k in kinds)
-        fail = fail or (all(k for k in kinds) and any(RootStatus.FAILED in k for k in kinds))
+        s_ok, s_fail = end_kinds(ctx, [u for u in ctx.tree.top if ctx.tree.side[u] == side])
+        ok, fail = ok or s_ok, fail or s_fail
     return ok, fail
 
 

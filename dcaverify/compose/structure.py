@@ -198,7 +198,7 @@ def _wrapped(model: Model, root: str) -> tuple[str, ...] | NotDecomposable:
 def decompose(model: Model, root: str, nested_dis: bool = False) -> Decomposition | NotDecomposable:
     """The independent operands of ``root``'s term, or of the term of the group it runs alone
     (see the module docstring); ``nested_dis``: nest groups whose term is a ``#`` are
-    followed too (not in the parts of a ``;``, ``:`` or ``:;``)."""
+    followed too."""
     chain = _wrapped(model, root)
     if isinstance(chain, NotDecomposable):
         return chain
@@ -221,7 +221,7 @@ def decompose(model: Model, root: str, nested_dis: bool = False) -> Decompositio
         for leaf in leaves(step):
             if seen.setdefault(leaf.child, i) != i:
                 return NotDecomposable(f"`{group}.{leaf.child}` occurs in two parts of `{joint}`")
-        got = split_term(model, root, chain, step, single=True)
+        got = split_term(model, root, chain, step, single=True, nested_dis=nested_dis)
         if isinstance(got, NotDecomposable):
             return NotDecomposable(f"part {i + 1} of `{joint}`: {got.reason}")
         phases.append(got)  # a `,` chain, or a `#` of them (a watchdog around a phase)

@@ -29,7 +29,14 @@ from dcaverify.verdict import CheckName, CheckResult, Status, WitnessStep
 from dcaverify.verify import Engine, VerifyReport, run_checks
 from semantics.lts import Lts
 from semantics.model import Model
-from tests.compose.compose_support import preemption_as_near, verdict_keys
+from tests.compose.compose_support import (
+    LOOP_SHAPES,
+    SHAPES,
+    WATCHDOG_SHAPES,
+    preemption_as_near,
+    specs,
+    verdict_keys,
+)
 from tests.compose.nested_dis_support import expands_nested_dis, nested_dis_specs
 from tests.verifier.verifier_support import load, replay
 
@@ -113,6 +120,21 @@ def compare(text: str) -> tuple[VerifyReport, VerifyReport]:
 @given(nested_dis_specs())
 def test_the_nested_dis_expansion_gives_the_flat_engines_verdicts(text: str) -> None:
     model = load(text)
+    event("nested `#` expanded" if expands_nested_dis(model, model.roots[0]) else "not expanded")
+    compare(text)
+
+
+@pytest.mark.timeout(120)
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(specs((*SHAPES, *WATCHDOG_SHAPES, *LOOP_SHAPES)))
+def test_nested_dis_groups_in_the_parts_of_a_root_sequence_are_followed_down_too(text: str) -> None:
+    """The compositional engine's strategy (roots ``,``, ``#``, ``;``, ``:``, ``:;`` and
+    watchdogs around a part; its nest groups run ``u # v`` or ``(x # y) , q``) with the
+    nested ``#`` forced: the flat engine's verdicts, witnesses as near."""
+    model = load(text)
+    flat = run_checks(model, engine=Engine.FLAT, max_states=_MAX)
+    if not flat.complete:
+        return  # the strategy's rare large spec: nothing to compare with
     event("nested `#` expanded" if expands_nested_dis(model, model.roots[0]) else "not expanded")
     compare(text)
 

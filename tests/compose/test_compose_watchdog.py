@@ -14,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 from dcaverify.checks.deadlock import deadlock_states
-from dcaverify.compose import engine, seq
+from dcaverify.compose import ending, engine
 from dcaverify.compose.context import Ctx
 from dcaverify.compose.structure import Decomposition, decompose
 from dcaverify.graph.analysis import analysis
@@ -217,7 +217,7 @@ def _longer_decision(ctx: Ctx, ok_only: bool = False) -> list[WitnessStep] | Non
         segments = []
         for k, c in enumerate(ctx.comps):
             if ctx.sides[k] == side:
-                s = seq._nearest_end(c, ok_only)
+                s = ending.nearest_end(c, ok_only)
                 if s is None:
                     break
                 segments.append(c.to_state(s))
