@@ -38,6 +38,7 @@ __all__ = [
     "Overlap",
     "check_resource_conflict",
     "conflict_results",
+    "shared_users",
 ]
 
 _NONE = "no resource is used by two controllers at once"
@@ -168,6 +169,17 @@ def _steps_to(model: Model, lts: Lts, s: int) -> tuple[WitnessStep, ...]:
     return steps_of(model, lts, analysis(lts).path_to(s))
 
 
+def shared_users(model: Model, root: str) -> dict[str, frozenset[str]]:
+    """Per resource that two or more controllers below ``root`` use, those controllers."""
+    users: dict[str, set[str]] = {}
+    for c in model.descendants(root):
+        if model.instances[c].kind is not Kind.CONTROLLER:
+            continue
+        for r in model.controller_type_of(c).uses:
+            users.setdefault(r, set()).add(c)
+    return {r: frozenset(u) for r, u in users.items() if len(u) > 1}
+
+
 def check_resource_conflict(model: Model, lts: Lts) -> list[CheckResult]:
     """Pairs of running controllers that use the same resource; see the module docstring.
 
@@ -177,13 +189,7 @@ def check_resource_conflict(model: Model, lts: Lts) -> list[CheckResult]:
     operations per resource and running user that still lacks a partner, instead of one step
     per running pair (60 users running together are 1,770 pairs, in each of 100,000 states),
     and the scan ends once every pair of every resource has been seen."""
-    users: dict[str, set[str]] = {}
-    for c in model.descendants(lts.root):
-        if model.instances[c].kind is not Kind.CONTROLLER:
-            continue
-        for r in model.controller_type_of(c).uses:
-            users.setdefault(r, set()).add(c)
-    shared = {r: frozenset(u) for r, u in users.items() if len(u) > 1}
+    shared = shared_users(model, lts.root)
     if not shared:
         return conflict_results(model, lts.root, (), lts.complete)
     dist, _ = analysis(lts).bfs

@@ -18,14 +18,19 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from benchmarks.bench_resource_conflict import group_spec
-from dcaverify.checks.resource_conflict import Overlap, check_resource_conflict, conflict_results
+from dcaverify.checks.resource_conflict import (
+    Overlap,
+    check_resource_conflict,
+    conflict_results,
+    shared_users,
+)
 from dcaverify.graph.analysis import analysis
 from dcaverify.verdict import MAX_LISTED, CheckResult, Status, WitnessStep
 from dcaverify.witness import steps_of
 from semantics.explore import explore
 from semantics.frontend import load_file
 from semantics.lts import Lts
-from semantics.model import Kind, Model
+from semantics.model import Model
 from tests.compose.compose_support import specs
 from tests.verifier.verifier_support import controller, flat_model, load, make_lts, state
 
@@ -39,14 +44,9 @@ def _steps_to(model: Model, lts: Lts, s: int) -> tuple[WitnessStep, ...]:
 
 
 def _reference(model: Model, lts: Lts) -> list[CheckResult]:
-    """The check as it was before it visited each pair once (verbatim but for the name)."""
-    users: dict[str, set[str]] = {}
-    for c in model.descendants(lts.root):
-        if model.instances[c].kind is not Kind.CONTROLLER:
-            continue
-        for r in model.controller_type_of(c).uses:
-            users.setdefault(r, set()).add(c)
-    shared = {r: frozenset(u) for r, u in users.items() if len(u) > 1}
+    """The check as it was before it visited each pair once (verbatim but for the name and
+    the users of each resource, read by the same function)."""
+    shared = shared_users(model, lts.root)
     if not shared:
         return conflict_results(model, lts.root, (), lts.complete)
     an = analysis(lts)
