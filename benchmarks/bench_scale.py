@@ -23,7 +23,10 @@ Specs, generated here:
 
 * **watchdogs** K×N: the robots, each with a watchdog of its own around its branches,
   ``timeout # (find1 : place1 , … , findN : placeN)`` (a ``#`` inside a nest group: the
-  engine opens the robots up where one robot alone is too large), K×N = 2×2 … 10×100.
+  engine opens the robots up where one robot alone is too large), K×N = 2×2 … 10×100;
+* **phases** K×N: the robots, each running its branches as the middle phase of
+  ``init ; (find1 : place1 , … , findN : placeN) ; cleanup`` (a ``;`` inside a nest group:
+  opened up phase by phase where one robot alone is too large), K×N = 2×2 … 10×100.
 
 ``--only tidy-up,watchdog`` runs those families alone.
 
@@ -69,17 +72,22 @@ def fleet_spec(k: int) -> str:
     )
 
 
-def robots_spec(k: int, n: int, one_arm: bool = False, watchdog: bool = False) -> str:
+def robots_spec(k: int, n: int, one_arm: bool = False, watchdog: bool = False, phases: bool = False) -> str:
     """``k`` robots, each running the ``n`` branches ``find_i : place_i`` of tidy-up with an
     arm of its own (robot j's placing actions use ``armj``: they conflict within a robot),
     or with ``one_arm`` one arm shared by all (every two placing actions conflict); with
-    ``watchdog`` each robot runs ``timeout # (branches)``."""
+    ``watchdog`` each robot runs ``timeout # (branches)``, with ``phases``
+    ``init ; (branches) ; cleanup``."""
     insts = " ".join(f"find{i} instof Find(); place{i} instof Place(); " for i in range(1, n + 1))
     branches = " , ".join(f"find{i} : place{i}" for i in range(1, n + 1))
     if watchdog:
         insts += "timeout instof Find(); "
         branches = f"timeout # ({branches})"
     decls = "controller Find() { terminates; may fail; }\n"
+    if phases:
+        insts += "init instof Step(); cleanup instof Step(); "
+        branches = f"init ; ({branches}) ; cleanup"
+        decls += "controller Step() { terminates; }\n"
     for j in range(1, k + 1):
         mine = insts.replace("Place()", f"Place{j}()")
         decls += (
@@ -213,6 +221,8 @@ def main(argv: list[str] | None = None) -> int:
     dogs = [(2, 2), (2, 4)] if args.quick else [(2, 2), (2, 4), (3, 4), (2, 20), (10, 10), (10, 100)]
     for k, n in dogs:
         cases.append(("watchdogs", f"{k}x{n}", robots_spec(k, n, watchdog=True), k * n <= args.flat_robots))
+    for k, n in dogs:
+        cases.append(("phases", f"{k}x{n}", robots_spec(k, n, phases=True), k * n <= args.flat_robots))
     if args.only:
         wanted = set(args.only.split(","))
         cases = [c for c in cases if c[0] in wanted]
@@ -223,7 +233,7 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---:|---:|---:|---|---|---:|---:|---:|---|---:|---:|---:|---:|---|")
     spin_on = {
         name: not args.no_spin
-        for name in ("tidy-up", "fleet", "sequence", "watchdog", "robots", "one arm", "watchdogs")
+        for name in ("tidy-up", "fleet", "sequence", "watchdog", "robots", "one arm", "watchdogs", "phases")
     }
     with tempfile.TemporaryDirectory() as tmp:
         for f in DOOR.glob("*.dca"):

@@ -404,9 +404,14 @@ def _undecided(check: CheckName, root: str, why: str) -> CheckResult:
     return CheckResult(check, Status.WARN, root, f"not decided: {why}", partial=True)
 
 
-#: the state limit for a nest group running a `#` explored as one operand, where following
+#: the state limit for a nest group running a `#` or a `;` explored as one operand, where following
 #: it down to its leaves is the alternative (a larger one is followed down)
 NESTED_PROBE = 50_000
+
+
+def _leaves(dec: Decomposition) -> int:
+    """How many operands ``dec`` explores (its parts' for a root ``;``)."""
+    return sum(len(p.operands) for p in (dec.phases or (dec,)))
 
 
 def _composed(
@@ -423,12 +428,12 @@ def _composed(
     dec = decompose(model, root)
     if not isinstance(dec, Decomposition):
         return None, f"not decomposed: {dec.reason}"
-    # a nest group running a `#` is one operand (explored once per type); where one is too
+    # a nest group running a `#` or a `;` is one operand (explored once per type); where one is too
     # large for that, it is followed down to its leaves (docs/compositional.md, "A `#`
-    # inside a nest group") — tried first with a smaller limit when that is possible, so
-    # that the too large group costs little
+    # inside a nest group", "A `;` inside a nest group") — tried first with a smaller limit
+    # when that is possible, so that the too large group costs little
     deeper = decompose(model, root, nested_dis=True)
-    alt = deeper if isinstance(deeper, Decomposition) and len(deeper.operands) > len(dec.operands) else None
+    alt = deeper if isinstance(deeper, Decomposition) and _leaves(deeper) > _leaves(dec) else None
     try:
         with memory_guard(max_memory):
             floor = AUTO_PRODUCT if engine is Engine.AUTO else 0

@@ -70,7 +70,9 @@ def check_deadlock(model: Model, lts: Lts) -> list[CheckResult]:
         near = an.nearest(states)
         if near is not None:
             found.append((dist[near], near, blocked))
-    found.sort(key=lambda f: (f[0], f[1]))
+    # nearest first; on a tie by the blocked controllers' names (not the state's number, an
+    # accident of exploration order: the compositional engine orders its findings alike)
+    found.sort(key=lambda f: (f[0], sorted(f[2]), f[1]))
     results: list[CheckResult] = []
     for _d, s, blocked in found[:MAX_FINDINGS]:
         info = lts.states[s]

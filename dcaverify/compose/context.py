@@ -58,25 +58,71 @@ class Ctx:
         self.last = False  # the last part of a root `;` or `:`: its end ends the root (caller)
         self.cond = False  # a part of a root `:` but the last: its ✗ end ends the root (caller)
         self.part = False  # a part of a root `;`, `:` or `:;` (set by the caller): its end may go on
-        self.head_pos: list[list[int]] = []
-        started: dict[str, int] = {}
+        self.head_pos: list[list[int]] = [[] for _ in comps]
         self.tree = nest_tree(model, dec)
         # an instance of an operand's subtree -> the operand (to tell whose a segment is)
         self.op_of: dict[str, int] = {
             d: k for k, op in enumerate(dec.operands) for ch in op.children for d in model.descendants(ch)
         }
-        for c in comps:
-            steps = c.first_steps()
-            pos = list(range(self.w))
-            for j, g in enumerate(c.nest):
-                if g not in started:
-                    started[g] = len(self.head)
-                    self.head.append(steps[self.w + j])
-                pos.append(started[g])
-            for st in steps[self.w + len(c.nest) :]:
-                pos.append(len(self.head))
-                self.head.append(st)
-            self.head_pos.append(pos)
+        # the first chain of each phase of a sequence nest group after the first (the starts
+        # of its leaves that wait for that entry, as the head has the others'), and where each
+        # such leaf's first-chain steps lie in it
+        self.entries: dict[tuple[str, int], list[WitnessStep]] = {}
+        self.entry_pos: dict[int, list[int]] = {}
+        started: dict[str, int] = {}
+        for k, c in enumerate(comps):
+            at = self.tree.entry(k)
+            if at is None:
+                self.head_pos[k] = self._chain(c, self.head, started, 0)
+            else:
+                depth = c.nest.index(at[0]) + 1  # the groups down to the sequence group run
+                chain = self.entries.setdefault(at, [])
+                self.entry_pos[k] = self._chain(c, chain, started, depth)
+        self.enter_cache: dict[int, tuple[dict[int, int], int] | None] = {}
+
+    def _chain(self, c: Component, out: list[WitnessStep], started: dict[str, int], depth: int) -> list[int]:
+        """Append operand ``c``'s first chain to ``out`` (the head, or a phase's entry): the
+        starts of its nest groups from ``depth`` down not yet started, then its own first
+        reaction; where each of its local first-chain steps lies in ``out``."""
+        steps = c.first_steps()
+        pos = list(range(self.w)) if depth == 0 else [-1] * (self.w + depth)
+        for j, g in enumerate(c.nest):
+            if j < depth:
+                continue
+            if g not in started:
+                started[g] = len(out)
+                out.append(steps[self.w + j])
+            pos.append(started[g])
+        for st in steps[self.w + len(c.nest) :]:
+            pos.append(len(out))
+            out.append(st)
+        return pos
+
+    def pending(self, k: int) -> bool:
+        """Whether operand ``k`` waits for a phase of a sequence nest group (not in the head)."""
+        return k in self.entry_pos
+
+    def drive(self, at: list[tuple[int, int]]) -> list[WitnessStep] | None:
+        """The flat run that moves each ``(operand, local state)`` there, in this order, an
+        operand that waits for a phase preceded by the shortest run that starts that phase
+        (the phases before it driven to their nearest ends); ``None``: a phase never starts."""
+        from .ending import enter_targets  # here: ending reads Ctx
+
+        seq: list[tuple[int, int]] = []
+        moved: set[int] = set()
+        for k, s in at:
+            if self.pending(k):
+                got = enter_targets(self, k)
+                if got is None:
+                    return None
+                for k2, s2 in sorted(got[0].items()):
+                    if k2 not in moved:
+                        moved.add(k2)
+                        seq.append((k2, s2))
+            if k not in moved:
+                moved.add(k)
+                seq.append((k, s))
+        return self.witness([self.comps[k].to_state(s) for k, s in seq])
 
     def run(
         self, k: int, path: list[int], settle: bool = False, comp: Component | None = None
@@ -87,11 +133,17 @@ class Ctx:
         whole first chain of the flat LTS, every operand's part). ``comp``: ``path`` is in
         that exploration of operand ``k`` (its own, not its shape's representative)."""
         c = self.comps[k] if comp is None else comp
-        if settle and len(path) == c.local.init:
+        if self.pending(k):
+            if len(path) <= c.local.init:
+                # settled at the end of its first chain: the whole chain of its phase's entry
+                return self._run_pending(k, c, path, whole=settle and len(path) == c.local.init)
+            steps = self._run_pending(k, c, path)
+        elif settle and len(path) == c.local.init:
             return list(self.head)
-        if len(path) <= c.local.init:
+        elif len(path) <= c.local.init:
             return self.head[: self.head_pos[k][len(path) - 1] + 1] if path else []
-        steps = self.witness([c.segment(path)])
+        else:
+            steps = self.witness([c.segment(path)])
         end = c.local.lts.states[c.local.lts.transitions[path[-1]].dst].root
         if (
             settle
@@ -114,6 +166,24 @@ class Ctx:
             steps.extend(self.decision(self.sides[k], end is RootStatus.DONE))
         return steps
 
+    def _run_pending(self, k: int, c: Component, path: list[int], whole: bool = False) -> list[WitnessStep]:
+        """:meth:`run` for an operand that waits for a phase: the run that starts its phase
+        (cut where ``path`` leaves the first chain, unless ``whole``), then its segment."""
+        from .ending import enter_targets  # here: ending reads Ctx
+
+        got = enter_targets(self, k)
+        assert got is not None, "a local finding of an operand whose phase never starts"
+        entry = self.entries[self.tree.entry(k) or ("", 0)]
+        before = self.witness([self.comps[k2].to_state(s) for k2, s in sorted(got[0].items())])
+        if whole:
+            return before
+        if len(path) <= c.local.init:
+            # the entry chain ends ``before``: cut it after this operand's step
+            cut = len(before) - len(entry) + self.entry_pos[k][len(path) - 1] + 1 if path else 0
+            return before[:cut]
+        segs = [self.comps[k2].to_state(s) for k2, s in sorted(got[0].items())]
+        return self.witness([*segs, c.segment(path)])
+
     def cost(self, k: int, s: int) -> int:
         """The flat steps that operand ``k``'s segment to its local state ``s`` adds: its local
         distance, less the ends of its nest groups and of the chain that its local run shows
@@ -129,24 +199,30 @@ class Ctx:
 
     def _running_in(self, u: Unit) -> int:
         if isinstance(u, str):
-            return 1 + sum(self._running_in(p) for p in self.tree.parts[u])
+            first = self.tree.side_units(u, 0) if u in self.tree.seq else self.tree.parts[u]
+            return 1 + sum(self._running_in(p) for p in first)
         c = self.comps[u]
         outer = {*self.dec.chain, *c.nest}
         return sum(1 for x in c.local.lts.states[c.first_stable].running if c.ren.path(x) not in outer)
 
     def stoppable(self, k: int) -> bool:
-        """Whether operand ``k`` lies below a nest group's ``#`` (whose decision may stop it)."""
-        return any(g in self.tree.dis for g in self.comps[k].nest)
+        """Whether operand ``k`` lies below a nest group's ``#`` (whose decision may stop it)
+        or waits for a phase of a sequence nest group (it does not run before)."""
+        return any(g in self.tree.dis for g in self.comps[k].nest) or self.pending(k)
 
     def _alone_ends_part(self, k: int) -> bool:
         """Whether operand ``k``'s end, the others not ended, ends the whole (``,``) term."""
         ups = ends(self.tree, {}, k, True)
+        if ups and ups[-1].enter is not None:
+            return False
         top: Unit = ups[-1].group if ups else k
         return top not in self.tree.parent and len(self.tree.top) == 1
 
     def _alone_ends_side(self, k: int) -> bool:
         """Whether operand ``k``'s end, the others not ended, ends its root side."""
         ups = ends(self.tree, {}, k, True)
+        if ups and ups[-1].enter is not None:
+            return False
         top: Unit = ups[-1].group if ups else k
         if top in self.tree.parent:
             return False
@@ -197,6 +273,12 @@ class Ctx:
         """The flat steps of nest group ``e.group``'s end: a ``#`` group's ``stop`` s of the
         losing side (post-order, the abort rule), then its ``done``/``fail``."""
         out: list[WitnessStep] = []
+        if e.enter is not None:
+            # a sequence group's next phase starts in the same chain
+            entry = self.entries[(e.group, e.enter)]
+            for st in entry:
+                _track(running, *_split_label(st.label))
+            return list(entry)
         if e.winner is not None:
             node = self.tree.dis[e.group]
             self._stops(e.group, node.right if e.winner == 0 else node.left, running, out)
@@ -223,7 +305,7 @@ class Ctx:
         """``stop`` of every instance of the side other than ``side`` that runs where its
         operands' first chains left them (post-order, left to right: the abort rule)."""
         running: set[str] = set()
-        losers = [k for k, s in enumerate(self.sides) if s != side]
+        losers = [k for k, s in enumerate(self.sides) if s != side and not self.pending(k)]
         for k in losers:
             c = self.comps[k]
             running.update(c.ren.path(x) for x in c.local.lts.states[c.first_stable].running)
@@ -259,7 +341,8 @@ class Ctx:
         return self.head[:n]
 
     def through_states(self, at: list[tuple[Component, int]]) -> list[WitnessStep]:
-        """The flat run that moves each ``(operand, local state)`` there, in this order."""
+        """The flat run that moves each ``(operand, local state)`` there, in this order (no
+        operand that waits for a phase: :meth:`drive`)."""
         return self.witness([c.to_state(s) for c, s in at])
 
     def witness(self, parts: list[list[WitnessStep]]) -> list[WitnessStep]:

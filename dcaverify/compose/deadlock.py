@@ -18,6 +18,7 @@ from dcaverify.verdict import CheckName, CheckResult, Status
 from semantics.model import Kind
 
 from .context import Ctx, make_result
+from .ending import all_end, unit_end
 from .local import Component, Local
 from .tree import Unit
 
@@ -134,10 +135,15 @@ class _Group:
     def __init__(self, ctx: Ctx, group: str, cache: _Cache) -> None:
         tree = ctx.tree
         self.tree, self.dis = tree, group in tree.dis
-        units = [(u, tree.side[u] if self.dis else 0) for u in tree.parts[group]]
-        self.fold = _Fold(ctx, units, (True, self.dis), cache)
+        self.seq: _Seq | None = None
         self.options: dict[tuple[frozenset[str], bool], int] | None = None
         self.winner = 0
+        if group in tree.seq:
+            self.seq = _Seq(ctx, group, cache)
+            self.options = self.seq.options
+            return
+        units = [(u, tree.side[u] if self.dis else 0) for u in tree.parts[group]]
+        self.fold = _Fold(ctx, units, (True, self.dis), cache)
         if self.fold.failed:
             return
         if not self.dis:
@@ -158,7 +164,9 @@ class _Group:
         self.options = opts
 
     def targets(self, key: tuple[frozenset[str], bool], out: dict[int, int]) -> None:
-        if not self.dis:
+        if self.seq is not None:
+            self.seq.targets(key, out)
+        elif not self.dis:
             self.fold.targets((key[0], key[1], False), out)
         elif not key[1]:
             self.fold.targets((key[0], False, False), out)
@@ -169,6 +177,56 @@ class _Group:
                 else:
                     for k in self.tree.leaves(u):
                         out[k] = _STOPPED
+
+
+class _Seq:
+    """A sequence group's quiescent options: in phase ``i`` — the phases before it ended at
+    their nearest ends (✓ for ``:``), their next phases' first chains run, every part of
+    phase ``i`` quiescent and not all ended (then the next phase would start), the later
+    phases not started (nothing of them blocks) — or ended, at its nearest end."""
+
+    def __init__(self, ctx: Ctx, group: str, cache: _Cache) -> None:
+        tree = ctx.tree
+        self.options: dict[tuple[frozenset[str], bool], int] | None = {}
+        self.chosen: dict[tuple[frozenset[str], bool], tuple[int, dict[int, int]]] = {}
+        self.folds: list[_Fold] = []
+        self.before: list[dict[int, int]] = []  # per phase: the end states of the phases before
+        opts = self.options
+        done: dict[int, int] = {}
+        cost = 0
+        for i in range(tree.phases(group)):
+            fold = _Fold(ctx, [(u, 0) for u in tree.side_units(group, i)], (True, False), cache)
+            if fold.failed:
+                self.options = None
+                return
+            self.folds.append(fold)
+            self.before.append(dict(done))
+            for key, d in fold.frontier.items():
+                if key[1]:
+                    continue  # every part ended: the next phase starts, or the group ends
+                opt = (key[0], False)
+                if opt not in opts or cost + d < opts[opt]:
+                    opts[opt] = cost + d
+                    self.chosen[opt] = (i, {})
+            if i + 1 == tree.phases(group):
+                break
+            on = all_end(ctx, tree.side_units(group, i), tree.seq[group])
+            if on is None:
+                break  # the later phases never start
+            done.update(on[0])
+            cost += on[1] + len(ctx.entries[(group, i + 1)])
+        end = unit_end(ctx, group)
+        if end is not None:
+            opts[(frozenset(), True)] = end[1]
+            self.chosen[(frozenset(), True)] = (-1, end[0])
+
+    def targets(self, key: tuple[frozenset[str], bool], out: dict[int, int]) -> None:
+        i, ended = self.chosen[key]
+        if i < 0:
+            out.update(ended)
+            return
+        out.update(self.before[i])
+        self.folds[i].targets((key[0], False, False), out)
 
 
 def compose_deadlock(ctx: Ctx) -> list[CheckResult] | None:

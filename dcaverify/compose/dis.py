@@ -30,7 +30,7 @@ from semantics.printer import show_term
 from semantics.span import Span
 
 from .context import Ctx, make_result
-from .ending import all_end
+from .ending import all_end, enter_targets, unstarted
 from .tree import Unit, ends
 
 __all__ = ["nested_preemption", "root_preemption"]
@@ -69,8 +69,11 @@ def _win_nested(ctx: Ctx, group: str, side: int) -> list[WitnessStep] | None:
     if got is None:
         return None
     targets = got[0]
-    steps = ctx.witness([ctx.comps[k].to_state(s) for k, s in sorted(targets.items())])
-    ended = _ended(ctx, targets)
+    run = ctx.drive(sorted(targets.items()))
+    if run is None:
+        return None
+    steps = run
+    ended = _ended(ctx, {**(enter_targets(ctx, min(targets)) or ({}, 0))[0], **targets})
     top = [u for u in tree.top if u in ended]
     if ctx.dec.dis is not None and top:
         mine = [u for u in tree.top if tree.side[u] == tree.side[top[0]]]
@@ -91,7 +94,10 @@ def nested_preemption(ctx: Ctx) -> list[CheckResult]:
     """The verdicts of each nest group's own ``#`` (docs/compositional.md, "A `#` inside a
     nest group"), in the flat check's words."""
     out: list[CheckResult] = []
+    idle = unstarted(ctx)
     for g, node in ctx.tree.dis.items():
+        if all(k in idle for k in ctx.tree.leaves(g)):
+            continue  # its phase never starts: the flat check's words for a composite no run reaches
         wins = {name: _win_nested(ctx, g, k) for k, name in enumerate(("left", "right"))}
         out.extend(_verdicts(ctx, g, node, wins))
     return out

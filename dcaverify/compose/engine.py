@@ -51,6 +51,7 @@ from .conflict import overlaps
 from .context import Ctx, make_result
 from .deadlock import compose_deadlock
 from .dis import nested_preemption, root_preemption
+from .ending import unstarted
 from .fate import ROOT, Fate
 from .local import Component, Local, first_chain, renamer
 from .loop import loop_fates, through_both
@@ -140,7 +141,10 @@ def _local_union(
     """The union of a local check's findings over the operands (each shape checked once)."""
     out: list[CheckResult] = []
     cache: dict[int, list[CheckResult]] = {}
+    idle = unstarted(ctx)
     for k, c in enumerate(ctx.comps):
+        if k in idle:
+            continue  # its phase never starts: nothing of it happens (dead code says so)
         key = id(c.local)
         if key not in cache:
             cache[key] = check(c.local.model, c.local.lts)
@@ -156,7 +160,10 @@ def _local_union(
 def _concurrent_use(ctx: Ctx) -> list[CheckResult]:
     """Instances started while running: each operand's own (its instances are its own)."""
     found: dict[str, tuple[int, int]] = {}  # instance -> (operand, local transition)
+    idle = unstarted(ctx)
     for k, c in enumerate(ctx.comps):
+        if k in idle:
+            continue
         an = c.local.an
         by: dict[str, list[int]] = {}
         for cs in c.local.lts.concurrent_starts:
@@ -190,7 +197,10 @@ def _concurrent_use(ctx: Ctx) -> list[CheckResult]:
 
 def _started(ctx: Ctx) -> set[str]:
     started = set(ctx.dec.chain)
-    for c in ctx.comps:
+    idle = unstarted(ctx)
+    for k, c in enumerate(ctx.comps):
+        if k in idle:
+            continue
         lts = c.local.lts
         started.update(
             c.ren.path(t.label.instance) for t in lts.transitions if t.label.kind is LabelKind.START
@@ -205,7 +215,14 @@ def _preemption(ctx: Ctx, covered: set[str]) -> list[CheckResult]:
     """The operands' own ``#`` composites (local to each), those of groups that no operand
     runs (outside ``covered``), and the root's ``#`` if any."""
     local = _local_union(ctx, CheckName.PREEMPTION, check_preemption, _NO_DIS)
-    unreached = _unreached_composites(ctx, covered)
+    # the `#` s in the terms of operands whose phase never starts
+    also = frozenset(
+        f"{ctx.dec.operands[k].parent(ctx.group)}: {show_term(n)}"
+        for k in unstarted(ctx)
+        for n in nodes(ctx.dec.operands[k].term)
+        if isinstance(n, Bin) and n.op is Op.DIS
+    )
+    unreached = _unreached_composites(ctx, covered, also)
     if unreached:
         local = [*(r for r in local if not (r.status is Status.PASS and r.message == _NO_DIS)), *unreached]
     mine = nested_preemption(ctx)
@@ -219,7 +236,10 @@ def _preemption(ctx: Ctx, covered: set[str]) -> list[CheckResult]:
 def _covered(ctx: Ctx) -> set[str]:
     """The instances that ``ctx``'s operands run (the chain, nest groups, their subtrees)."""
     covered: set[str] = set(ctx.dec.chain)
-    for op in ctx.dec.operands:
+    idle = unstarted(ctx)
+    for k, op in enumerate(ctx.dec.operands):
+        if k in idle:
+            continue  # never started: its composites are reached by no run
         covered.update(op.nest)
         for child in op.children:
             covered.update(ctx.model.descendants(child))
@@ -263,7 +283,10 @@ def _decide(
     if name is CheckName.CONCURRENT_USE:
         return _concurrent_use(ctx)
     if name is CheckName.RESOURCE_CONFLICT:
-        return conflict_results(ctx.model, ctx.root, overlaps(ctx), True)
+        found = overlaps(ctx)
+        if found is None:
+            return "a resource with many users in phases of a sequence nest group"
+        return conflict_results(ctx.model, ctx.root, found, True)
     if name is CheckName.DEAD_CODE:
         return dead_code_results(ctx.model, ctx.root, _started(ctx), True)
     if name is CheckName.PROPERTY:
@@ -308,7 +331,9 @@ def compose_root(
         states=sum(loc.lts.n_states for loc in locals_),
         transitions=sum(len(loc.lts.transitions) for loc in locals_),
         sides=1 if dec.dis is None else 2,
-        split=("`,`" if dec.dis is None else "`#` and `,`") + (", nested `#`" if ctx.tree.has_dis else ""),
+        split=("`,`" if dec.dis is None else "`#` and `,`")
+        + (", nested `#`" if ctx.tree.has_dis else "")
+        + (", nested `;`" if ctx.tree.seq else ""),
         product=_capped_product(c.local.lts.n_states for c in comps),
         fallback=fallback,
     )
@@ -358,7 +383,10 @@ def _compose_sequence(
     covered: set[str] = set().union(*(_covered(x) for x in ctxs))
     results: dict[CheckName, list[CheckResult] | None] = {}
     fallback: dict[str, str] = {}
-    has_props = any(p.group in covered and not isinstance(p.decl.prop, RunsForever) for p in model.properties)
+    # a property of a group in a part that never starts is decided too (it holds vacuously
+    # or is violated in the configurations where nothing of it runs)
+    below = set(model.descendants(dec.root))
+    has_props = any(p.group in below and not isinstance(p.decl.prop, RunsForever) for p in model.properties)
     fates: list[Fate]
     if dec.loop:
         fates = loop_fates(ctxs)
@@ -391,7 +419,11 @@ def _compose_sequence(
         else:
             extra = []
         if name is CheckName.RESOURCE_CONFLICT:
-            found = [o for x in ctxs for o in overlaps(x)]
+            each = [overlaps(x) for x in ctxs]
+            if any(got_o is None for got_o in each):
+                results[name] = None
+                continue
+            found = [o for got_o in each if got_o is not None for o in got_o]
             results[name] = conflict_results(model, dec.root, found, True)
             continue
         parts: list[list[CheckResult]] = []
@@ -422,7 +454,8 @@ def _compose_sequence(
         states=sum(loc.lts.n_states for loc in locals_),
         transitions=sum(len(loc.lts.transitions) for loc in locals_),
         split=f"`{joint}`{', `#`' if any(p.dis is not None for p in dec.phases) else ''} and `,`"
-        + (", nested `#`" if any(x.tree.has_dis for x in ctxs) else ""),
+        + (", nested `#`" if any(x.tree.has_dis for x in ctxs) else "")
+        + (", nested `;`" if any(x.tree.seq for x in ctxs) else ""),
         product=size,
         fallback=fallback,
     )

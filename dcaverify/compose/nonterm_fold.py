@@ -21,6 +21,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 from .context import Ctx
+from .ending import seq_kinds
 from .fate import Fate, State, advance, start_state
 from .nonterm_parts import Combo, Part, Tables
 from .tree import NestTree, Unit
@@ -55,7 +56,7 @@ def _units(tree: NestTree, units: Iterable[Unit], side: int | None) -> list[tupl
     out: list[tuple[Unit, int]] = []
     for u in units:
         s = tree.side[u] if side is None else side
-        if isinstance(u, str) and u not in tree.dis:
+        if isinstance(u, str) and u not in tree.dis and u not in tree.seq:
             out.extend(_units(tree, tree.parts[u], s))
         else:
             out.append((u, s))
@@ -141,6 +142,8 @@ class _Fold:
     def group(self, g: str) -> list[_Option]:
         """A ``#`` group's options (see the module docstring)."""
         tree = self.ctx.tree
+        if g in tree.seq:
+            return self.seq(g)
         units = _units(tree, tree.parts[g], None)
         best: dict[tuple[bool, bool, bool, bool, bool, int], _Option] = {}
 
@@ -159,6 +162,62 @@ class _Fold:
                 got = _all_end([[o for o in self.options(u) if o.ended] for u in mine], ok)
                 if got is not None:
                     keep(_Option(ok, not ok, True, False, False, 0, got[0] + steps, got[1] + losers))
+        return list(best.values())
+
+    def seq(self, g: str) -> list[_Option]:
+        """A sequence group's options: **in phase** ``i`` — the phases before it ended (✓ for
+        ``:``), a part per operand of phase ``i``, not all ended (the next phase would
+        start), the later phases not started (``None``) — with the group's flags (it can end
+        ✓ iff phase ``i`` can end so that the later phases, from their start, can end ✓ ...);
+        or **ended**, at its nearest ✓ / ✗ end. Entering a phase is irreversible, so a flat
+        component lies inside one phase: the in-phase options are products of local
+        components."""
+        ctx, tree = self.ctx, self.ctx.tree
+        cond, n = tree.seq[g], tree.phases(g)
+        best: dict[tuple[bool, bool, bool, bool, bool, int], _Option] = {}
+
+        def keep(o: _Option) -> None:
+            if o.key not in best or o.dist < best[o.key].dist:
+                best[o.key] = o
+
+        later = tuple((k, None) for u in tree.parts[g] for k in tree.leaves(u))
+        # the nearest way to have ended the phases so far so that the next one starts, and
+        # the group's nearest ✓ / ✗ end
+        on: tuple[int, tuple[tuple[int, Pick], ...]] | None = (0, ())
+        ends: dict[bool, tuple[int, tuple[tuple[int, Pick], ...]]] = {}
+        for i in range(n):
+            assert on is not None
+            d0, picks0 = on
+            units = _units(tree, tree.side_units(g, i), 0)
+            last = i + 1 == n
+            rest = (False, False) if last else seq_kinds(ctx, g, i + 1)
+            for st, d, picks in self.run(units, start_state([0] * len(units)), lambda st: not st.final):
+                p_ok, p_fail = st.can_ok, st.can_fail
+                if last:
+                    ok, fail = p_ok, p_fail
+                elif cond:
+                    ok, fail = p_ok and rest[0], p_fail or (p_ok and rest[1])
+                else:
+                    ok, fail = (p_ok or p_fail) and rest[0], (p_ok or p_fail) and rest[1]
+                o = _Option(ok, fail, False, st.grouped, st.loose, st.special, d0 + d, later + picks0 + picks)
+                keep(o)
+            menus = [[o for o in self.options(u) if o.ended] for u, _s in units]
+            for ok in (True, False):
+                if last or (cond and not ok):
+                    got = _all_end(menus, ok)
+                    if got is not None and (ok not in ends or d0 + got[0] < ends[ok][0]):
+                        ends[ok] = (d0 + got[0], picks0 + got[1])
+            if last:
+                break
+            nxt = _all_end(menus, True)
+            if not cond:
+                f = _all_end(menus, False)
+                nxt = f if nxt is None or (f is not None and f[0] < nxt[0]) else nxt
+            if nxt is None:
+                break
+            on = (d0 + nxt[0] + len(ctx.entries[(g, i + 1)]), picks0 + nxt[1])
+        for ok, (d, picks) in ends.items():
+            keep(_Option(ok, not ok, True, False, False, 0, d + 1, later + picks))
         return list(best.values())
 
 
@@ -224,6 +283,8 @@ def leaf_flags(ctx: Ctx, tables: Sequence[Tables], cur: Sequence[int]) -> State:
         if isinstance(u, int):
             s, t = cur[u], tables[u]
             return s in t.ok, s in t.fail, ctx.comps[u].local.lts.states[s].root.ended
+        if u in tree.seq:
+            return seq_flags(u)
         units = _units(tree, tree.parts[u], None)
         st = fold_flags(units, start_state([s for _u, s in units]))
         for side in (0, 1):
@@ -235,5 +296,27 @@ def leaf_flags(ctx: Ctx, tables: Sequence[Tables], cur: Sequence[int]) -> State:
         for u, side in units:
             st = advance(st, side, *flags(u))
         return st
+
+    def seq_flags(g: str) -> tuple[bool, bool, bool]:
+        # the phase it is in: the first whose parts have not all ended (the operands of the
+        # later phases, not started, stand at their first stable states, unread)
+        cond, n = tree.seq[g], tree.phases(g)
+        for i in range(n):
+            units = _units(tree, tree.side_units(g, i), 0)
+            st = fold_flags(units, start_state([0] * len(units)))
+            last = i + 1 == n
+            if st.ended[0]:
+                ok = st.ok[0] and not st.fail[0]
+                if last or (cond and not ok):
+                    return ok, not ok, True
+                continue
+            if last:
+                return st.can_ok, st.can_fail, False
+            rest = seq_kinds(ctx, g, i + 1)
+            if cond:
+                return st.can_ok and rest[0], st.can_fail or (st.can_ok and rest[1]), False
+            e = st.can_ok or st.can_fail
+            return e and rest[0], e and rest[1], False
+        raise AssertionError("a sequence group has a last phase")
 
     return fold_flags(_units(tree, tree.top, None), start_state(ctx.sides))

@@ -55,6 +55,7 @@ from semantics.lts import RootStatus, StateInfo
 from semantics.model import Model, PropertyDecl
 
 from .context import Ctx, make_result
+from .ending import unstarted
 from .local import Component, Local, first_chain
 from .structure import Decomposition, Renaming, operand_model
 
@@ -113,6 +114,10 @@ def _across(ctx: Ctx, p: PropertyDecl, paths: set[str], max_states: int) -> Chec
         return v if isinstance(prop, ast.Never) else not v
 
     involved = sorted(by_op)
+    if any(g in ctx.tree.seq for k in involved for g in ctx.comps[k].nest):
+        # the phases of a sequence group never run together: the operands' valuations are
+        # not independent there
+        return "it speaks of instances inside a sequence nest group and of other operands"
     comps: list[Component] = []
     # per operand: valuation (the atoms that hold) -> its nearest running stable state
     nearest: list[dict[frozenset[str], int]] = []
@@ -192,6 +197,11 @@ def _one(ctx: Ctx, p: PropertyDecl, max_states: int, only: set[str] | None = Non
         return _across(ctx, p, paths, max_states)
     if k is None:
         return "it speaks of instances of several operands, or of a group above them"
+    if k in unstarted(ctx):
+        # its phase never starts: nothing of it runs in any configuration, no event of it
+        if isinstance(prop, (ast.Never, ast.Always)):
+            return _nothing_runs(ctx, p)
+        return "its operand's phase never starts"
     model: Model = ctx.model
     sub = operand_model(model, ctx.dec, ctx.dec.operands[k])
     sub = replace(sub, properties=(p,))
@@ -205,7 +215,7 @@ def _one(ctx: Ctx, p: PropertyDecl, max_states: int, only: set[str] | None = Non
         if any(lts.states[s].root.ended and bad(lts.states[s]) for s in range(lts.n_states)):
             return "it would be decided where its operand has ended while the others run"
         if ctx.stoppable(k) and bad(StateInfo(True, RootStatus.RUNNING, frozenset())):
-            return "it would be decided where a nest group's `#` has stopped its operand"
+            return "it would be decided where its operand has not started or a `#` has stopped it"
     local = Local(sub, lts, init, ctx.dec.chain)
     comp = Component(local, Renaming({}, {}), model, ctx.comps[k].nest)
     (r,) = check_properties(sub, lts)

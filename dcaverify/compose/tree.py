@@ -10,17 +10,22 @@ How ends travel (§4.2; docs/compositional.md, "Nesting" and "A `#` inside a nes
 a ``,`` group ends when every part has ended, ✓ iff every part ended ✓; a ``#`` group ends
 when every part of one side has ended — that side wins, what runs of the other side is
 stopped, and the group ends with the winner's result (✓ iff every part of that side ended
-✓). :func:`ends` follows one unit's end up; the split group's own end is the caller's.
+✓); a sequence group (``P1 ; … ; Pm``, ``P1 : … : Pm``: its parts' "side" is their phase)
+runs one phase at a time — once every part of phase ``i`` has ended, phase ``i + 1`` starts in
+the same chain (an :class:`End` with :attr:`End.enter`), except after the last phase, or
+after a ✗ end of a ``:`` phase, which end the group with that phase's result (✓ iff every part
+ended ✓). :func:`ends` follows one unit's end up; the split group's own end is the caller's.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, MutableMapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from semantics.model import Bin, Model
 from semantics.operators import Op
 
+from .nest import seq_chain
 from .structure import Decomposition
 
 __all__ = ["End", "NestTree", "Unit", "ends", "nest_tree"]
@@ -36,6 +41,8 @@ class End:
     group: str
     ok: bool
     winner: int | None
+    #: a sequence group's next phase, which starts here (the group goes on: it has not ended)
+    enter: int | None = None
 
 
 @dataclass(frozen=True)
@@ -47,10 +54,32 @@ class NestTree:
     parent: Mapping[Unit, str]  # a unit -> the nest group it is a part of (not for top units)
     side: Mapping[Unit, int]  # a unit -> its side in its parent's `#` (-1: a `,`; top: the root's)
     dis: Mapping[str, Bin]  # a nest group whose term is a `#` -> that `#`
+    #: a nest group whose term is a sequence -> its phases are joined by `:` (else `;`)
+    seq: Mapping[str, bool] = field(default_factory=dict)
 
     @property
     def has_dis(self) -> bool:
         return bool(self.dis)
+
+    def phases(self, group: str) -> int:
+        """How many phases sequence group ``group`` runs."""
+        return 1 + max(self.side[u] for u in self.parts[group])
+
+    def levels(self, unit: Unit) -> tuple[tuple[str, int], ...]:
+        """The (sequence group, phase) entries that ``unit`` waits for, outermost first: each
+        sequence group above it where it lies in a phase after the first."""
+        out: list[tuple[str, int]] = []
+        while unit in self.parent:
+            g = self.parent[unit]
+            if g in self.seq and self.side[unit] > 0:
+                out.append((g, self.side[unit]))
+            unit = g
+        return tuple(reversed(out))
+
+    def entry(self, unit: Unit) -> tuple[str, int] | None:
+        """The phase entry whose chain starts ``unit`` (``None``: the first chain)."""
+        lv = self.levels(unit)
+        return lv[-1] if lv else None
 
     def side_units(self, group: str, side: int) -> tuple[Unit, ...]:
         return tuple(u for u in self.parts[group] if self.side[u] == side)
@@ -81,11 +110,16 @@ def nest_tree(model: Model, dec: Decomposition) -> NestTree:
             side[below] = op.sides[j] if j < len(op.sides) else -1
             parts.setdefault(g, []).append(below)
     dis: dict[str, Bin] = {}
+    seq: dict[str, bool] = {}
     for g in parts:
         term = model.term_of(g)
-        if isinstance(term, Bin) and term.op is Op.DIS and any(side[u] >= 0 for u in parts[g]):
+        if not isinstance(term, Bin) or not any(side[u] >= 0 for u in parts[g]):
+            continue
+        if term.op is Op.DIS:
             dis[g] = term
-    return NestTree(tuple(top), {g: tuple(p) for g, p in parts.items()}, parent, side, dis)
+        elif term.op in (Op.SEQ, Op.COND):
+            seq[g] = seq_chain(term)[1]
+    return NestTree(tuple(top), {g: tuple(p) for g, p in parts.items()}, parent, side, dis, seq)
 
 
 def ends(tree: NestTree, ended: MutableMapping[Unit, bool], unit: Unit, ok: bool) -> list[End]:
@@ -103,6 +137,16 @@ def ends(tree: NestTree, ended: MutableMapping[Unit, bool], unit: Unit, ok: bool
             if not all(u in ended for u in mine):
                 break
             end = End(g, all(ended[u] for u in mine), s)
+        elif g in tree.seq:
+            i = tree.side[unit]
+            mine = tree.side_units(g, i)
+            if not all(u in ended for u in mine):
+                break
+            ok = all(ended[u] for u in mine)
+            if i + 1 < tree.phases(g) and (ok or not tree.seq[g]):
+                out.append(End(g, ok, None, i + 1))
+                break
+            end = End(g, ok, None)
         else:
             if not all(u in ended for u in tree.parts[g]):
                 break
