@@ -26,7 +26,7 @@ from semantics.model import Kind
 
 from .conflict_count import COUNT_ABOVE, User, counted, cross_total
 from .context import Ctx
-from .ending import all_end, enter_targets, unstarted
+from .ending import enter_targets, levels_cost, together, unstarted
 from .local import Local
 
 __all__ = ["overlaps"]
@@ -224,7 +224,7 @@ def _overlaps(
         sta = stables[i]
         for j in range(i + 1, len(running)):
             db, kb, sb = anys[j]
-            if ka == kb or not _together(ctx, ka, kb):
+            if ka == kb or not together(ctx, ka, kb):
                 continue
             stb = stables[j]
             # a stable, then b anywhere; or b stable, then a anywhere (what starts the phase
@@ -279,47 +279,9 @@ def _enter(ctx: Ctx, k: int) -> int:
     return got[1]
 
 
-def _together(ctx: Ctx, ka: int, kb: int) -> bool:
-    """Whether operands ``ka`` and ``kb`` can run at once: not in two phases of one group."""
-    tree = ctx.tree
-    up_a: dict[str, int] = {}
-    u: int | str = ka
-    while u in tree.parent:
-        g = tree.parent[u]
-        if g in tree.seq:
-            up_a[g] = tree.side[u]
-        u = g
-    u = kb
-    while u in tree.parent:
-        g = tree.parent[u]
-        if g in up_a:
-            return up_a[g] == tree.side[u]
-        u = g
-    return True
-
-
 def _shared(ctx: Ctx, ka: int, kb: int) -> int:
     """The steps that the runs starting the phases of ``ka`` and ``kb`` have in common."""
-    common = set(ctx.tree.levels(ka)) & set(ctx.tree.levels(kb))
-    if not common:
-        return 0
-    # the outermost levels they share: the run that starts the deepest of them
-    for k in (ka, kb):
-        lv = ctx.tree.levels(k)
-        n = max(i for i, level in enumerate(lv) if level in common) + 1
-        if all(level in common for level in lv[:n]):
-            return _level_steps(ctx, lv[:n])
-    return 0
-
-
-def _level_steps(ctx: Ctx, levels: Sequence[tuple[str, int]]) -> int:
-    steps = 0
-    for g, phase in levels:
-        for i in range(phase):
-            on = all_end(ctx, ctx.tree.side_units(g, i), ctx.tree.seq[g])
-            assert on is not None
-            steps += on[1] + len(ctx.entries[(g, i + 1)])
-    return steps
+    return levels_cost(ctx, set(ctx.tree.levels(ka)) & set(ctx.tree.levels(kb)))
 
 
 def _entry_overlaps(

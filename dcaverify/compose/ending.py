@@ -26,8 +26,10 @@ __all__ = [
     "all_end",
     "end_kinds",
     "enter_targets",
+    "levels_cost",
     "nearest_end",
     "seq_kinds",
+    "together",
     "unit_end",
     "unstarted",
 ]
@@ -197,3 +199,35 @@ def unstarted(ctx: Ctx) -> frozenset[int]:
     """The operands whose phase never starts (a phase before it never ends, or for ``:``
     never ends ✓)."""
     return frozenset(k for k in ctx.entry_pos if enter_targets(ctx, k) is None)
+
+
+def together(ctx: Ctx, ka: int, kb: int) -> bool:
+    """Whether operands ``ka`` and ``kb`` can run at once: not in two phases of one
+    sequence group."""
+    tree = ctx.tree
+    up_a: dict[str, int] = {}
+    u: Unit = ka
+    while u in tree.parent:
+        g = tree.parent[u]
+        if g in tree.seq:
+            up_a[g] = tree.side[u]
+        u = g
+    u = kb
+    while u in tree.parent:
+        g = tree.parent[u]
+        if g in up_a:
+            return up_a[g] == tree.side[u]
+        u = g
+    return True
+
+
+def levels_cost(ctx: Ctx, levels: Iterable[tuple[str, int]]) -> int:
+    """The steps of the run that starts each of these phase entries (each once: the phases
+    before it ended at their nearest ends, and their first chains)."""
+    steps = 0
+    for g, phase in set(levels):
+        for i in range(phase):
+            on = all_end(ctx, ctx.tree.side_units(g, i), ctx.tree.seq[g])
+            assert on is not None, "a phase that starts"
+            steps += on[1] + len(ctx.entries[(g, i + 1)])
+    return steps

@@ -55,7 +55,7 @@ from semantics.lts import RootStatus, StateInfo
 from semantics.model import Model, PropertyDecl
 
 from .context import Ctx, make_result
-from .ending import unstarted
+from .ending import levels_cost, together, unstarted
 from .local import Component, Local, first_chain
 from .structure import Decomposition, Renaming, operand_model
 
@@ -114,10 +114,9 @@ def _across(ctx: Ctx, p: PropertyDecl, paths: set[str], max_states: int) -> Chec
         return v if isinstance(prop, ast.Never) else not v
 
     involved = sorted(by_op)
-    if any(g in ctx.tree.seq for k in involved for g in ctx.comps[k].nest):
-        # the phases of a sequence group never run together: the operands' valuations are
-        # not independent there
-        return "it speaks of instances inside a sequence nest group and of other operands"
+    idle = unstarted(ctx)
+    if any(k in idle for k in involved):
+        return "it speaks of an operand whose phase never starts"
     comps: list[Component] = []
     # per operand: valuation (the atoms that hold) -> its nearest running stable state
     nearest: list[dict[frozenset[str], int]] = []
@@ -160,8 +159,12 @@ def _across(ctx: Ctx, p: PropertyDecl, paths: set[str], max_states: int) -> Chec
                 # runs): whether the root still runs there depends on the others
                 return "it would be decided where an operand has ended while the others run"
             continue  # an operand that never ends is always in one of its running states
+        if not all(together(ctx, a, b) for i, a in enumerate(involved) for b in involved[i + 1 :]):
+            continue  # two phases of one sequence group: never at once
         states = [c[1] for c in combo if c is not None]
         d = sum(comp.local.dist(s) for comp, s in zip(comps, states, strict=True))
+        # each operand reached after the run that starts its phase (shared runs once)
+        d += levels_cost(ctx, (lv for k in involved for lv in ctx.tree.levels(k)))
         if found is None or (d, states) < found:
             found = (d, states)
     text = pat.show_property(prop)
@@ -171,7 +174,8 @@ def _across(ctx: Ctx, p: PropertyDecl, paths: set[str], max_states: int) -> Chec
     if found is None:
         return make_result(CheckName.PROPERTY, Status.PASS, subject, f"`{text}` holds", spans=spans)
     what = "holds" if isinstance(prop, ast.Never) else "fails"
-    steps = ctx.through_states(list(zip(comps, found[1], strict=True)))
+    steps = ctx.drive(list(zip(involved, found[1], strict=True)))
+    assert steps is not None, "the operands' phases start"
     msg = f"`{text}` is violated: the witness reaches a configuration where it {what}"
     return make_result(CheckName.PROPERTY, Status.FAIL, subject, msg, steps, spans=spans)
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from benchmarks.bench_explore import tidy_up_spec
-from benchmarks.bench_scale import DOOR, fleet_spec
+from benchmarks.bench_scale import DOOR, fleet_spec, robots_spec
 from dcacli.main import dca_main
 from dcagen.runtime import read_jsonl
 from semantics.frontend import load_file
@@ -78,6 +78,33 @@ def test_the_tidy_up_task_with_1000_objects_runs_monitored(
     events = read_jsonl(trace.open())
     assert sum(e.label.startswith("done(main.place") for e in events) == 1000
     assert [e.label for e in events[-2:]] == ["stop(main.timeout)", "done(main)"]
+
+
+@pytest.mark.timeout(240)
+def test_five_robots_with_forty_branches_in_a_middle_phase_run_monitored(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``robot1 , … , robot5``, each ``init ; (find1 : place1 , … , find40 : place40) ;
+    cleanup``: the gate decides it by following each robot down phase by phase, and the run
+    goes through every phase of every robot under the monitor."""
+    spec = tmp_path / "phases.dca"
+    spec.write_text(robots_spec(5, 40, phases=True), encoding="utf-8")
+    ctrls = _standins(spec, tmp_path / "standins.py")
+    trace = tmp_path / "trace.jsonl"
+    accept = [f"--accept=resource-conflict:arm{j}: 40 controllers" for j in range(1, 6)]
+    argv = ["run", str(spec), "--controllers", str(ctrls), "--monitor", "--quiet", "--trace", str(trace)]
+    code = dca_main([*argv, *accept])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    events = [e.label for e in read_jsonl(trace.open())]
+    for j in range(1, 6):
+        robot = f"main.robot{j}"
+        assert sum(e.startswith(f"done({robot}.place") for e in events) == 40
+        # its branches start after its `init` has ended, its `cleanup` after them
+        assert events.index(f"done({robot}.init)") < events.index(f"start({robot}.find1)")
+        last = max(i for i, e in enumerate(events) if e.startswith(f"done({robot}.place"))
+        assert last < events.index(f"start({robot}.cleanup)")
+    assert events[-1] == "done(main)"
 
 
 @pytest.mark.timeout(240)
