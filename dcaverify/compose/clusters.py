@@ -15,13 +15,14 @@ Shared resources (``uses``) are no interaction: they change no behaviour.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from dcaverify.checks.term_walk import leaves
-from semantics.model import Bin, Model, TermNode
+from semantics.model import Bin, ConnectionSet, Model, TermNode
 from semantics.operators import Op
 
-__all__ = ["Cluster", "interacting_clusters", "par_operands", "term_operands"]
+__all__ = ["Cluster", "interacting_clusters", "par_operands", "term_operands", "touched_parts"]
 
 
 @dataclass(frozen=True)
@@ -60,6 +61,21 @@ def term_operands(term: TermNode) -> tuple[list[TermNode], int | None]:
     return par_operands(term), None
 
 
+def touched_parts(cs: ConnectionSet, owner_of: Mapping[str, int]) -> set[int]:
+    """The parts that connection set ``cs`` touches (its owner, its endpoints): ``owner_of``
+    maps each of a group's children (paths) to its part; an instance lies in the part of the
+    child it is, or lies below."""
+
+    def part_of(path: str) -> int | None:
+        for child, k in owner_of.items():
+            if path == child or path.startswith(child + "."):
+                return k
+        return None
+
+    ends = [cs.owner, *(c.src.instance for c in cs.connections), *(c.dst.instance for c in cs.connections)]
+    return {k for k in map(part_of, ends) if k is not None}
+
+
 def interacting_clusters(model: Model, group: str) -> tuple[Cluster, ...]:
     """The interacting clusters of ``group``'s operands, ordered by their first operand
     (see the module docstring); ``()`` for a group without a term."""
@@ -90,21 +106,10 @@ def interacting_clusters(model: Model, group: str) -> tuple[Cluster, ...]:
             if first != k:
                 union(first, k, f"`{path}` occurs in operands {first + 1} and {k + 1}")
 
-    def operand_of(path: str) -> int | None:
-        for child, k in owner_of.items():
-            if path == child or path.startswith(child + "."):
-                return k
-        return None
-
     for cs in model.connection_sets:
         if cs.group != group:
             continue
-        touched = {operand_of(cs.owner)}
-        for c in cs.connections:
-            touched.add(operand_of(c.src.instance))
-            touched.add(operand_of(c.dst.instance))
-        touched.discard(None)
-        ks = sorted(k for k in touched if k is not None)
+        ks = sorted(touched_parts(cs, owner_of))
         for k in ks[1:]:
             union(
                 ks[0],

@@ -40,7 +40,7 @@ from dcaverify.checks.term_walk import leaves
 from semantics.model import Bin, Kind, Leaf, Model, TermNode
 from semantics.operators import Op
 
-from .clusters import interacting_clusters, term_operands
+from .clusters import interacting_clusters, term_operands, touched_parts
 
 __all__ = ["Nested", "expand", "seq_chain", "seq_phases"]
 
@@ -88,21 +88,8 @@ def seq_phases(model: Model, g: str) -> tuple[list[list[TermNode]], bool] | None
             n += 1
         phases.append(parts)
     part_of = {f"{g}.{child}": k for child, k in owner.items()}
-
-    def part_index(path: str) -> int | None:
-        for child, k in part_of.items():
-            if path == child or path.startswith(child + "."):
-                return k
+    if any(cs.group == g and len(touched_parts(cs, part_of)) > 1 for cs in model.connection_sets):
         return None
-
-    for cs in model.connection_sets:
-        if cs.group != g:
-            continue
-        touched = {part_index(cs.owner), *(part_index(c.src.instance) for c in cs.connections)}
-        touched |= {part_index(c.dst.instance) for c in cs.connections}
-        touched.discard(None)
-        if len(touched) > 1:
-            return None
     return phases, cond
 
 

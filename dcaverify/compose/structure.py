@@ -42,7 +42,7 @@ from dcaverify.checks.term_walk import leaves, nodes
 from semantics.model import Bin, Kind, Leaf, Model, TermNode
 from semantics.operators import Op
 
-from .clusters import term_operands
+from .clusters import term_operands, touched_parts
 from .nest import expand
 
 __all__ = ["Decomposition", "NotDecomposable", "Operand", "Renaming", "decompose", "operand_model"]
@@ -259,24 +259,12 @@ def split_term(
             if owner_of.setdefault(path, k) != k:
                 return NotDecomposable(f"`{path}` occurs in two operands of `,`/`#`")
 
-    def operand_of(path: str) -> int | None:
-        # the group's child that ``path`` lies in (or is)
-        for child, k in owner_of.items():
-            if path == child or path.startswith(child + "."):
-                return k
-        return None
-
     owned: set[str] = set()
     for cs in model.connection_sets:
         if cs.group != group:
             continue
         owned.add(cs.owner)
-        sides = {operand_of(cs.owner)}
-        for c in cs.connections:
-            sides.add(operand_of(c.src.instance))
-            sides.add(operand_of(c.dst.instance))
-        sides.discard(None)
-        if len(sides) > 1:
+        if len(touched_parts(cs, owner_of)) > 1:
             return NotDecomposable(f"the connection set `{cs.owner}[{cs.label}]` links operands of `,`/`#`")
     ops: list[Operand] = []
     cut = split
