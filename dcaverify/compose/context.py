@@ -13,6 +13,7 @@ from dcaverify.witness import pos_span
 from semantics.lts import RootStatus
 from semantics.model import Kind, Model, TermNode
 
+from .fate import Fate
 from .local import Component
 from .structure import Decomposition
 from .tree import End, Unit, ends, nest_tree
@@ -58,6 +59,9 @@ class Ctx:
         self.last = False  # the last part of a root `;` or `:`: its end ends the root (caller)
         self.cond = False  # a part of a root `:` but the last: its ✗ end ends the root (caller)
         self.part = False  # a part of a root `;`, `:` or `:;` (set by the caller): its end may go on
+        # the parts of the root `;`, `:` or `:;` before this one, with their fates (set by the
+        # caller): where this part's start is doomed, the root's fate was sealed in their end runs
+        self.before: list[tuple[Ctx, Fate]] = []
         self.head_pos: list[list[int]] = [[] for _ in comps]
         self.tree = nest_tree(model, dec)
         # an instance of an operand's subtree -> the operand (to tell whose a segment is)

@@ -50,14 +50,20 @@ def _win(ctx: Ctx, side: int) -> list[WitnessStep] | None:
     """The shortest flat run on which ``side`` of the root's ``#`` wins (``None``: it never
     does)."""
     units = [u for u in ctx.tree.top if ctx.tree.side[u] == side]
-    got = all_end(ctx, units)
-    if got is None:
-        return None
-    targets = got[0]
-    steps = ctx.witness([ctx.comps[k].to_state(s) for k, s in sorted(targets.items())])
-    ended = _ended(ctx, targets)
-    steps.extend(ctx.decision(side, all(ended[u] for u in units)))
-    return steps
+    best: list[WitnessStep] | None = None
+    # what the decision leads to depends on the winner's result (the root's end, or the next
+    # part of a root `;`/`:`): the nearest ✓ win and the nearest ✗ win, the shorter run
+    for ok in (True, False):
+        got = all_end(ctx, units, ok_only=ok, fail_only=not ok)
+        if got is None:
+            continue
+        targets = got[0]
+        steps = ctx.witness([ctx.comps[k].to_state(s) for k, s in sorted(targets.items())])
+        ended = _ended(ctx, targets)
+        steps.extend(ctx.decision(side, all(ended[u] for u in units)))
+        if best is None or len(steps) < len(best):
+            best = steps
+    return best
 
 
 def _win_nested(ctx: Ctx, group: str, side: int) -> list[WitnessStep] | None:
@@ -65,21 +71,24 @@ def _win_nested(ctx: Ctx, group: str, side: int) -> list[WitnessStep] | None:
     decision's chain as :meth:`~dcaverify.compose.context.Ctx.arrange` gives it, and the
     root's ``#`` decided too where the group's end ends its root side."""
     tree = ctx.tree
-    got = all_end(ctx, tree.side_units(group, side))
-    if got is None:
-        return None
-    targets = got[0]
-    run = ctx.drive(sorted(targets.items()))
-    if run is None:
-        return None
-    steps = run
-    ended = _ended(ctx, {**(enter_targets(ctx, min(targets)) or ({}, 0))[0], **targets})
-    top = [u for u in tree.top if u in ended]
-    if ctx.dec.dis is not None and top:
-        mine = [u for u in tree.top if tree.side[u] == tree.side[top[0]]]
-        if mine == top:
-            steps.extend(ctx.decision(tree.side[top[0]], all(ended[u] for u in mine)))
-    return steps
+    best: list[WitnessStep] | None = None
+    for ok in (True, False):  # as for the root's `#`: the winner's result may lead on
+        got = all_end(ctx, tree.side_units(group, side), ok_only=ok, fail_only=not ok)
+        if got is None:
+            continue
+        targets = got[0]
+        steps = ctx.drive(sorted(targets.items()))
+        if steps is None:
+            return None
+        ended = _ended(ctx, {**(enter_targets(ctx, min(targets)) or ({}, 0))[0], **targets})
+        top = [u for u in tree.top if u in ended]
+        if ctx.dec.dis is not None and top:
+            mine = [u for u in tree.top if tree.side[u] == tree.side[top[0]]]
+            if mine == top:
+                steps.extend(ctx.decision(tree.side[top[0]], all(ended[u] for u in mine)))
+        if best is None or len(steps) < len(best):
+            best = steps
+    return best
 
 
 def root_preemption(ctx: Ctx) -> list[CheckResult]:

@@ -395,6 +395,8 @@ def _compose_sequence(
     else:
         # a part after which some part never ends: nothing in it can end the root
         fates = [Fate(False, False) if stuck and i < len(ctxs) - 1 else ROOT for i in range(len(ctxs))]
+    for i, x in enumerate(ctxs):
+        x.before = list(zip(ctxs[:i], fates[:i], strict=True))
     for name in CheckName:
         if only is not None and name not in only:
             continue

@@ -34,6 +34,10 @@ what the part's ends lead to: the part's :class:`~dcaverify.compose.fate.Fate`, 
 programme reads off per-side flags (every operand can end ✓, every operand can end, some
 operand can end ✗: :class:`~dcaverify.compose.fate.State`) instead of "some operand is
 doomed"; the component through both parts of a ``:;`` is :mod:`dcaverify.compose.loop`'s.
+The step after which the root can no longer end ("after step N of the witness", the flat
+check's words) is found by walking the witness and judging the combination after each
+step; where the part's own start is already doomed it lies in the prefix, and the parts
+before it (``Ctx.before``) are walked along their end runs, each with its own fate.
 """
 
 from __future__ import annotations
@@ -48,6 +52,7 @@ from dcaverify.checks.nontermination import (
 )
 from dcaverify.graph.fairness import fair_cycle
 from dcaverify.verdict import CheckName, CheckResult, Status, WitnessStep
+from semantics.lts import Lts
 from semantics.span import Span
 
 from .context import Ctx
@@ -55,6 +60,7 @@ from .fate import ROOT, Fate, State
 from .local import Component
 from .nonterm_fold import Pick, leaf_flags, nearest
 from .nonterm_parts import ALL, Combo, Part, PartKind, Tables, combos
+from .seq import end_targets
 
 __all__ = ["compose_nontermination"]
 
@@ -63,8 +69,11 @@ def compose_nontermination(ctx: Ctx, fate: Fate = ROOT) -> list[CheckResult]:
     """Both forms for ``ctx``'s root (see the module docstring); ``fate``: what an end of
     ``ctx``'s term leads to, for a part of a root ``;``, ``:`` or ``:;``."""
     root, model = ctx.root, ctx.model
-    cache: dict[int, Tables] = {}
-    tables = [cache.setdefault(id(c.local), Tables(c.local, root)) for c in ctx.comps]
+    cache: dict[int, Tables] = {}  # per exploration: operands of one shape share their tables
+    for c in ctx.comps:
+        if id(c.local) not in cache:
+            cache[id(c.local)] = Tables(c.local, root)
+    tables = [cache[id(c.local)] for c in ctx.comps]
     root_declared = any(g in model.runs_forever for g in ctx.dec.chain)
     explained: Callable[[State], bool] = lambda st: root_declared or (st.grouped and not st.loose)  # noqa: E731
     out: list[CheckResult] = []
@@ -77,7 +86,9 @@ def compose_nontermination(ctx: Ctx, fate: Fate = ROOT) -> list[CheckResult]:
         for intended in (False, True):
             if intended in found:
                 _d, parts, combo = found[intended]
-                out.append(_finding(ctx, tables, parts, combo.cyclic, form_a, intended, root_declared, fate))
+                out.append(
+                    _finding(ctx, tables, parts, combo.cyclic, form_a, intended, root_declared, fate, cache)
+                )
     if not out:
         out.append(
             CheckResult(
@@ -99,6 +110,7 @@ def _finding(
     intended: bool,
     root_declared: bool,
     fate: Fate,
+    cache: dict[int, Tables],
 ) -> CheckResult:
     root, model = ctx.root, ctx.model
     # unstable parts (a reaction, an unstable dead end) last: nothing else moves after them
@@ -108,7 +120,7 @@ def _finding(
     order = sorted(parts, key=lambda k: (not parts[k].stable, k))
     paths = {k: ctx.comps[k].local.an.path_to(parts[k].entry) for k in order}
     segments = ctx.arrange([ctx.comps[k].segment(paths[k]) for k in order])
-    sealed = _sealed(ctx, tables, fate, order, paths, [len(seg) for seg in segments])
+    sealed = _sealed(ctx, tables, fate, order, paths, [len(seg) for seg in segments], cache)
     steps = [*ctx.head, *(st for seg in segments for st in seg)]  # already arranged
     cycle: list[WitnessStep] = []
     if cyclic:
@@ -201,6 +213,7 @@ def _sealed(
     order: Sequence[int],
     paths: dict[int, list[int]],
     lengths: Sequence[int],
+    cache: dict[int, Tables],
 ) -> int:
     """The step of the witness after which the root can no longer end (0: on any run): the
     operands moved along their paths in ``order`` (their arranged segments ``lengths`` long),
@@ -211,7 +224,7 @@ def _sealed(
         return leaf_flags(ctx, tables, cur).doomed(fate)
 
     if doomed():
-        return 0
+        return _sealed_before(ctx, cache)
     at = len(ctx.head)
     for k, n in zip(order, lengths, strict=True):
         local = ctx.comps[k].local
@@ -221,6 +234,60 @@ def _sealed(
                 return ctx.flat_index(k, i, at)
         at += n
     return 0
+
+
+def _sealed_before(ctx: Ctx, cache: dict[int, Tables]) -> int:
+    """The step of the witness after which the root can no longer end, for a part whose own
+    start is doomed (0: on any run): the parts before it walked along their end runs — the
+    prefix of its witnesses — each judged after each step from its local states and its
+    fate, as the flat check judges the states of its witness (``cache``: the operands'
+    tables by their explorations, shared by the findings of one part)."""
+    for j, (x, fate) in enumerate(ctx.before):
+        for c in x.comps:
+            if id(c.local) not in cache:
+                cache[id(c.local)] = Tables(c.local, x.root)
+        tables = [cache[id(c.local)] for c in x.comps]
+        cur = [c.first_stable for c in x.comps]
+        if _part_doomed(x, tables, cur, fate):
+            # the chain into this part's start (the end of the part before) sealed it
+            return x.own if j else 0
+        targets = end_targets(x, ok_only=x.cond)
+        assert targets is not None, "a part before another ends"
+        paths = [(k, x.comps[k].local.an.path_to(s)) for k, s in targets]
+        segments = x.arrange([x.comps[k].segment(path) for k, path in paths])
+        at = len(x.head)
+        for (k, path), seg in zip(paths, segments, strict=True):
+            local = x.comps[k].local
+            for i in range(local.init, len(path)):
+                cur[k] = local.lts.transitions[path[i]].dst
+                if _part_doomed(x, tables, cur, fate):
+                    return x.flat_index(k, i, at)
+            at += len(seg)
+    # the chain from the end of the part before into this part's start (none: its first chain)
+    return ctx.own
+
+
+def _part_doomed(ctx: Ctx, tables: Sequence[Tables], cur: Sequence[int], fate: Fate) -> bool:
+    """Whether no end of ``ctx``'s part that leaves the root able to end is reachable when
+    each operand ``k`` is in local state ``cur[k]``. A state inside a reaction is judged at
+    the reaction's end (the flat state there can end the root iff that end can: a
+    reaction goes one way), and a part one of whose sides has ended has ended (a ``#``
+    decided), with that side's result."""
+    settled = [_settle(c.local.lts, s) for c, s in zip(ctx.comps, cur, strict=True)]
+    st = leaf_flags(ctx, tables, settled)
+    for side in (0, 1):
+        if st.ended[side]:
+            return not (fate.ok_ends if st.ok[side] else fate.fail_ends)
+    return st.doomed(fate)
+
+
+def _settle(lts: Lts, s: int) -> int:
+    """``s``, or the end of the reaction it lies in (where the operand is stable or has ended)."""
+    seen: set[int] = set()
+    while s not in seen and not (lts.states[s].stable or lts.states[s].root.ended) and len(lts.out[s]) == 1:
+        seen.add(s)
+        s = lts.transitions[lts.out[s][0]].dst
+    return s
 
 
 def _running(comps: Sequence[Component], parts: list[Part]) -> str:

@@ -45,7 +45,7 @@ from semantics.printer import show_term
 from .context import Ctx, make_result
 from .ending import all_end, end_kinds
 
-__all__ = ["end_run", "ends", "follow_up", "merge", "started_leaves"]
+__all__ = ["end_run", "end_targets", "ends", "follow_up", "merge", "started_leaves"]
 
 
 def end_run(ctx: Ctx, ok_only: bool = False) -> list[WitnessStep] | None:
@@ -55,17 +55,30 @@ def end_run(ctx: Ctx, ok_only: bool = False) -> list[WitnessStep] | None:
     — per side, each of its units driven to its nearest end (its ✓ end for ``ok_only``:
     the ``#`` is ✓ iff its winner is), then the abort of the other side
     (:meth:`Ctx.stops`); the shorter of the two sides' runs."""
+    got = _nearest_end(ctx, ok_only)
+    return None if got is None else got[1]
+
+
+def end_targets(ctx: Ctx, ok_only: bool = False) -> list[tuple[int, int]] | None:
+    """The operands that :func:`end_run`'s run moves, each with its local end state on it,
+    in the order their segments come (``None``: the part never ends so)."""
+    got = _nearest_end(ctx, ok_only)
+    return None if got is None else got[0]
+
+
+def _nearest_end(ctx: Ctx, ok_only: bool) -> tuple[list[tuple[int, int]], list[WitnessStep]] | None:
     sides = (0,) if ctx.dec.dis is None else (0, 1)
-    best: list[WitnessStep] | None = None
+    best: tuple[list[tuple[int, int]], list[WitnessStep]] | None = None
     for side in sides:
         got = all_end(ctx, [u for u in ctx.tree.top if ctx.tree.side[u] == side], ok_only)
         if got is None:
             continue
-        run = ctx.witness([ctx.comps[k].to_state(s) for k, s in sorted(got[0].items())])
+        targets = sorted(got[0].items())
+        run = ctx.witness([ctx.comps[k].to_state(s) for k, s in targets])
         if ctx.dec.dis is not None:
             run.extend(ctx.stops(side))
-        if best is None or len(run) < len(best):
-            best = run
+        if best is None or len(run) < len(best[1]):
+            best = (targets, run)
     return best
 
 
