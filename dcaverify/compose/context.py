@@ -83,6 +83,13 @@ class Ctx:
                 chain = self.entries.setdefault(at, [])
                 self.entry_pos[k] = self._chain(c, chain, started, depth)
         self.enter_cache: dict[int, tuple[dict[int, int], int] | None] = {}
+        # a `P :; Q` nest group's P again after Q's end: its first chain, afresh
+        for g in self.tree.loop:
+            again = self.entries[(g, 0)] = []
+            fresh: dict[str, int] = {}
+            for k, c in enumerate(comps):
+                if g in c.nest and self.tree.levels(k) == self.tree.levels(g):
+                    self._chain(c, again, fresh, c.nest.index(g) + 1)
 
     def _chain(self, c: Component, out: list[WitnessStep], started: dict[str, int], depth: int) -> list[int]:
         """Append operand ``c``'s first chain to ``out`` (the head, or a phase's entry): the

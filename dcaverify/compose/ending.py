@@ -78,6 +78,12 @@ def _seq_end(ctx: Ctx, g: str, ok_only: bool, fail_only: bool) -> Run | None:
     """:func:`unit_end` of a sequence group: its phases ended one after the other, each
     followed by the next one's first chain, then the group's own end."""
     tree = ctx.tree
+    if g in tree.loop:
+        # `P :; Q` ends only with a ✗ end of P (every round starts P afresh: round one's is nearest)
+        if ok_only:
+            return None
+        got = all_end(ctx, tree.side_units(g, 0), fail_only=True)
+        return None if got is None else (got[0], got[1] + 1)
     cond, n = tree.seq[g], tree.phases(g)
     best: Run | None = None
     out: dict[int, int] = {}
@@ -178,8 +184,12 @@ def _kinds(ctx: Ctx, u: Unit) -> tuple[bool, bool]:
 def seq_kinds(ctx: Ctx, g: str, phase: int) -> tuple[bool, bool]:
     """Whether sequence group ``g``, started at phase ``phase``, can end ✓, and ✗: ``;``
     ends with its last phase's result once every phase has ended; ``:`` goes on only after a
-    ✓ end, and a ✗ end of any phase ends it ✗."""
+    ✓ end, and a ✗ end of any phase ends it ✗; ``P :; Q`` ends only ✗, by P."""
     tree = ctx.tree
+    if g in tree.loop:
+        # only a ✗ end of P ends `P :; Q`; from Q's start, Q must end first
+        p_fail = end_kinds(ctx, tree.side_units(g, 0))[1]
+        return False, p_fail and (phase == 0 or any(end_kinds(ctx, tree.side_units(g, 1))))
     cond, n = tree.seq[g], tree.phases(g)
     ok = fail = False
     for i in range(phase, n):

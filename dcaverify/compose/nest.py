@@ -14,7 +14,8 @@ With ``dis=True`` a group whose term is ``L # R``, ``L`` and ``R`` ``,`` chains 
 that do not interact, is followed too (:func:`dcaverify.compose.clusters.term_operands`):
 each leaf then also says on which side of each nest group's ``#`` it lies (``sides``, one
 entry per nest group: ``-1`` for a ``,`` group, ``0`` left, ``1`` right). So is a group whose
-term is a sequence ``P1 ; … ; Pm`` or ``P1 : … : Pm`` (m >= 2, one operator throughout), each
+term is a sequence ``P1 ; … ; Pm`` or ``P1 : … : Pm`` (m >= 2, one operator throughout) or
+``P :; Q`` (two phases, in rounds), each
 phase a ``,`` chain of parts that do not interact, no instance in two phases, no connection
 set of the group linking two parts (:func:`seq_phases`): a leaf's entry is then its phase's
 index.
@@ -66,12 +67,15 @@ def _chain(term: TermNode, op: Op) -> list[TermNode]:
 
 def seq_phases(model: Model, g: str) -> tuple[list[list[TermNode]], bool] | None:
     """The phases of group ``g``'s sequence term, each its ``,`` parts, and whether the
-    phases are joined by ``:`` — or ``None`` when ``g``'s term is no such sequence of
-    independent parts (see the module docstring)."""
+    phases are joined by ``:`` (so is ``P :; Q``'s) — or ``None`` when ``g``'s term is no such
+    sequence of independent parts (see the module docstring)."""
     term = model.term_of(g)
     if term is None:
         return None
     steps, cond = seq_chain(term)
+    if isinstance(term, Bin) and term.op is Op.REC:
+        # `P :; Q` = `P : (Q ; (P :; Q))`: two phases, Q's end starts P again
+        steps, cond = [term.left, term.right], True
     if len(steps) < 2:
         return None
     phases: list[list[TermNode]] = []

@@ -56,10 +56,11 @@ from semantics.lts import Lts
 from semantics.span import Span
 
 from .context import Ctx
+from .ending import all_end
 from .fate import ROOT, Fate, State
 from .local import Component
 from .nonterm_fold import Pick, leaf_flags, nearest
-from .nonterm_parts import ALL, Combo, Part, PartKind, Tables, combos
+from .nonterm_parts import ALL, Combo, LoopPart, Part, PartKind, Tables, combos
 from .seq import end_targets
 
 __all__ = ["compose_nontermination"]
@@ -118,7 +119,9 @@ def _finding(
     parts: dict[int, Part] = {k: p for k, p in enumerate(picks) if p is not None}
     comps = [ctx.comps[k] for k in parts]
     order = sorted(parts, key=lambda k: (not parts[k].stable, k))
-    paths = {k: ctx.comps[k].local.an.path_to(parts[k].entry) for k in order}
+    # the component through both phases of a `P :; Q` nest group is entered at the head
+    entry = {k: ctx.comps[k].first_stable if isinstance(p, LoopPart) else p.entry for k, p in parts.items()}
+    paths = {k: ctx.comps[k].local.an.path_to(entry[k]) for k in order}
     segments = ctx.arrange([ctx.comps[k].segment(paths[k]) for k in order])
     sealed = _sealed(ctx, tables, fate, order, paths, [len(seg) for seg in segments], cache)
     steps = [*ctx.head, *(st for seg in segments for st in seg)]  # already arranged
@@ -127,6 +130,9 @@ def _finding(
         for k in order:
             comp, part, t = ctx.comps[k], parts[k], tables[k]
             if part.kind is PartKind.STATE:
+                continue
+            if isinstance(part, LoopPart):
+                cycle.extend(_round(ctx, part.group))
                 continue
             lts = comp.local.lts
             loop = (
@@ -143,6 +149,10 @@ def _finding(
         # in the whole model, whose terms hold what the operands' sub-models cut away
         throughout: set[str] = set()
         for comp, p in zip(comps, parts.values(), strict=True):
+            if isinstance(p, LoopPart):
+                # nothing of the group runs throughout its rounds but itself and what is above
+                throughout.update(comp.nest[: comp.nest.index(p.group) + 1])
+                continue
             states = comp.local.lts.states
             throughout.update(
                 comp.ren.path(g) for g in frozenset.intersection(*(states[s].running for s in p.states))
@@ -234,6 +244,17 @@ def _sealed(
                 return ctx.flat_index(k, i, at)
         at += n
     return 0
+
+
+def _round(ctx: Ctx, g: str) -> list[WitnessStep]:
+    """One round of ``P :; Q`` nest group ``g`` from its first configuration back to it: P
+    driven to its nearest ✓ end, Q's first chain, Q driven to its nearest end, P's first
+    chain afresh (each part's shortest run: :meth:`Ctx.arrange` writes the chains)."""
+    p = all_end(ctx, ctx.tree.side_units(g, 0), ok_only=True)
+    q = all_end(ctx, ctx.tree.side_units(g, 1))
+    assert p is not None and q is not None, "a component through both phases"
+    segs = [ctx.comps[k].to_state(s) for k, s in [*sorted(p[0].items()), *sorted(q[0].items())]]
+    return [st for seg in ctx.arrange(segs) for st in seg]
 
 
 def _sealed_before(ctx: Ctx, cache: dict[int, Tables]) -> int:

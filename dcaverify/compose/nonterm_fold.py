@@ -13,6 +13,10 @@ every part of one side ended (✓ for a ✓ end, one ✗ at least for a ✗ end)
 stopped where its first chain left it (its operands contribute nothing: ``None``). A
 decision is irreversible, so a component of the flat LTS never contains one: the
 undecided options are products of local components, the decided ones trivial dead states.
+A sequence group is one layer too: per phase, products of its parts' components (entering a
+phase is irreversible), or the group ended; a ``P :; Q`` group adds the one component
+through both phases (:class:`~dcaverify.compose.nonterm_parts.LoopPart`), and the
+combinations that lie in it are no components of their own.
 """
 
 from __future__ import annotations
@@ -21,12 +25,12 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 from .context import Ctx
-from .ending import seq_kinds
+from .ending import end_kinds, seq_kinds
 from .fate import Fate, State, advance, start_state
-from .nonterm_parts import Combo, Part, Tables
+from .nonterm_parts import Combo, LoopPart, Part, PartKind, Tables
 from .tree import NestTree, Unit
 
-__all__ = ["Pick", "leaf_flags", "nearest"]
+__all__ = ["Pick", "leaf_flags", "nearest", "through_both"]
 
 #: an operand's part in a combination (``None``: stopped, on a decided ``#`` group's losing side)
 Pick = Part | None
@@ -171,7 +175,10 @@ class _Fold:
         ✓ iff phase ``i`` can end so that the later phases, from their start, can end ✓ ...);
         or **ended**, at its nearest ✓ / ✗ end. Entering a phase is irreversible, so a flat
         component lies inside one phase: the in-phase options are products of local
-        components."""
+        components — except for ``P :; Q``, whose rounds make one component through both
+        phases (:func:`through_both`): it is one option, entered at the head, and the
+        combinations that can reach P's ✓ end (Q's end) lie in it; the group ends only with
+        P's ✗ end."""
         ctx, tree = self.ctx, self.ctx.tree
         cond, n = tree.seq[g], tree.phases(g)
         best: dict[tuple[bool, bool, bool, bool, bool, int], _Option] = {}
@@ -181,6 +188,11 @@ class _Fold:
                 best[o.key] = o
 
         later = tuple((k, None) for u in tree.parts[g] for k in tree.leaves(u))
+        rounds = g in tree.loop
+        p_kinds = end_kinds(ctx, tree.side_units(g, 0))
+        through = rounds and through_both(ctx, g)
+        if through and self.combo.cyclic:
+            keep(self._through(g, p_kinds[1], later))
         # the nearest way to have ended the phases so far so that the next one starts, and
         # the group's nearest ✓ / ✗ end
         on: tuple[int, tuple[tuple[int, Pick], ...]] | None = (0, ())
@@ -193,7 +205,11 @@ class _Fold:
             rest = (False, False) if last else seq_kinds(ctx, g, i + 1)
             for st, d, picks in self.run(units, start_state([0] * len(units)), lambda st: not st.final):
                 p_ok, p_fail = st.can_ok, st.can_fail
-                if last:
+                if through and self.combo.cyclic and (p_ok or (i == 1 and p_fail)):
+                    continue  # it lies in the component through both phases
+                if rounds and last:
+                    ok, fail = False, (p_ok or p_fail) and p_kinds[1]  # Q's end starts P afresh
+                elif last:
                     ok, fail = p_ok, p_fail
                 elif cond:
                     ok, fail = p_ok and rest[0], p_fail or (p_ok and rest[1])
@@ -203,7 +219,8 @@ class _Fold:
                 keep(o)
             menus = [[o for o in self.options(u) if o.ended] for u, _s in units]
             for ok in (True, False):
-                if last or (cond and not ok):
+                # the group ends here: after its last phase, or a `:` phase's ✗ (`P :; Q`: P's ✗ only)
+                if (i == 0 and not ok) if rounds else (last or (cond and not ok)):
                     got = _all_end(menus, ok)
                     if got is not None and (ok not in ends or d0 + got[0] < ends[ok][0]):
                         ends[ok] = (d0 + got[0], picks0 + got[1])
@@ -219,6 +236,30 @@ class _Fold:
         for ok, (d, picks) in ends.items():
             keep(_Option(ok, not ok, True, False, False, 0, d + 1, later + picks))
         return list(best.values())
+
+    def _through(self, g: str, can_fail: bool, later: tuple[tuple[int, Pick], ...]) -> _Option:
+        """The component through both phases of ``P :; Q`` group ``g`` as one option: it runs
+        no controller throughout (P's and Q's never run together), only ``g`` and the groups
+        above it; it can end the group ✗ iff P can from its start; entered at the head."""
+        ctx = self.ctx
+        first = ctx.tree.leaves(g)[0]
+        nest = ctx.comps[first].nest
+        above = nest[: nest.index(g) + 1]
+        declared = frozenset(x for x in above if x in ctx.model.runs_forever)
+        part = LoopPart(
+            PartKind.CYCLE, frozenset(), -1, 0, False, can_fail, False, True, False, True, False,
+            bool(declared), False, frozenset(), declared, g,
+        )  # fmt: skip
+        special = int(self.combo.special(part))
+        return _Option(False, can_fail, False, bool(declared), False, special, 0, (*later, (first, part)))
+
+
+def through_both(ctx: Ctx, g: str) -> bool:
+    """Whether ``P :; Q`` nest group ``g`` has a flat component through both its phases (the
+    module docstring of :mod:`dcaverify.compose.loop`): P can end ✓ and Q can end, each from
+    its start; a combination that lies in it is no component of its own."""
+    tree = ctx.tree
+    return end_kinds(ctx, tree.side_units(g, 0))[0] and any(end_kinds(ctx, tree.side_units(g, 1)))
 
 
 def _all_end(menus: list[list[_Option]], ok: bool) -> tuple[int, tuple[tuple[int, Pick], ...]] | None:
@@ -305,6 +346,17 @@ def leaf_flags(ctx: Ctx, tables: Sequence[Tables], cur: Sequence[int]) -> State:
             units = _units(tree, tree.side_units(g, i), 0)
             st = fold_flags(units, start_state([0] * len(units)))
             last = i + 1 == n
+            if g in tree.loop:
+                p_fail = seq_kinds(ctx, g, 0)[1]
+                if st.ended[0] and i == 0 and not st.ok[0]:
+                    return False, True, True  # P ended ✗: so has the group
+                if st.ended[0]:
+                    if i == 0:
+                        continue  # into Q
+                    return False, p_fail, False  # into P again, afresh
+                if i == 0:
+                    return False, st.can_fail or (st.can_ok and seq_kinds(ctx, g, 1)[1]), False
+                return False, (st.can_ok or st.can_fail) and p_fail, False
             if st.ended[0]:
                 ok = st.ok[0] and not st.fail[0]
                 if last or (cond and not ok):

@@ -20,7 +20,7 @@ from semantics.lts import RootStatus
 from .fate import Fate, State
 from .local import Local
 
-__all__ = ["ALL", "Combo", "Part", "PartKind", "Tables", "combos"]
+__all__ = ["ALL", "Combo", "LoopPart", "Part", "PartKind", "Tables", "combos"]
 
 ALL = lambda _ti: True  # noqa: E731
 
@@ -50,6 +50,16 @@ class Part:
     loose: bool  # a controller runs throughout that no declared group running throughout covers
     controllers: frozenset[str]  # the controllers running throughout (local paths)
     groups: frozenset[str]  # the declared groups running throughout (local paths)
+
+
+@dataclass(frozen=True)
+class LoopPart(Part):
+    """The one flat component through both phases of nest group ``group``'s ``P :; Q``
+    (P's states that can reach a ✓ end, Q's that can reach an end, and the chains between
+    them), as a part of the product: it has no local states; its entry is the group's first
+    configuration (the head), its cycle P's nearest ✓ end, Q's nearest end and P again."""
+
+    group: str = ""
 
 
 class Tables:

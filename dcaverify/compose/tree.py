@@ -14,7 +14,9 @@ stopped, and the group ends with the winner's result (✓ iff every part of that
 runs one phase at a time — once every part of phase ``i`` has ended, phase ``i + 1`` starts in
 the same chain (an :class:`End` with :attr:`End.enter`), except after the last phase, or
 after a ✗ end of a ``:`` phase, which end the group with that phase's result (✓ iff every part
-ended ✓). :func:`ends` follows one unit's end up; the split group's own end is the caller's.
+ended ✓); a ``P :; Q`` group goes on into Q after a ✓ end of P, and into P again, afresh, after
+any end of Q (it ends only with a ✗ end of P). :func:`ends` follows one unit's end up; the
+split group's own end is the caller's.
 """
 
 from __future__ import annotations
@@ -56,6 +58,8 @@ class NestTree:
     dis: Mapping[str, Bin]  # a nest group whose term is a `#` -> that `#`
     #: a nest group whose term is a sequence -> its phases are joined by `:` (else `;`)
     seq: Mapping[str, bool] = field(default_factory=dict)
+    #: the sequence groups whose term is ``P :; Q`` (joined as by `:`; Q's end starts P again)
+    loop: frozenset[str] = frozenset()
 
     @property
     def has_dis(self) -> bool:
@@ -111,6 +115,7 @@ def nest_tree(model: Model, dec: Decomposition) -> NestTree:
             parts.setdefault(g, []).append(below)
     dis: dict[str, Bin] = {}
     seq: dict[str, bool] = {}
+    loop: set[str] = set()
     for g in parts:
         term = model.term_of(g)
         if not isinstance(term, Bin) or not any(side[u] >= 0 for u in parts[g]):
@@ -119,7 +124,11 @@ def nest_tree(model: Model, dec: Decomposition) -> NestTree:
             dis[g] = term
         elif term.op in (Op.SEQ, Op.COND):
             seq[g] = seq_chain(term)[1]
-    return NestTree(tuple(top), {g: tuple(p) for g, p in parts.items()}, parent, side, dis, seq)
+        elif term.op is Op.REC:
+            seq[g] = True
+            loop.add(g)
+    shape = {g: tuple(p) for g, p in parts.items()}
+    return NestTree(tuple(top), shape, parent, side, dis, seq, frozenset(loop))
 
 
 def ends(tree: NestTree, ended: MutableMapping[Unit, bool], unit: Unit, ok: bool) -> list[End]:
@@ -143,6 +152,13 @@ def ends(tree: NestTree, ended: MutableMapping[Unit, bool], unit: Unit, ok: bool
             if not all(u in ended for u in mine):
                 break
             ok = all(ended[u] for u in mine)
+            if g in tree.loop and (i == 1 or ok):
+                # `P :; Q`: P's ✓ end goes on into Q, Q's end starts P again, fresh
+                if i == 1:
+                    for u in tree.parts[g]:
+                        _forget(tree, ended, u)
+                out.append(End(g, ok, None, 1 - i))
+                break
             if i + 1 < tree.phases(g) and (ok or not tree.seq[g]):
                 out.append(End(g, ok, None, i + 1))
                 break
@@ -155,3 +171,10 @@ def ends(tree: NestTree, ended: MutableMapping[Unit, bool], unit: Unit, ok: bool
         out.append(end)
         unit = g
     return out
+
+
+def _forget(tree: NestTree, ended: MutableMapping[Unit, bool], unit: Unit) -> None:
+    """``unit`` and what lies below it start afresh: none of them has ended."""
+    ended.pop(unit, None)
+    for u in tree.parts.get(unit, ()) if isinstance(unit, str) else ():
+        _forget(tree, ended, u)

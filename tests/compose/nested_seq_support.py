@@ -6,7 +6,8 @@ alone) has a term that is a ``,`` of 2–4 operands, a root ``#`` of ``,`` chain
 a root ``;`` of two such chains, where at least one operand is an instance of the group
 type ``Seq`` (the brief's ``S``: ``S`` names the sensor controller type of
 :data:`tests.compose.compose_support.TYPES`) whose term is a sequence
-``(P1) ; (P2) ; (P3)`` or ``(P1) : (P2) : (P3)`` (2–3 *phases*, one operator throughout),
+``(P1) ; (P2) ; (P3)`` or ``(P1) : (P2) : (P3)`` (2–3 *phases*, one operator throughout)
+or ``(P1) :; (P2)`` (its rounds: P1's ✓ end goes on into P2, P2's end starts P1 again),
 each phase a ``,`` chain of 1–3 *parts*. A part is a controller (a type of ``TYPES``:
 terminates, may fail, runs forever, needs an unfed input, uses arm ...), a small controller
 term (``(a : b)``, ``(a ; b)``), a fed pair ``(s[l] # n)``, an instance of the ``,`` group
@@ -61,7 +62,7 @@ _FAILING = ["TF", "TF", "AF"]
 _ARM = ["A", "A", "AF"]
 _PART_KINDS = ("ctrl", "ctrl", "ctrl", "cond", "seq", "fed", "C", "E", "Q", "Q")
 _ROOT_KINDS = ("Seq", "ctrl", "ctrl", "term", "needy", "needy", "needy", "C", "E", "Q")
-_SEQ_OPS = (Op.SEQ, Op.COND)
+_SEQ_OPS = (Op.SEQ, Op.COND, Op.REC)
 
 
 @dataclass
@@ -147,9 +148,10 @@ def _forced(draw: st.DrawFn, m: int, cond: bool) -> list[list[str]]:
 def _draw_s(draw: st.DrawFn, sizes: dict[str, int], room: int) -> _SeqType:
     """``Seq``: a ``;`` or ``:`` of 2–3 phases, each a ``,`` chain of 1–3 parts, at most ``room``
     controllers in all (``room`` >= 2)."""
-    joint = draw(st.sampled_from([" ; ", " : "]))
-    m = draw(st.integers(2, min(3, room)))
-    forced = _forced(draw, m, joint == " : ")
+    joint = draw(st.sampled_from([" ; ", " : ", " ; ", " : ", " :; "]))
+    # `P :; Q` has two phases: P's ✓ end goes on into Q, Q's end starts P again
+    m = 2 if joint == " :; " else draw(st.integers(2, min(3, room)))
+    forced = _forced(draw, m, joint != " ; ")
     g = _Group()
     phases: list[list[str]] = []
     for i in range(m):

@@ -42,14 +42,14 @@ def test_the_flat_engine_at_the_state_limit_says_where_how_many_states_and_memor
 
 
 def test_the_compositional_engine_at_the_state_limit_falls_back_and_says_why() -> None:
-    # two operands `w , v`, each a group whose `(a1 , … , a8) :; b` alone passes the limit (a
-    # `:;` inside a nest group is one operand: not followed down)
+    # two operands `w , v`, each a group whose `(a1 , … , a8) ; b` alone passes the limit (a
+    # group with a property of its own is one operand: not followed down)
     insts = " ".join(f"a{i} instof T();" for i in range(1, 9))
     term = " , ".join(f"a{i}" for i in range(1, 9))
     text = (
         "controller T() { terminates; }\n"
         f"process W() {{ instantiated_processes {{ {insts} b instof T(); }}"
-        f" internal_event_actions {{ ({term}) :; b }} }}\n"
+        f" internal_event_actions {{ ({term}) ; b }} properties {{ never running(a1) && running(b); }} }}\n"
         "process main() { instantiated_processes { w instof W(); v instof W(); }"
         " internal_event_actions { w , v } }\n"
     )
