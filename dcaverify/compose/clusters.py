@@ -15,14 +15,22 @@ Shared resources (``uses``) are no interaction: they change no behaviour.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from dcaverify.checks.term_walk import leaves
+from dcaverify.checks.term_walk import leaves, nodes
 from semantics.model import Bin, ConnectionSet, Model, TermNode
 from semantics.operators import Op
 
-__all__ = ["Cluster", "interacting_clusters", "par_operands", "term_operands", "touched_parts"]
+__all__ = [
+    "Cluster",
+    "clusters_of",
+    "interacting_clusters",
+    "joined",
+    "par_operands",
+    "term_operands",
+    "touched_parts",
+]
 
 
 @dataclass(frozen=True)
@@ -82,7 +90,11 @@ def interacting_clusters(model: Model, group: str) -> tuple[Cluster, ...]:
     term = model.term_of(group)
     if term is None:
         return ()
-    parts, _split = term_operands(term)
+    return clusters_of(model, group, term_operands(term)[0])
+
+
+def clusters_of(model: Model, group: str, parts: Sequence[TermNode]) -> tuple[Cluster, ...]:
+    """The interacting clusters of ``parts``, operands of (a part of) ``group``'s term."""
     parent = list(range(len(parts)))
     reasons: dict[int, list[str]] = {}
 
@@ -125,3 +137,30 @@ def interacting_clusters(model: Model, group: str) -> tuple[Cluster, ...]:
         why = tuple(w for k in members for w in reasons.get(k, ()))
         out.append(Cluster(tuple(members), tuple(parts[k] for k in members), tuple(children), why))
     return tuple(out)
+
+
+def joined(term: TermNode, members: Sequence[TermNode]) -> TermNode | None:
+    """The ``,`` of ``members`` — operands of ``term``'s ``,`` chain, next to each other, in
+    order — as a node of ``term`` where one has exactly them, else built from the chain's own
+    ``,`` nodes (each member after the first joined at its parent's position, so positions
+    stay those of the spec); ``None`` where those positions would repeat."""
+    for n in nodes(term):
+        if isinstance(n, Bin) and n.op is Op.PAR:
+            ops = par_operands(n)
+            if len(ops) == len(members) and all(a is b for a, b in zip(ops, members, strict=True)):
+                return n
+    parent: dict[int, Bin] = {}
+    for n in nodes(term):
+        if isinstance(n, Bin):
+            parent[id(n.left)] = n
+            parent[id(n.right)] = n
+    acc = members[0]
+    used: set[int] = set()
+    for m in members[1:]:
+        up = parent.get(id(m))
+        if up is None or up.pos in used:
+            return None
+        used.add(up.pos)
+        acc = Bin(up.pos, Op.PAR, acc, m)
+    return acc
+

@@ -42,7 +42,7 @@ from dcaverify.checks.term_walk import leaves, nodes
 from semantics.model import Bin, Kind, Leaf, Model, TermNode
 from semantics.operators import Op
 
-from .clusters import term_operands, touched_parts
+from .clusters import clusters_of, joined, term_operands, touched_parts
 from .nest import expand
 
 __all__ = ["Decomposition", "NotDecomposable", "Operand", "Renaming", "decompose", "operand_model"]
@@ -252,6 +252,12 @@ def split_term(
     dis = term if split is not None and isinstance(term, Bin) else None
     if split is None and len(parts) < 2 and not single:
         return NotDecomposable(f"the term of `{group}` is neither a `,` of several operands nor a `#`")
+    got = _merged(model, group, term, parts, split)
+    if isinstance(got, NotDecomposable):
+        return got
+    parts, split = got
+    if split is None and len(parts) < 2 and not single:
+        return NotDecomposable(f"every operand of `{group}`'s term interacts with another: one cluster")
     owner_of: dict[str, int] = {}
     for k, part in enumerate(parts):
         for leaf in leaves(part):
@@ -281,6 +287,32 @@ def split_term(
             children = tuple(sorted({f"{parent}.{lf.child}" for lf in leaves(term_k)}))
             ops.append(Operand(term_k, children, shape, nest, frame, at))
     return Decomposition(root, tuple(ops), split, dis, chain)
+
+
+def _merged(
+    model: Model, group: str, term: TermNode, parts: list[TermNode], split: int | None
+) -> tuple[list[TermNode], int | None] | NotDecomposable:
+    """``parts`` with each cluster of operands that interact (a shared instance, a
+    connection between them: :func:`~dcaverify.compose.clusters.clusters_of`) made one
+    operand, their ``,`` — so that only those are explored together. A cluster must be
+    operands next to each other on one side of a ``#`` (the flat first chain starts the
+    operands left to right: a cluster's own first chain is then a piece of it)."""
+    out: list[TermNode] = []
+    cut: int | None = None
+    for cl in clusters_of(model, group, parts):
+        ks = list(cl.operands)
+        side = {split is not None and k >= split for k in ks}
+        if ks != list(range(ks[0], ks[-1] + 1)) or len(side) > 1:
+            why = "; ".join(cl.reasons)
+            return NotDecomposable(f"operands that interact are not next to each other ({why})")
+        if split is not None and ks[0] == split:
+            cut = len(out)
+        node = parts[ks[0]] if len(ks) == 1 else joined(term, [parts[k] for k in ks])
+        if node is None:
+            where = f"operands {ks[0] + 1}–{ks[-1] + 1}"
+            return NotDecomposable(f"{where} interact and their `,` has no place of its own in the term")
+        out.append(node)
+    return out, (cut if split is not None else None)
 
 
 def _owned(model: Model, group: str) -> frozenset[str]:
