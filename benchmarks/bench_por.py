@@ -63,11 +63,16 @@ def ring(n: int) -> str:
     )
 
 
-def shared(n: int) -> str:
-    """The shared-instance family's spec with ``n`` operands (see the module docstring)."""
+def shared(n: int, tangled: bool = False) -> str:
+    """The shared-instance family's spec with ``n`` operands (see the module docstring); the
+    ``m`` s are operands of the root's ``,`` of their own, so ``dca-check`` explores them as
+    one cluster and each ``a_i ; b_i`` apart; ``tangled``: ``((a_i ; b_i) , m) ; a_i``
+    instead, every operand interacting with every other (the second ``a_i`` never starts:
+    ``m`` never ends)."""
     decl = "controller W() { terminates; }\ncontroller M() { inputs In; terminates; needs In; }\n"
     insts = "m instof M(); " + " ".join(f"a{i} instof W(); b{i} instof W();" for i in range(n))
-    term = " , ".join(f"((a{i} ; b{i}) , m)" for i in range(n))
+    each = "(((a{i} ; b{i}) , m) ; a{i})" if tangled else "((a{i} ; b{i}) , m)"
+    term = " , ".join(each.format(i=i) for i in range(n))
     return (
         decl
         + f"process main() {{\n instantiated_processes {{ {insts} }}\n"
@@ -75,18 +80,22 @@ def shared(n: int) -> str:
     )
 
 
-def guarded(n: int, starved: bool = False) -> str:
+def guarded(n: int, starved: bool = False, tangled: bool = False) -> str:
     """The guarded family's spec with ``n`` operands: ``(((a1 ; b1) # t1) , m) , …``, each
-    operand a ``#`` of its own, one instance ``m`` in every operand (so the operands
-    interact and the compositional engine cannot split them). ``starved``: the guards
+    operand a ``#`` of its own, one instance ``m`` in every operand. ``starved``: the guards
     ``t_i`` need an input nothing feeds, so they never win (a ``fail`` per ``#``, with the
-    nearest run on which the left side wins as its witness)."""
+    nearest run on which the left side wins as its witness). The ``m`` s are operands of the
+    root's ``,`` of their own, so ``dca-check`` explores them as one cluster and each ``#``
+    apart; ``tangled`` puts ``m`` inside each ``#``'s left side, ``((a1 ; b1) , m) # t1`` (a
+    ``m`` that ends), so that every operand interacts with every other."""
     decl = "controller W() { terminates; }\ncontroller M() { inputs In; terminates; needs In; }\n"
     guard = "M" if starved else "W"
-    insts = "m instof M(); " + " ".join(
+    insts = f"m instof {'W' if tangled else 'M'}(); " + " ".join(
         f"a{i} instof W(); b{i} instof W(); t{i} instof {guard}();" for i in range(n)
     )
-    term = " , ".join(f"(((a{i} ; b{i}) # t{i}) , m)" for i in range(n))
+    term = " , ".join(
+        f"(((a{i} ; b{i}) , m) # t{i})" if tangled else f"(((a{i} ; b{i}) # t{i}) , m)" for i in range(n)
+    )
     return (
         decl
         + f"process main() {{\n instantiated_processes {{ {insts} }}\n"

@@ -74,8 +74,19 @@ class Ctx:
         self.entries: dict[tuple[str, int], list[WitnessStep]] = {}
         self.entry_pos: dict[int, list[int]] = {}
         started: dict[str, int] = {}
-        for k, c in enumerate(comps):
+        pieces = _pieces(dec, comps, self.w)
+        # the head in the term's order (a cluster's first chain piece by piece)
+        order = dec.slots if pieces else tuple((k, 0) for k in range(len(comps)))
+        at_piece: dict[int, list[list[int]]] = {k: [[] for _ in p] for k, p in pieces.items()}
+        for k, j in order:
+            c = comps[k]
             at = self.tree.entry(k)
+            if k in pieces:
+                for st in pieces[k][j]:
+                    at_piece[k][j].append(len(self.head))
+                    self.head.append(st)
+                self.head_pos[k] = [*range(self.w), *(i for p in at_piece[k] for i in p)]
+                continue
             if at is None:
                 self.head_pos[k] = self._chain(c, self.head, started, 0)
             else:
@@ -375,3 +386,25 @@ def _track(running: set[str], kind: str, inst: str) -> None:
         running.add(inst)
     elif kind in ("done", "fail", "stop"):
         running.discard(inst)
+
+
+def _pieces(dec: Decomposition, comps: list[Component], w: int) -> dict[int, list[list[WitnessStep]]]:
+    """Where a cluster of operands that interact (one operand, :attr:`Operand.members`)
+    has operands that do not stand next to each other in the term, its first reaction split
+    into theirs (it reacts them left to right, each step at a term position of one), so that
+    the head can have them in the term's order (:attr:`Decomposition.slots`); ``{}`` when no
+    cluster is apart."""
+    out: dict[int, list[list[WitnessStep]]] = {}
+    if not any(j for _k, j in dec.slots):
+        return out
+    for k, op in enumerate(dec.operands):
+        if not op.members:
+            continue
+        split: list[list[WitnessStep]] = [[] for _ in op.members]
+        j = 0
+        for st in comps[k].first_steps()[w:]:
+            mine = [i for i, at in enumerate(op.members) if st.pos in at]
+            j = mine[0] if mine else j  # a step at no position of its own: the reaction it is in
+            split[j].append(st)
+        out[k] = split
+    return out

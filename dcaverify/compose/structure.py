@@ -68,6 +68,10 @@ class Operand:
     frame: tuple[Leaf, ...] = ()  # the leaf naming each of them in its parent's term
     #: per nest group, the side of its ``#`` the operand lies in (``-1``: a ``,`` group)
     sides: tuple[int, ...] = ()
+    #: for a cluster of operands that interact, explored as one (their ``,``): the term
+    #: positions of each of them, in the order of the term (its first chain is theirs, one by
+    #: one; each step of it lies at a position of one of them)
+    members: tuple[frozenset[int], ...] = ()
 
     def parent(self, group: str) -> str:
         """The group whose term holds :attr:`term` (``group``: the split group)."""
@@ -93,6 +97,10 @@ class Decomposition:
     cond: bool = False
     #: the two phases are ``P :; Q`` (then :attr:`cond` too): Q's end starts P again, fresh
     loop: bool = False
+    #: the flat first chain's order: per operand of the term, left to right, the operand
+    #: (index) that runs it and which of its :attr:`Operand.members` it is (``()``: the
+    #: operands' own order)
+    slots: tuple[tuple[int, int], ...] = ()
 
     @property
     def group(self) -> str:
@@ -255,7 +263,7 @@ def split_term(
     got = _merged(model, group, term, parts, split)
     if isinstance(got, NotDecomposable):
         return got
-    parts, split = got
+    parts, split, members, where = got
     if split is None and len(parts) < 2 and not single:
         return NotDecomposable(f"every operand of `{group}`'s term interacts with another: one cluster")
     owner_of: dict[str, int] = {}
@@ -274,9 +282,19 @@ def split_term(
             return NotDecomposable(f"the connection set `{cs.owner}[{cs.label}]` links operands of `,`/`#`")
     ops: list[Operand] = []
     cut = split
+    first_op: list[range] = []
     for k, part in enumerate(parts):
         if k == cut:
             split = len(ops)  # the left side's leaves
+        start = len(ops)
+        if len(members[k]) > 1:
+            # a cluster: one operand, its members' children kept for its first chain
+            runs = tuple(frozenset(n.pos for n in nodes(m)) for m in members[k])
+            shape = _shape(model, group, part, frozenset(owned))
+            children = tuple(sorted({f"{group}.{lf.child}" for lf in leaves(part)}))
+            ops.append(Operand(part, children, shape, members=runs))
+            first_op.append(range(start, len(ops)))
+            continue
         for parent, term_k, nest, frame, at in expand(model, group, part, (), (), (), nested_dis):
             own = frozenset(owned) if parent == group else _owned(model, parent)
             shape = _shape(model, parent, term_k, own)
@@ -286,33 +304,46 @@ def split_term(
                 shape = (tuple(g in model.runs_forever for g in nest), *shape)
             children = tuple(sorted({f"{parent}.{lf.child}" for lf in leaves(term_k)}))
             ops.append(Operand(term_k, children, shape, nest, frame, at))
-    return Decomposition(root, tuple(ops), split, dis, chain)
+        first_op.append(range(start, len(ops)))
+    slots = tuple(
+        (first_op[p].start, j) if len(members[p]) > 1 else (o, 0) for p, j in where for o in first_op[p]
+    )
+    return Decomposition(root, tuple(ops), split, dis, chain, slots=slots)
 
 
 def _merged(
     model: Model, group: str, term: TermNode, parts: list[TermNode], split: int | None
-) -> tuple[list[TermNode], int | None] | NotDecomposable:
+) -> (
+    tuple[list[TermNode], int | None, list[list[TermNode]], list[tuple[int, int]]] | NotDecomposable
+):
     """``parts`` with each cluster of operands that interact (a shared instance, a
     connection between them: :func:`~dcaverify.compose.clusters.clusters_of`) made one
-    operand, their ``,`` — so that only those are explored together. A cluster must be
-    operands next to each other on one side of a ``#`` (the flat first chain starts the
-    operands left to right: a cluster's own first chain is then a piece of it)."""
+    operand, their ``,`` — so that only those are explored together — on one side of a
+    ``#``; the new parts, the new split, each new part's members, and per operand of the
+    term (left to right) its new part and its place among that part's members (the flat
+    first chain starts the operands left to right: a cluster's first chain is read piece by
+    piece, :attr:`Decomposition.slots`)."""
     out: list[TermNode] = []
+    members: list[list[TermNode]] = []
+    where: list[tuple[int, int]] = [(0, 0)] * len(parts)
     cut: int | None = None
     for cl in clusters_of(model, group, parts):
         ks = list(cl.operands)
-        side = {split is not None and k >= split for k in ks}
-        if ks != list(range(ks[0], ks[-1] + 1)) or len(side) > 1:
+        if len({split is not None and k >= split for k in ks}) > 1:
             why = "; ".join(cl.reasons)
-            return NotDecomposable(f"operands that interact are not next to each other ({why})")
+            return NotDecomposable(f"operands on both sides of the `#` interact ({why})")
         if split is not None and ks[0] == split:
             cut = len(out)
         node = parts[ks[0]] if len(ks) == 1 else joined(term, [parts[k] for k in ks])
         if node is None:
-            where = f"operands {ks[0] + 1}–{ks[-1] + 1}"
-            return NotDecomposable(f"{where} interact and their `,` has no place of its own in the term")
+            at = ", ".join(str(k + 1) for k in ks)
+            why = f"operands {at} interact and their `,` has no place of its own in the term"
+            return NotDecomposable(why)
+        for j, k in enumerate(ks):
+            where[k] = (len(out), j)
         out.append(node)
-    return out, (cut if split is not None else None)
+        members.append([parts[k] for k in ks])
+    return out, (cut if split is not None else None), members, where
 
 
 def _owned(model: Model, group: str) -> frozenset[str]:

@@ -1,22 +1,21 @@
 """Operands that interact — a shared instance, a connection set between them — are explored
 together as one operand, their ``,``, and only they: the others are still decided one at a
-time (``dcaverify.compose.structure``, ``_merged``). Exact verdicts against the flat engine,
-a fleet where two robots are linked (the flat engine cannot hold it), the cases that stay
-flat (the linked operands are not next to each other), and a planted bug."""
+time (``dcaverify.compose.structure``, ``_merged``), wherever they stand in the term. Exact
+verdicts against the flat engine, a linked pair beside 20 robots (the flat engine cannot
+hold it), the case that stays flat (linked across the root's ``#``), and a planted bug."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from unittest import mock
 
 import pytest
 
 from benchmarks.bench_scale import robots_spec
-from dcaverify.compose import structure
+from dcaverify.compose import context
+from dcaverify.compose.local import Component
 from dcaverify.compose.structure import Decomposition, decompose
-from dcaverify.verdict import CheckName
+from dcaverify.verdict import CheckName, WitnessStep
 from dcaverify.verify import Engine, run_checks
-from semantics.model import TermNode
 from tests.compose.test_compose_nested_dis import _found, compare
 from tests.verifier.verifier_support import load
 
@@ -53,12 +52,22 @@ def test_the_operands_that_interact_are_one_operand_and_the_others_stay_apart(
     assert info.compositional["operands"] == operands
 
 
-def test_operands_that_interact_apart_from_each_other_stay_with_the_flat_engine() -> None:
-    """``s[l] , x , n``: the first chain starts ``x`` between them, so their ``,`` explored
-    alone is no piece of the flat runs."""
-    got = decompose(load(_main("s[l] , x , n")), "main")
+@pytest.mark.parametrize(
+    "term", ["s[l] , x , n", "x , s[l] , y , n , z", "(x ; z) , s[l] , (z ; y) , n", "y # (s[l] , x , n)"]
+)
+def test_operands_that_interact_apart_from_each_other_are_one_operand_too(term: str) -> None:
+    """The first chain starts ``x`` between ``s`` and ``n``: the head reads the cluster's
+    first chain piece by piece, in the term's order (two clusters interleaved too: ``z``
+    shared, ``s`` feeding ``n``)."""
+    _flat, comp = compare(_main(term))
+    assert set(comp.engines["main"].decided_by.values()) == {"compositional"}
+
+
+def test_operands_that_interact_across_a_hash_stay_with_the_flat_engine() -> None:
+    """``s`` on one side of the root's ``#``, ``n`` on the other: no operand of one side."""
+    got = decompose(load(_main("(s[l] , x) # (n , y)")), "main")
     assert not isinstance(got, Decomposition)
-    assert "not next to each other" in got.reason and "links operands 1 and 3" in got.reason
+    assert "both sides of the `#`" in got.reason and "links operands 1 and 3" in got.reason
 
 
 @pytest.mark.timeout(120)
@@ -83,15 +92,19 @@ def test_a_linked_sensor_pair_beside_twenty_robots_is_decided_one_cluster_at_a_t
     assert _found(rep, CheckName.NON_TERMINATION) == [("fail", "main")]  # the sensor runs for ever
 
 
-def test_a_cluster_joined_in_another_order_is_caught() -> None:
-    """The linked operands' ``,`` built the other way round: its first chain starts them in
-    an order the flat runs never have."""
-    text = _main("x , s[l] , n , y")
+def test_a_cluster_whose_first_chain_is_not_read_piece_by_piece_is_caught() -> None:
+    """The cluster's first chain put in the head in one piece: ``x`` starts after ``n`` there,
+    between them in the flat runs."""
+    text = _main("s[l] , x , n")
     compare(text)
-    real = structure.joined
+    real = context._pieces
 
-    def backwards(term: TermNode, members: Sequence[TermNode]) -> TermNode | None:
-        return real(term, list(reversed(members)))
+    def whole(dec: Decomposition, comps: list[Component], w: int) -> dict[int, list[list[WitnessStep]]]:
+        got = real(dec, comps, w)
+        return {k: [[st for p in ps for st in p], *([] for _ in ps[1:])] for k, ps in got.items()}
 
-    with mock.patch.object(structure, "joined", backwards), pytest.raises(AssertionError):
+    with (
+        mock.patch.object(context, "_pieces", whole),
+        pytest.raises(AssertionError, match="cannot be replayed"),
+    ):
         compare(text)
