@@ -18,7 +18,7 @@ from dcaverify.verdict import CheckName, CheckResult, Status
 from semantics.model import Kind
 
 from .context import Ctx, make_result
-from .ending import all_end, unit_end
+from .ending import level_run, unit_end
 from .local import Component, Local
 from .tree import Unit
 
@@ -192,15 +192,17 @@ class _Seq:
         self.folds: list[_Fold] = []
         self.before: list[dict[int, int]] = []  # per phase: the end states of the phases before
         opts = self.options
-        done: dict[int, int] = {}
-        cost = 0
         for i in range(tree.phases(group)):
+            run = level_run(ctx, group, i)
+            if run is None:
+                break  # this phase never starts, nor do the later ones
+            done, cost = run
             fold = _Fold(ctx, [(u, 0) for u in tree.side_units(group, i)], (True, False), cache)
             if fold.failed:
                 self.options = None
                 return
             self.folds.append(fold)
-            self.before.append(dict(done))
+            self.before.append(done)
             for key, d in fold.frontier.items():
                 if key[1]:
                     continue  # every part ended: the next phase starts, or the group ends
@@ -208,13 +210,6 @@ class _Seq:
                 if opt not in opts or cost + d < opts[opt]:
                     opts[opt] = cost + d
                     self.chosen[opt] = (i, {})
-            if i + 1 == tree.phases(group):
-                break
-            on = all_end(ctx, tree.side_units(group, i), tree.seq[group])
-            if on is None:
-                break  # the later phases never start
-            done.update(on[0])
-            cost += on[1] + len(ctx.entries[(group, i + 1)])
         end = unit_end(ctx, group)
         if end is not None:
             opts[(frozenset(), True)] = end[1]

@@ -26,6 +26,7 @@ __all__ = [
     "all_end",
     "end_kinds",
     "enter_targets",
+    "level_run",
     "levels_cost",
     "nearest_end",
     "seq_kinds",
@@ -109,24 +110,35 @@ def enter_targets(ctx: Ctx, k: int) -> Run | None:
     """The shortest run that starts operand ``k``'s phase (each phase before it, of every
     sequence group above it, ended at its nearest end — ✓ for ``:`` — and the phases' first
     chains): per operand its end state, and the steps it adds; ``None``: never."""
-    if k in ctx.enter_cache:
-        return ctx.enter_cache[k]
+    if k not in ctx.enter_cache:
+        out: dict[int, int] = {}
+        steps = 0
+        got: Run | None = None
+        for level in ctx.tree.levels(k):
+            run = level_run(ctx, *level)
+            if run is None:
+                break
+            out.update(run[0])
+            steps += run[1]
+        else:
+            got = (out, steps)
+        ctx.enter_cache[k] = got
+    return ctx.enter_cache[k]
+
+
+def level_run(ctx: Ctx, g: str, phase: int) -> Run | None:
+    """The shortest run that starts phase ``phase`` of sequence group ``g`` once ``g`` has
+    started: its phases before it ended one after the other (✓ for ``:``), each followed by
+    the next one's first chain."""
     out: dict[int, int] = {}
     steps = 0
-    got: Run | None = (out, steps)
-    for g, phase in ctx.tree.levels(k):
-        for i in range(phase):
-            on = all_end(ctx, ctx.tree.side_units(g, i), ctx.tree.seq[g])
-            if on is None:
-                got = None
-                break
-            out.update(on[0])
-            steps += on[1] + len(ctx.entries[(g, i + 1)])
-        if got is None:
-            break
-        got = (out, steps)
-    ctx.enter_cache[k] = got
-    return got
+    for i in range(phase):
+        on = all_end(ctx, ctx.tree.side_units(g, i), ctx.tree.seq[g])
+        if on is None:
+            return None
+        out.update(on[0])
+        steps += on[1] + len(ctx.entries[(g, i + 1)])
+    return out, steps
 
 
 def all_end(ctx: Ctx, units: Iterable[Unit], ok_only: bool = False, fail_only: bool = False) -> Run | None:
@@ -236,8 +248,7 @@ def levels_cost(ctx: Ctx, levels: Iterable[tuple[str, int]]) -> int:
     before it ended at their nearest ends, and their first chains)."""
     steps = 0
     for g, phase in set(levels):
-        for i in range(phase):
-            on = all_end(ctx, ctx.tree.side_units(g, i), ctx.tree.seq[g])
-            assert on is not None, "a phase that starts"
-            steps += on[1] + len(ctx.entries[(g, i + 1)])
+        run = level_run(ctx, g, phase)
+        assert run is not None, "a phase that starts"
+        steps += run[1]
     return steps
