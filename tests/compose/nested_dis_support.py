@@ -28,7 +28,9 @@ finishes within 50,000 states, typically in well under a second.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 from hypothesis import strategies as st
 
@@ -37,7 +39,7 @@ from semantics.model import Bin, Model
 from semantics.operators import Op
 from tests.compose.compose_support import TYPES, process_body, type_decls
 
-__all__ = ["BUDGET", "expands_nested_dis", "nested_dis_specs"]
+__all__ = ["BUDGET", "Drawn", "expands_nested_dis", "nested_dis_specs", "small_part"]
 
 #: the most controllers a drawn spec has (the flat LTS's size grows with them)
 BUDGET = 9
@@ -103,6 +105,35 @@ def _draw_c(draw: st.DrawFn, e_count: int) -> tuple[str, int]:
     return text, g.count
 
 
+class Drawn(Protocol):
+    """A group type being drawn, as :func:`small_part` adds to it."""
+
+    conns: list[str]
+
+    def ctrl(self, name: str, t: str) -> str: ...
+
+
+#: the part kinds :func:`small_part` draws (no group instance)
+_SMALL = ("ctrl", "seq", "cond", "fed")
+
+
+def small_part(draw: st.DrawFn, g: Drawn, name: str, kind: str, types: Sequence[str], pair: str) -> str:
+    """A part of ``kind`` (one of :data:`_SMALL`) named ``name``, its instances added to
+    ``g``: a controller of one of ``types``, a ``;`` or ``:`` of two (named ``name`` + each
+    letter of ``pair``), or a fed pair ``s[l] # n`` (a sensor feeding a needy controller)."""
+    if kind == "ctrl":
+        return g.ctrl(name, draw(st.sampled_from(types)))
+    if kind in ("seq", "cond"):
+        a = g.ctrl(f"{name}{pair[0]}", draw(st.sampled_from(types)))
+        b = g.ctrl(f"{name}{pair[1]}", draw(st.sampled_from(types)))
+        return f"({a} {';' if kind == 'seq' else ':'} {b})"
+    assert kind == "fed", kind
+    s = g.ctrl(f"{name}s", draw(st.sampled_from(["S", "SE"])))
+    n = g.ctrl(f"{name}n", draw(st.sampled_from(["N", "NF"])))
+    g.conns.append(f"internal_connections({s}, l) {{ {s}, Out -> {n}, In; }}")
+    return f"({s}[l] # {n})"
+
+
 def _draw_part(draw: st.DrawFn, g: _Group, name: str, sizes: dict[str, int], room: int, race: bool) -> str:
     """One part of ``D``'s term, named ``name`` (its instances added to ``g``); at most
     ``room`` controllers (a controller when nothing bigger fits); ``race``: a part that
@@ -113,18 +144,8 @@ def _draw_part(draw: st.DrawFn, g: _Group, name: str, sizes: dict[str, int], roo
     kind = draw(st.sampled_from([k for k in kinds if cost[k] <= room and k not in g.groups]))
     if kind in ("comma", "dis"):
         g.groups.add(kind)
-    types = _ENDING if race else _PART
-    if kind == "ctrl":
-        return g.ctrl(name, draw(st.sampled_from(types)))
-    if kind in ("seq", "cond"):
-        a = g.ctrl(f"{name}a", draw(st.sampled_from(types)))
-        b = g.ctrl(f"{name}b", draw(st.sampled_from(types)))
-        return f"({a} {';' if kind == 'seq' else ':'} {b})"
-    if kind == "fed":
-        s = g.ctrl(f"{name}s", draw(st.sampled_from(["S", "SE"])))
-        n = g.ctrl(f"{name}n", draw(st.sampled_from(["N", "NF"])))
-        g.conns.append(f"internal_connections({s}, l) {{ {s}, Out -> {n}, In; }}")
-        return f"({s}[l] # {n})"
+    if kind in _SMALL:
+        return small_part(draw, g, name, kind, _ENDING if race else _PART, "ab")
     gtype = "C" if kind == "comma" else "E"
     g.insts.append(f"{name} instof {gtype}();")
     g.count += sizes[gtype]

@@ -47,7 +47,7 @@ from dcaverify.compose.structure import Decomposition, Operand, decompose
 from semantics.model import Bin, Kind, Leaf, Model
 from semantics.operators import Op
 from tests.compose.compose_support import process_body, type_decls
-from tests.compose.nested_dis_support import _CTRL, _PART, _draw_c, _draw_e
+from tests.compose.nested_dis_support import _CTRL, _PART, _draw_c, _draw_e, small_part
 
 __all__ = ["BUDGET", "expands_nested_seq", "has_seq_operand", "nested_seq_specs"]
 
@@ -109,17 +109,8 @@ def _draw_part(
     (one instance of each per phase: their controllers make the flat LTS grow fast)."""
     cost = {"ctrl": 1, "cond": 2, "seq": 2, "fed": 2, **sizes}
     kind = draw(st.sampled_from([k for k in _PART_KINDS if cost[k] <= room and k not in taken]))
-    if kind == "ctrl":
-        return g.ctrl(name, draw(st.sampled_from(_PART)))
-    if kind in ("cond", "seq"):
-        a = g.ctrl(f"{name}x", draw(st.sampled_from(_PART)))
-        b = g.ctrl(f"{name}y", draw(st.sampled_from(_PART)))
-        return f"({a} {':' if kind == 'cond' else ';'} {b})"
-    if kind == "fed":
-        s = g.ctrl(f"{name}s", draw(st.sampled_from(["S", "SE"])))
-        n = g.ctrl(f"{name}n", draw(st.sampled_from(["N", "NF"])))
-        g.conns.append(f"internal_connections({s}, l) {{ {s}, Out -> {n}, In; }}")
-        return f"({s}[l] # {n})"
+    if kind in ("ctrl", "cond", "seq", "fed"):
+        return small_part(draw, g, name, kind, _PART, "xy")
     taken.add(kind)
     g.members[-1].append(name)  # a group part: `running(...)`, `done(...)` name it too
     g.insts.append(f"{name} instof {kind}();")

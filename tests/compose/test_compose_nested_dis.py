@@ -105,14 +105,19 @@ def compare(text: str) -> tuple[VerifyReport, VerifyReport]:
     for r in comp.all_results:
         _witness(lts, model, by.get((r.check, r.subject), []), r)
     if expands_nested_dis(model, root):
-        info = comp.engines[root]
-        for check in _COMPOSED:
-            assert info.decided_by[check] == "compositional", (check, info.note)
-        # what the engine leaves to the flat engine there, it says why
-        for check in ("non-termination", "property"):
-            if info.decided_by[check] == "flat":
-                assert f"{check} (" in info.note, (check, info.note)
+        decided_where_expanded(comp, root)
     return flat, comp
+
+
+def decided_where_expanded(comp: VerifyReport, root: str, text: str = "") -> None:
+    """Where a nest group was followed down, the checks it decides were decided
+    compositionally, and what the engine left to the flat engine there, it says why."""
+    info = comp.engines[root]
+    for check in _COMPOSED:
+        assert info.decided_by[check] == "compositional", (check, info.note, text)
+    for check in ("non-termination", "property"):
+        if info.decided_by[check] == "flat":
+            assert f"{check} (" in info.note, (check, info.note, text)
 
 
 @pytest.mark.timeout(60)

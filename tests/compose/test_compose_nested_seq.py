@@ -25,7 +25,7 @@ from dcaverify.verify import Engine, VerifyReport, run_checks
 from semantics.model import Bin, Model
 from semantics.operators import Op
 from tests.compose.nested_seq_support import expands_nested_seq, has_seq_operand, nested_seq_specs
-from tests.compose.test_compose_nested_dis import _COMPOSED, _MAX, _found, compare
+from tests.compose.test_compose_nested_dis import _MAX, _found, compare, decided_where_expanded
 from tests.verifier.verifier_support import load
 
 #: a spec whose operand ``s`` runs the sequence group ``(a , b) ; (c)``: followed down once
@@ -49,12 +49,7 @@ def compare_seq(text: str) -> tuple[VerifyReport, VerifyReport]:
     expanded = expands_nested_seq(model, root)
     flat, comp = compare(text)
     if expanded:
-        info = comp.engines[root]
-        for check in _COMPOSED:
-            assert info.decided_by[check] == "compositional", (check, info.note, text)
-        for check in ("non-termination", "property"):
-            if info.decided_by[check] == "flat":
-                assert f"{check} (" in info.note, (check, info.note, text)
+        decided_where_expanded(comp, root, text)
     return flat, comp
 
 
