@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import enum
 import time
+from collections import Counter
 from collections.abc import Callable, Mapping
 from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field, replace
@@ -405,8 +406,18 @@ def _undecided(check: CheckName, root: str, why: str) -> CheckResult:
 
 
 #: the state limit for a nest group running a `#` or a `;` explored as one operand, where following
-#: it down to its leaves is the alternative (a larger one is followed down)
+#: it down to its leaves is the alternative (a larger one is followed down), divided by the
+#: group's number of leaves (:func:`_width`)
 NESTED_PROBE = 50_000
+
+
+def _width(dec: Decomposition) -> int:
+    """The most leaves one top nest group of ``dec`` has: a group explored whole has about
+    as many transitions per state (each leaf's next event), so the probe's state limit is
+    divided by it — 50,000 states of a robot with 100 branches would be 5 million
+    transitions, held at once."""
+    count = Counter(op.nest[0] for p in (dec.phases or (dec,)) for op in p.operands if op.nest)
+    return max(count.values(), default=1)
 
 
 def _leaves(dec: Decomposition) -> int:
@@ -438,7 +449,7 @@ def _composed(
         with memory_guard(max_memory):
             floor = AUTO_PRODUCT if engine is Engine.AUTO else 0
             checks = None if only is None else frozenset(only)
-            probe = max_states if alt is None else min(max_states, NESTED_PROBE)
+            probe = max_states if alt is None else min(max_states, NESTED_PROBE // _width(alt))
             got = compose_root(model, dec, checks, probe, floor)
             if alt is not None and isinstance(got, NotDecomposable) and got.too_large:
                 got = compose_root(model, alt, checks, max_states, floor)
